@@ -1,0 +1,369 @@
+//! Boundaries (PHYSICS.md §5): walls sampled with particles that take part in
+//! density, pressure and viscosity (Akinci et al. 2012), and the collision
+//! safety net with Newton's law of restitution.
+//!
+//! Two layers, both always on:
+//! 1. **Wall particles** at spacing `dx/2` along every wall, with volume
+//!    `ψ_b = γ/Σ_b' W_bb'` (Akinci et al. 2012, times a calibration γ). They
+//!    add `ρ0 ψ_b W_ib` to a fluid particle's density, push back with the
+//!    mirrored pressure (`p_b = p_i`, `ρ_b = ρ_i`) and carry the wall velocity
+//!    into the viscosity sum (no-slip, scaled by [`Wall::no_slip`]).
+//!
+//!    Why γ: a single sheet of particles with Akinci's `1/Σ W_bb'` volumes
+//!    counts as a region of full density *at the sheet*, so the first fluid
+//!    row of a lattice (dx/2 from the wall) sits at 1.59 ρ0 for h/dx = 2 (and
+//!    a corner particle at 1.73 ρ0): the fluid starts with a large spurious
+//!    pressure. γ is chosen once, numerically, so that the first row next to
+//!    a flat wall is exactly at ρ0 (γ ≈ 0.26 at h/dx = 2); the second row then
+//!    sits at 1.015 ρ0 and a box corner at 0.91 ρ0 ([`flat_wall_calibration`]).
+//! 2. **Collision**: after the position update a fluid particle closer than
+//!    `r_c = dx/4` to a wall (signed distance, so one that crossed it too) is
+//!    put back at `r_c` along the wall normal, and its velocity relative to
+//!    the wall loses its normal part by the restitution `e`:
+//!    `v_n' = −e v_n`, `v_t' = (1 − μ_f) v_t`.
+
+mod wall;
+
+pub use wall::{FluidSide, Wall, WallDistance, WallMotion};
+
+use glam::Vec2;
+use rayon::prelude::*;
+use sph_kernels::{Kernel, Poly6};
+use sph_spatial::{Grid, GridConfig, OutOfBounds};
+
+use crate::error::SolverError;
+
+/// Where a wall particle sits: wall, edge and parameter along the edge.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Anchor {
+    wall: u32,
+    edge: u32,
+    along: f32,
+}
+
+/// The walls of a scene and the particles sampled on them.
+#[derive(Debug)]
+pub struct Boundaries {
+    walls: Vec<Wall>,
+    anchors: Vec<Anchor>,
+    positions: Vec<Vec2>,
+    velocities: Vec<Vec2>,
+    /// Akinci volume ψ_b (m², per metre of depth).
+    volumes: Vec<f32>,
+    /// No-slip factor of the wall each particle belongs to.
+    no_slip: Vec<f32>,
+    grid: Grid,
+    kernel: Kernel<Poly6, f32, 2>,
+    contact_distance: f32,
+    /// The calibration γ of the Akinci volumes.
+    volume_scale: f32,
+}
+
+impl Boundaries {
+    /// Samples `walls` at spacing ≤ `particle_spacing/2` and computes volumes.
+    /// `grid_config` is the fluid grid's configuration (same bounds and periodicity).
+    pub(crate) fn new(
+        walls: Vec<Wall>,
+        particle_spacing: f32,
+        support_radius: f32,
+        particle_mass: f32,
+        rest_density: f32,
+        grid_config: GridConfig,
+    ) -> Result<Self, SolverError> {
+        for (k, wall) in walls.iter().enumerate() {
+            wall.validate(k)?;
+        }
+        let spacing = 0.5 * particle_spacing;
+        let mut anchors = Vec::new();
+        for (w, wall) in walls.iter().enumerate() {
+            for e in 0..wall.edge_count() {
+                let (a, b) = wall.edge(e);
+                let count = (a.distance(b) / spacing).ceil().max(1.0) as usize;
+                for k in 0..count {
+                    anchors.push(Anchor {
+                        wall: w as u32,
+                        edge: e as u32,
+                        along: k as f32 / count as f32,
+                    });
+                }
+            }
+            if !wall.is_closed() {
+                let last = wall.edge_count() - 1;
+                anchors.push(Anchor {
+                    wall: w as u32,
+                    edge: last as u32,
+                    along: 1.0,
+                });
+            }
+        }
+        // On a periodic axis a wall that spans the whole period ends where it
+        // starts: drop the particles at or beyond the upper end, which would
+        // double the ones at the lower end.
+        let (min, max, periodic) = (grid_config.min, grid_config.max, grid_config.periodic);
+        anchors.retain(|anchor| {
+            let (a, b) = walls[anchor.wall as usize].edge(anchor.edge as usize);
+            let x = a.lerp(b, anchor.along);
+            let wraps_x = periodic.x && (x.x >= max.x - 1e-6 * (max.x - min.x));
+            let wraps_y = periodic.y && (x.y >= max.y - 1e-6 * (max.y - min.y));
+            !(wraps_x || wraps_y)
+        });
+        let count = anchors.len();
+        let no_slip = anchors
+            .iter()
+            .map(|a| walls[a.wall as usize].no_slip)
+            .collect();
+        let mut boundaries = Self {
+            walls,
+            anchors,
+            positions: vec![Vec2::ZERO; count],
+            velocities: vec![Vec2::ZERO; count],
+            volumes: vec![0.0; count],
+            no_slip,
+            grid: Grid::new(GridConfig {
+                out_of_bounds: OutOfBounds::Clamp,
+                ..grid_config
+            })?,
+            kernel: Kernel::new(support_radius),
+            contact_distance: 0.25 * particle_spacing,
+            volume_scale: flat_wall_calibration(
+                particle_spacing,
+                support_radius,
+                particle_mass,
+                rest_density,
+            ),
+        };
+        boundaries.update()?;
+        Ok(boundaries)
+    }
+
+    /// Recomputes wall-particle positions, velocities, the grid and volumes
+    /// from the walls' current vertices.
+    fn update(&mut self) -> Result<(), SolverError> {
+        let walls = &self.walls;
+        self.anchors
+            .par_iter()
+            .zip(
+                self.positions
+                    .par_iter_mut()
+                    .zip(self.velocities.par_iter_mut()),
+            )
+            .for_each(|(anchor, (x, v))| {
+                let wall = &walls[anchor.wall as usize];
+                let (a, b) = wall.edge(anchor.edge as usize);
+                *x = a.lerp(b, anchor.along);
+                *v = wall.velocity_at(anchor.edge as usize, anchor.along);
+            });
+        self.grid.rebuild(&self.positions)?;
+        let (grid, positions, kernel, scale) =
+            (&self.grid, &self.positions, &self.kernel, self.volume_scale);
+        let h = kernel.support_radius();
+        self.volumes
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(b, volume)| {
+                let mut sum = 0.0;
+                grid.for_each_neighbor(positions, b, h, |_, _, r| sum += kernel.value(r));
+                *volume = scale / sum;
+            });
+        Ok(())
+    }
+
+    /// Moves every non-static wall to time `t` (its state after a step of
+    /// `dt`) and refreshes the wall particles if anything moved.
+    pub(crate) fn advance(&mut self, t: f32, dt: f32) -> Result<(), SolverError> {
+        let mut moved = false;
+        for wall in &mut self.walls {
+            moved |= wall.advance(t, dt);
+        }
+        if moved { self.update() } else { Ok(()) }
+    }
+
+    /// Sets a caller-driven wall's vertex positions and velocities.
+    pub(crate) fn set_wall_state(
+        &mut self,
+        wall: usize,
+        positions: &[Vec2],
+        velocities: &[Vec2],
+    ) -> Result<(), SolverError> {
+        let count = self.walls.len();
+        let target = self.walls.get_mut(wall).ok_or_else(|| {
+            SolverError::InvalidScene(format!(
+                "wall index {wall} out of range (the scene has {count} walls)"
+            ))
+        })?;
+        target.set_state(positions, velocities)?;
+        self.update()
+    }
+
+    /// The walls.
+    pub fn walls(&self) -> &[Wall] {
+        &self.walls
+    }
+
+    /// Number of wall particles.
+    pub fn particle_count(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// Wall-particle positions (m).
+    pub fn positions(&self) -> &[Vec2] {
+        &self.positions
+    }
+
+    /// Wall-particle velocities (m/s).
+    pub fn velocities(&self) -> &[Vec2] {
+        &self.velocities
+    }
+
+    /// Wall-particle Akinci volumes ψ_b (m² per metre of depth).
+    pub fn volumes(&self) -> &[f32] {
+        &self.volumes
+    }
+
+    /// The calibration factor γ of the wall volumes (see the module docs).
+    pub fn volume_scale(&self) -> f32 {
+        self.volume_scale
+    }
+
+    /// The contact distance r_c (m) the collision keeps particles at.
+    pub fn contact_distance(&self) -> f32 {
+        self.contact_distance
+    }
+
+    /// Calls `f(b, r_ib, |r_ib|, ψ_b, v_b, no_slip_b)` for every wall particle within the
+    /// support radius of `point`.
+    #[inline]
+    pub(crate) fn for_each_near<F: FnMut(usize, Vec2, f32, f32, Vec2, f32)>(
+        &self,
+        point: Vec2,
+        mut f: F,
+    ) {
+        let h = self.kernel.support_radius();
+        self.grid
+            .for_each_neighbor_of_point(&self.positions, point, h, |b, r, d| {
+                f(
+                    b,
+                    r,
+                    d,
+                    self.volumes[b],
+                    self.velocities[b],
+                    self.no_slip[b],
+                );
+            });
+    }
+
+    /// Applies the collision law to one fluid particle: `x` is its new
+    /// position, `v` its velocity, `previous` its position before the step,
+    /// `resting_speed` the speed its forces add in one step (|a| dt).
+    /// Returns whether it touched a wall.
+    ///
+    /// An approach slower than twice `resting_speed` is a resting contact,
+    /// not an impact: the normal relative velocity becomes zero instead of
+    /// `−e v_n`, so a particle pressed against a wall by gravity or its
+    /// neighbours does not jitter at `e |a| dt` forever.
+    pub(crate) fn collide(
+        &self,
+        x: &mut Vec2,
+        v: &mut Vec2,
+        previous: Vec2,
+        resting_speed: f32,
+    ) -> bool {
+        if self.positions.is_empty() {
+            return false;
+        }
+        // The edges near the particle, found through their wall particles
+        // (spacing dx/2 < h, so any wall point within h − dx/4 has one within h).
+        let mut candidates = [(0u32, 0u32); 48];
+        let mut count = 0;
+        let h = self.kernel.support_radius();
+        self.grid
+            .for_each_neighbor_of_point(&self.positions, *x, h, |b, _, _| {
+                let anchor = self.anchors[b];
+                let key = (anchor.wall, anchor.edge);
+                if count < candidates.len() && !candidates[..count].contains(&key) {
+                    candidates[count] = key;
+                    count += 1;
+                }
+            });
+        if count == 0 {
+            return false;
+        }
+        let candidates = &mut candidates[..count];
+        candidates.sort_unstable();
+        let mut touched = false;
+        // Two passes settle a particle caught in a corner between two walls.
+        for _ in 0..2 {
+            let mut start = 0;
+            while start < candidates.len() {
+                let wall_index = candidates[start].0;
+                let end = start
+                    + candidates[start..]
+                        .iter()
+                        .take_while(|c| c.0 == wall_index)
+                        .count();
+                let wall = &self.walls[wall_index as usize];
+                let edges = candidates[start..end].iter().map(|c| c.1 as usize);
+                if let Some(d) = wall.local_distance(*x, previous, edges)
+                    && d.distance < self.contact_distance
+                {
+                    touched = true;
+                    *x = d.closest + d.normal * self.contact_distance;
+                    let wall_velocity = wall.velocity_at(d.edge, d.along);
+                    let relative = *v - wall_velocity;
+                    let normal_speed = relative.dot(d.normal);
+                    if normal_speed < 0.0 {
+                        let tangential = relative - normal_speed * d.normal;
+                        let restitution = if -normal_speed > 2.0 * resting_speed {
+                            wall.restitution
+                        } else {
+                            0.0
+                        };
+                        let reflected = -restitution * normal_speed * d.normal
+                            + (1.0 - wall.friction) * tangential;
+                        *v = wall_velocity + reflected;
+                    }
+                }
+                start = end;
+            }
+        }
+        touched
+    }
+}
+
+/// The factor γ that makes the first row of a fluid lattice next to a flat
+/// wall sit exactly at rest density: `ρ = m Σ_fluid W + ρ0 γ Σ_b W_ib/Σ_b' W_bb' = ρ0`,
+/// computed in f64 for a lattice of spacing `dx` whose first row is dx/2
+/// from a straight wall sampled at dx/2.
+pub fn flat_wall_calibration(
+    particle_spacing: f32,
+    support_radius: f32,
+    particle_mass: f32,
+    rest_density: f32,
+) -> f32 {
+    let (dx, h) = (f64::from(particle_spacing), f64::from(support_radius));
+    let kernel = Kernel::<Poly6, f64, 2>::new(h);
+    let spacing = 0.5 * dx;
+    let reach = (h / dx).ceil() as i64 + 1;
+    // Fluid part at (0, dx/2): neighbours at (i dx, dx/2 + j dx), j ≥ 0.
+    let mut fluid = 0.0;
+    for i in -reach..=reach {
+        for j in 0..=reach {
+            let (x, y) = (i as f64 * dx, j as f64 * dx);
+            fluid += kernel.value((x * x + y * y).sqrt());
+        }
+    }
+    // Wall part: an infinite line of samples, all with the same Σ W_bb'.
+    let line_reach = (h / spacing).ceil() as i64 + 1;
+    let self_sum: f64 = (-line_reach..=line_reach)
+        .map(|k| kernel.value((k as f64 * spacing).abs()))
+        .sum();
+    let wall: f64 = (-line_reach..=line_reach)
+        .map(|k| {
+            let x = k as f64 * spacing;
+            kernel.value((x * x + 0.25 * dx * dx).sqrt())
+        })
+        .sum::<f64>()
+        / self_sum;
+    let rho0 = f64::from(rest_density);
+    ((rho0 - f64::from(particle_mass) * fluid) / (rho0 * wall)) as f32
+}

@@ -1,0 +1,605 @@
+//! Wall geometry: segments, polylines, closed polygons, boxes and circles as
+//! vertex lists, with signed distance, fluid-side normals and prescribed motion.
+
+use std::f32::consts::TAU;
+
+use glam::Vec2;
+
+use crate::error::{SolverError, invalid};
+
+/// Which side of a wall the fluid is on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FluidSide {
+    /// Inside a closed wall (a container).
+    Inside,
+    /// Outside a closed wall (an obstacle).
+    Outside,
+    /// Either side of an open wall (a plate or baffle): a particle stays on the
+    /// side it came from.
+    Both,
+}
+
+/// How a wall moves. Every motion is kinematic: the wall pushes the fluid, the
+/// fluid does not push the wall.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum WallMotion {
+    /// Does not move.
+    Static,
+    /// Moved by the caller, who sets vertex positions and velocities before
+    /// each step with [`Solver::set_wall_state`](crate::Solver::set_wall_state);
+    /// between calls each vertex moves with its velocity.
+    Kinematic,
+    /// Rigid harmonic translation `x(t) = x₀ + A sin(2π f t)`.
+    Oscillate {
+        /// Amplitude A (m).
+        amplitude: Vec2,
+        /// Frequency f (Hz).
+        frequency: f32,
+    },
+    /// The wall surface slides along itself at `velocity` (a conveyor belt or
+    /// a plate moving in its own plane across a periodic domain): the
+    /// vertices stay put, the wall particles carry the velocity (Couette flow,
+    /// a lid-driven cavity).
+    Slide {
+        /// Surface velocity (m/s).
+        velocity: Vec2,
+    },
+    /// Rigid translation at constant velocity between `start` and `stop` (s).
+    Translate {
+        /// Velocity (m/s).
+        velocity: Vec2,
+        /// Time the motion starts (s).
+        start: f32,
+        /// Time the motion stops (s).
+        stop: f32,
+    },
+}
+
+impl WallMotion {
+    /// Displacement from the rest position and velocity at time `t`.
+    pub fn at(&self, t: f32) -> (Vec2, Vec2) {
+        match *self {
+            Self::Static | Self::Kinematic => (Vec2::ZERO, Vec2::ZERO),
+            Self::Slide { velocity } => (Vec2::ZERO, velocity),
+            Self::Oscillate {
+                amplitude,
+                frequency,
+            } => {
+                let w = TAU * frequency;
+                (amplitude * (w * t).sin(), amplitude * w * (w * t).cos())
+            }
+            Self::Translate {
+                velocity,
+                start,
+                stop,
+            } => {
+                let moving = (start..stop).contains(&t);
+                (
+                    velocity * (t.clamp(start, stop) - start),
+                    if moving { velocity } else { Vec2::ZERO },
+                )
+            }
+        }
+    }
+}
+
+/// The distance from a point to a wall, with the side it is on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallDistance {
+    /// Signed distance (m): positive on the fluid side, negative inside the solid.
+    /// For a [`FluidSide::Both`] wall it is unsigned (≥ 0).
+    pub distance: f32,
+    /// Unit normal at the closest point, pointing to the fluid side (for a
+    /// `Both` wall: towards the point's own side).
+    pub normal: Vec2,
+    /// Closest point on the wall.
+    pub closest: Vec2,
+    /// Edge index of the closest point.
+    pub edge: usize,
+    /// Parameter of the closest point along the edge, in [0, 1].
+    pub along: f32,
+}
+
+/// A wall: an open polyline or a closed polygon, with its contact law and motion.
+///
+/// Vertex positions and velocities may change every step (a deforming wall);
+/// the vertex count and topology are fixed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Wall {
+    vertices: Vec<Vec2>,
+    velocities: Vec<Vec2>,
+    rest: Vec<Vec2>,
+    closed: bool,
+    side: FluidSide,
+    /// Cached orientation of a closed wall (vertices counter-clockwise).
+    counter_clockwise: bool,
+    /// Newton's coefficient of restitution e ∈ [0, 1] (normal velocity
+    /// relative to the wall becomes −e v_n on contact).
+    pub restitution: f32,
+    /// Tangential friction μ_f ∈ [0, 1] on contact: `v_t' = (1 − μ_f) v_t`.
+    pub friction: f32,
+    /// No-slip factor ∈ [0, 1] of the wall particles in the viscosity sum:
+    /// 1 = full no-slip, 0 = free slip.
+    pub no_slip: f32,
+    /// Prescribed motion.
+    pub motion: WallMotion,
+}
+
+impl Wall {
+    fn new(vertices: Vec<Vec2>, closed: bool, side: FluidSide) -> Self {
+        let mut wall = Self {
+            velocities: vec![Vec2::ZERO; vertices.len()],
+            rest: vertices.clone(),
+            vertices,
+            closed,
+            side,
+            counter_clockwise: true,
+            restitution: 0.5,
+            friction: 0.0,
+            no_slip: 1.0,
+            motion: WallMotion::Static,
+        };
+        wall.counter_clockwise = wall.twice_signed_area() > 0.0;
+        wall
+    }
+
+    /// A single straight segment from `a` to `b`; fluid may be on either side.
+    pub fn segment(a: Vec2, b: Vec2) -> Self {
+        Self::new(vec![a, b], false, FluidSide::Both)
+    }
+
+    /// An open polyline through `points`; fluid may be on either side.
+    pub fn polyline(points: Vec<Vec2>) -> Self {
+        Self::new(points, false, FluidSide::Both)
+    }
+
+    /// A closed polygon (either orientation) with the fluid `side` of it
+    /// ([`FluidSide::Inside`] for a container).
+    pub fn polygon(points: Vec<Vec2>, side: FluidSide) -> Self {
+        Self::new(points, true, side)
+    }
+
+    /// An axis-aligned box from `min` to `max`.
+    pub fn rectangle(min: Vec2, max: Vec2, side: FluidSide) -> Self {
+        Self::polygon(
+            vec![min, Vec2::new(max.x, min.y), max, Vec2::new(min.x, max.y)],
+            side,
+        )
+    }
+
+    /// A circle as a regular polygon whose edges are at most `max_edge` long
+    /// (at least 16 edges), so the polygon deviates from the circle by less
+    /// than `max_edge²/(8 radius)`.
+    pub fn circle(center: Vec2, radius: f32, side: FluidSide, max_edge: f32) -> Self {
+        let count = ((TAU * radius / max_edge).ceil() as usize).max(16);
+        let points = (0..count)
+            .map(|k| {
+                let angle = TAU * k as f32 / count as f32;
+                center + radius * Vec2::new(angle.cos(), angle.sin())
+            })
+            .collect();
+        Self::polygon(points, side)
+    }
+
+    /// Sets the restitution coefficient e (see [`Wall::restitution`]).
+    pub fn with_restitution(mut self, restitution: f32) -> Self {
+        self.restitution = restitution;
+        self
+    }
+
+    /// Sets the contact friction μ_f (see [`Wall::friction`]).
+    pub fn with_friction(mut self, friction: f32) -> Self {
+        self.friction = friction;
+        self
+    }
+
+    /// Sets the no-slip factor (see [`Wall::no_slip`]).
+    pub fn with_no_slip(mut self, no_slip: f32) -> Self {
+        self.no_slip = no_slip;
+        self
+    }
+
+    /// Sets the prescribed motion (and the vertex velocities at t = 0).
+    pub fn with_motion(mut self, motion: WallMotion) -> Self {
+        self.motion = motion;
+        let (_, velocity) = motion.at(0.0);
+        self.velocities.fill(velocity);
+        self
+    }
+
+    /// Current vertex positions (m).
+    pub fn vertices(&self) -> &[Vec2] {
+        &self.vertices
+    }
+
+    /// Current vertex velocities (m/s).
+    pub fn velocities(&self) -> &[Vec2] {
+        &self.velocities
+    }
+
+    /// Whether the wall is a closed polygon.
+    pub fn is_closed(&self) -> bool {
+        self.closed
+    }
+
+    /// The fluid side.
+    pub fn side(&self) -> FluidSide {
+        self.side
+    }
+
+    /// Number of edges.
+    pub fn edge_count(&self) -> usize {
+        if self.closed {
+            self.vertices.len()
+        } else {
+            self.vertices.len().saturating_sub(1)
+        }
+    }
+
+    /// End points of edge `e`.
+    #[inline]
+    pub fn edge(&self, e: usize) -> (Vec2, Vec2) {
+        (
+            self.vertices[e],
+            self.vertices[(e + 1) % self.vertices.len()],
+        )
+    }
+
+    /// Velocity of the wall material at parameter `along` of edge `e`.
+    #[inline]
+    pub fn velocity_at(&self, e: usize, along: f32) -> Vec2 {
+        let n = self.vertices.len();
+        self.velocities[e].lerp(self.velocities[(e + 1) % n], along)
+    }
+
+    /// Checks the wall's fields; `index` names it in messages.
+    pub(crate) fn validate(&self, index: usize) -> Result<(), SolverError> {
+        let needed = if self.closed { 3 } else { 2 };
+        if self.vertices.len() < needed {
+            return Err(SolverError::InvalidScene(format!(
+                "wall {index} has {} vertices; a {} needs at least {needed}",
+                self.vertices.len(),
+                if self.closed { "polygon" } else { "polyline" }
+            )));
+        }
+        if let Some(k) = self.vertices.iter().position(|v| !v.is_finite()) {
+            return Err(SolverError::InvalidScene(format!(
+                "wall {index} vertex {k} is not finite: {}",
+                self.vertices[k]
+            )));
+        }
+        for e in 0..self.edge_count() {
+            let (a, b) = self.edge(e);
+            if a.distance(b) <= 0.0 {
+                return Err(SolverError::InvalidScene(format!(
+                    "wall {index} edge {e} has zero length at {a}"
+                )));
+            }
+        }
+        if !(0.0..=1.0).contains(&self.restitution) {
+            return Err(invalid(
+                "wall.restitution",
+                self.restitution,
+                "a number in [0, 1]",
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.friction) {
+            return Err(invalid(
+                "wall.friction",
+                self.friction,
+                "a number in [0, 1]",
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.no_slip) {
+            return Err(invalid("wall.no_slip", self.no_slip, "a number in [0, 1]"));
+        }
+        match self.motion {
+            WallMotion::Oscillate {
+                amplitude,
+                frequency,
+            } if !(amplitude.is_finite() && frequency.is_finite() && frequency >= 0.0) => {
+                Err(invalid(
+                    "wall.motion.frequency",
+                    frequency,
+                    "a finite number ≥ 0 with a finite amplitude",
+                ))
+            }
+            WallMotion::Translate {
+                velocity,
+                start,
+                stop,
+            } if !(velocity.is_finite()
+                && start.is_finite()
+                && stop.is_finite()
+                && start <= stop) =>
+            {
+                Err(invalid(
+                    "wall.motion",
+                    format!("velocity {velocity}, start {start}, stop {stop}"),
+                    "finite values with start ≤ stop",
+                ))
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// Replaces vertex positions and velocities (a deforming, caller-driven wall).
+    pub(crate) fn set_state(
+        &mut self,
+        positions: &[Vec2],
+        velocities: &[Vec2],
+    ) -> Result<(), SolverError> {
+        if positions.len() != self.vertices.len() || velocities.len() != self.vertices.len() {
+            return Err(SolverError::InvalidScene(format!(
+                "wall state needs {} positions and velocities, got {} and {}",
+                self.vertices.len(),
+                positions.len(),
+                velocities.len()
+            )));
+        }
+        if let Some(k) = positions
+            .iter()
+            .chain(velocities)
+            .position(|v| !v.is_finite())
+        {
+            return Err(SolverError::InvalidScene(format!(
+                "wall state entry {k} is not finite"
+            )));
+        }
+        self.vertices.copy_from_slice(positions);
+        self.velocities.copy_from_slice(velocities);
+        self.counter_clockwise = self.twice_signed_area() > 0.0;
+        Ok(())
+    }
+
+    /// Moves the wall to time `t` by its prescribed motion, or (kinematic)
+    /// by its vertex velocities over `dt`. Returns whether anything moved.
+    pub(crate) fn advance(&mut self, t: f32, dt: f32) -> bool {
+        match self.motion {
+            WallMotion::Static | WallMotion::Slide { .. } => false,
+            WallMotion::Kinematic => {
+                for (x, v) in self.vertices.iter_mut().zip(&self.velocities) {
+                    *x += dt * *v;
+                }
+                self.velocities.iter().any(|v| *v != Vec2::ZERO)
+            }
+            motion => {
+                let (offset, velocity) = motion.at(t);
+                for ((x, v), rest) in self
+                    .vertices
+                    .iter_mut()
+                    .zip(self.velocities.iter_mut())
+                    .zip(&self.rest)
+                {
+                    *x = *rest + offset;
+                    *v = velocity;
+                }
+                true
+            }
+        }
+    }
+
+    /// Twice the signed area (positive for counter-clockwise vertices).
+    fn twice_signed_area(&self) -> f32 {
+        let n = self.vertices.len();
+        (0..n)
+            .map(|k| self.vertices[k].perp_dot(self.vertices[(k + 1) % n]))
+            .sum()
+    }
+
+    /// Unit normal of edge `e` pointing to the fluid side (for an open wall:
+    /// the left normal of the edge direction).
+    #[inline]
+    pub fn edge_normal(&self, e: usize) -> Vec2 {
+        let (a, b) = self.edge(e);
+        let left = (b - a).perp().normalize_or_zero();
+        match self.side {
+            FluidSide::Both => left,
+            side => {
+                // The left normal points inside a counter-clockwise polygon.
+                if self.counter_clockwise == (side == FluidSide::Inside) {
+                    left
+                } else {
+                    -left
+                }
+            }
+        }
+    }
+
+    /// Whether `p` is inside the closed polygon (crossing-number rule).
+    pub fn contains(&self, p: Vec2) -> bool {
+        let n = self.vertices.len();
+        let mut inside = false;
+        for k in 0..n {
+            let a = self.vertices[k];
+            let b = self.vertices[(k + 1) % n];
+            if (a.y > p.y) != (b.y > p.y) {
+                let x = a.x + (p.y - a.y) / (b.y - a.y) * (b.x - a.x);
+                if p.x < x {
+                    inside = !inside;
+                }
+            }
+        }
+        inside
+    }
+
+    /// Closest point on edge `e` to `p`: `(closest, along)`.
+    #[inline]
+    pub fn closest_on_edge(&self, e: usize, p: Vec2) -> (Vec2, f32) {
+        let (a, b) = self.edge(e);
+        let ab = b - a;
+        let along = ((p - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0);
+        (a + along * ab, along)
+    }
+
+    /// Exact signed distance from `p` to the whole wall, O(edges).
+    ///
+    /// For a closed wall the sign comes from the crossing-number test, so it is
+    /// right everywhere; for an open wall the distance is unsigned and the
+    /// normal points from the wall towards `p`.
+    pub fn signed_distance(&self, p: Vec2) -> WallDistance {
+        let mut best = (f32::INFINITY, 0usize, Vec2::ZERO, 0.0f32);
+        for e in 0..self.edge_count() {
+            let (c, along) = self.closest_on_edge(e, p);
+            let d = c.distance_squared(p);
+            if d < best.0 {
+                best = (d, e, c, along);
+            }
+        }
+        let (d2, edge, closest, along) = best;
+        let distance = d2.sqrt();
+        let fluid_normal = self.edge_normal(edge);
+        match self.side {
+            FluidSide::Both => {
+                let to_p = (p - closest).normalize_or(fluid_normal);
+                WallDistance {
+                    distance,
+                    normal: to_p,
+                    closest,
+                    edge,
+                    along,
+                }
+            }
+            side => {
+                let on_fluid_side = self.contains(p) == (side == FluidSide::Inside);
+                let to_p = (p - closest).normalize_or(fluid_normal);
+                let normal = if on_fluid_side { to_p } else { -to_p };
+                let normal = if distance > 0.0 { normal } else { fluid_normal };
+                WallDistance {
+                    distance: if on_fluid_side { distance } else { -distance },
+                    normal,
+                    closest,
+                    edge,
+                    along,
+                }
+            }
+        }
+    }
+
+    /// Signed distance from `p` using only the `edges` given (the edges near
+    /// `p`), with the sign from the fluid-side normal of the closest edge, or
+    /// of the vertex (average of its two edge normals) when the closest point
+    /// is a vertex. For a `Both` wall the side is that of `reference`, the
+    /// particle's position before the step.
+    pub(crate) fn local_distance(
+        &self,
+        p: Vec2,
+        reference: Vec2,
+        edges: impl Iterator<Item = usize>,
+    ) -> Option<WallDistance> {
+        let mut best: Option<(f32, usize, Vec2, f32)> = None;
+        for e in edges {
+            let (c, along) = self.closest_on_edge(e, p);
+            let d = c.distance_squared(p);
+            if best.is_none_or(|b| d < b.0) {
+                best = Some((d, e, c, along));
+            }
+        }
+        let (d2, edge, closest, along) = best?;
+        let mut normal = self.edge_normal(edge);
+        let n = self.vertices.len();
+        if self.closed
+            || (edge > 0 && along <= 0.0)
+            || (edge + 1 < self.edge_count() && along >= 1.0)
+        {
+            if along <= 0.0 {
+                normal = (normal + self.edge_normal((edge + n - 1) % n)).normalize_or(normal);
+            } else if along >= 1.0 {
+                normal = (normal + self.edge_normal((edge + 1) % n)).normalize_or(normal);
+            }
+        }
+        if self.side == FluidSide::Both {
+            // Stay on the side the particle came from.
+            let (c_ref, _) = self.closest_on_edge(edge, reference);
+            if (reference - c_ref).dot(normal) < 0.0 {
+                normal = -normal;
+            }
+        }
+        let offset = p - closest;
+        let signed = if offset.dot(normal) >= 0.0 {
+            d2.sqrt()
+        } else {
+            -d2.sqrt()
+        };
+        Some(WallDistance {
+            distance: signed,
+            normal,
+            closest,
+            edge,
+            along,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn box_signed_distance_has_fluid_side_positive() {
+        for side in [FluidSide::Inside, FluidSide::Outside] {
+            let wall = Wall::rectangle(Vec2::ZERO, Vec2::new(2.0, 1.0), side);
+            let inside = wall.signed_distance(Vec2::new(0.5, 0.25));
+            let outside = wall.signed_distance(Vec2::new(0.5, -0.25));
+            let sign = if side == FluidSide::Inside { 1.0 } else { -1.0 };
+            assert!(
+                (inside.distance - sign * 0.25).abs() < 1e-6,
+                "{side:?}: {inside:?}"
+            );
+            assert!(
+                (outside.distance + sign * 0.25).abs() < 1e-6,
+                "{side:?}: {outside:?}"
+            );
+            // The normal points to the fluid side in both cases.
+            assert!((inside.normal - Vec2::new(0.0, sign)).length() < 1e-6);
+            assert!((outside.normal - Vec2::new(0.0, sign)).length() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn local_distance_agrees_with_exact_for_both_orientations() {
+        let mut points = vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(1.0, 1.0),
+            Vec2::new(0.0, 1.0),
+        ];
+        for _ in 0..2 {
+            let wall = Wall::polygon(points.clone(), FluidSide::Inside);
+            for p in [
+                Vec2::new(0.1, 0.05),
+                Vec2::new(0.5, -0.01),
+                Vec2::new(-0.02, -0.03),
+                Vec2::new(0.97, 0.99),
+            ] {
+                let exact = wall.signed_distance(p);
+                let local = wall.local_distance(p, p, 0..4).unwrap();
+                assert!(
+                    (exact.distance - local.distance).abs() < 1e-6,
+                    "{p}: {exact:?} vs {local:?}"
+                );
+            }
+            points.reverse();
+        }
+    }
+
+    #[test]
+    fn circle_normals_point_into_a_container() {
+        let wall = Wall::circle(Vec2::ZERO, 1.0, FluidSide::Inside, 0.05);
+        let d = wall.signed_distance(Vec2::new(0.9, 0.0));
+        assert!(d.distance > 0.09 && d.distance < 0.1 + 1e-3);
+        assert!(d.normal.x < -0.99);
+    }
+
+    #[test]
+    fn translate_motion_holds_still_outside_its_window() {
+        let motion = WallMotion::Translate {
+            velocity: Vec2::X,
+            start: 1.0,
+            stop: 2.0,
+        };
+        assert_eq!(motion.at(0.5), (Vec2::ZERO, Vec2::ZERO));
+        assert_eq!(motion.at(1.5), (Vec2::new(0.5, 0.0), Vec2::X));
+        assert_eq!(motion.at(3.0), (Vec2::X, Vec2::ZERO));
+    }
+}

@@ -1,0 +1,51 @@
+//! A weakly compressible 2D SPH liquid after Müller, Charypar & Gross (2003),
+//! with the corrections of `PHYSICS.md` and particle walls that never leak.
+//!
+//! - Density by poly6 (self included), pressure by a linear or Tait equation
+//!   of state, pressure force by the spiky gradient in the symmetric
+//!   (momentum-conserving) form or the paper's form, viscosity by the 2D
+//!   viscosity-kernel Laplacian `40/(π h⁵)(h − r)`, gravity and body forces.
+//! - Walls ([`boundary`]) sampled with Akinci (2012) particles that add
+//!   density and push back, plus a collision layer with Newton's law of
+//!   restitution; walls may move and deform.
+//! - Openings ([`Outflow`], [`Inflow`]) are the only way the particle count
+//!   changes; periodic axes for channel flows.
+//! - An adaptive time step that reports which limit bound it.
+//! - Parallel (rayon) per-particle gathers: bit-identical results for any
+//!   thread count.
+//!
+//! Units are SI; the solver is 2D, so mass is kg per metre of depth.
+//!
+//! # Example
+//! A small dam break, run for a few steps:
+//! ```
+//! use sph_solver::{Solver, scene::DamBreak};
+//! let scene = DamBreak { particle_spacing: 0.1, ..DamBreak::default() }.build();
+//! let mut solver = Solver::new(scene)?;
+//! for _ in 0..10 {
+//!     let stats = solver.step()?;
+//!     assert_eq!(stats.particle_count, 200);
+//! }
+//! assert!(solver.time() > 0.0);
+//! # Ok::<(), sph_solver::SolverError>(())
+//! ```
+
+pub mod boundary;
+mod error;
+mod openings;
+mod params;
+pub mod scene;
+mod solver;
+mod state;
+
+pub use error::SolverError;
+pub use glam::Vec2;
+pub use openings::{Counters, Inflow, Outflow};
+pub use params::{
+    EquationOfState, FluidParameters, Integrator, PressureForce, PressureKernel, TimeStep,
+    TimeStepLimit,
+};
+pub use scene::{Domain, Scene};
+pub use solver::{PhaseTimes, Solver};
+pub use sph_spatial::Periodic;
+pub use state::{Particles, StepStats};

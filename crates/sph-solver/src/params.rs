@@ -1,0 +1,359 @@
+//! Fluid parameters with physical units, the methods chosen once at
+//! construction, and their validation.
+//!
+//! Units are SI. The solver is 2D: a particle's "mass" is kg per metre of
+//! depth, so that `ρ = Σ m W` (W in m⁻²) is an ordinary density in kg/m³ and
+//! pressures are in Pa.
+
+use glam::Vec2;
+use sph_kernels::{Kernel, Poly6};
+
+use crate::error::{SolverError, invalid};
+
+/// Equation of state `p(ρ)` (PHYSICS.md §3).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum EquationOfState {
+    /// `p = K (ρ − ρ0)` with `K = c0²` (the paper's Eq. 14).
+    Linear,
+    /// Tait: `p = B ((ρ/ρ0)^γ − 1)` with `B = ρ0 c0²/γ`, γ = 7 for water.
+    Tait {
+        /// The exponent γ (7 for water).
+        gamma: f32,
+    },
+}
+
+/// How pressure becomes a force (PHYSICS.md §3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PressureForce {
+    /// Monaghan's symmetric form `a_i = −Σ m_j (p_i/ρ_i² + p_j/ρ_j²) ∇W_ij`:
+    /// conserves momentum exactly and gives 0.89–0.99 of ∇p. The default.
+    Symmetric,
+    /// The paper's form (Eq. 12/17), `f_i = −Σ m_j (p_i + p_j)/(2ρ_j) ∇W_ij`,
+    /// `a = f/ρ_i`: only about ½∇p in the bulk, so a tank settles at about
+    /// twice the hydrostatic pressure.
+    Muller2003,
+}
+
+/// Which kernel's gradient the pressure force uses.
+///
+/// With poly6 densities and spiky gradients (the paper's pair) the pressure
+/// force is not the gradient of the internal energy, so it is not
+/// conservative. Measured here (`cargo run --release -p sph-solver --example
+/// pressure_kernels`): two water blocks meeting at 5 m/s with no viscosity
+/// end with 3.64× their kinetic energy with spiky and 1.0002× with the poly6
+/// gradient; a 0.5 m tank left to settle (α = 0.05) still stirs at up to
+/// 0.30 m/s after 6 s with spiky and is down to 1.3e-3 m/s with poly6.
+/// The corrected default is therefore the density kernel's own gradient; the
+/// `paper` preset keeps spiky.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PressureKernel {
+    /// The gradient of the density kernel (poly6): the force is the exact
+    /// gradient of the SPH internal energy, so pressure forces conserve energy.
+    /// The default.
+    Density,
+    /// Spiky (Desbrun & Gascuel 1996, as in Müller et al. 2003): its gradient
+    /// does not vanish at r → 0, but mixed with poly6 densities it is not
+    /// conservative (see above). The paper's choice.
+    Spiky,
+}
+
+/// Time integrator (PHYSICS.md §6).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Integrator {
+    /// Semi-implicit (symplectic) Euler: `v += dt a; x += dt v`. The default.
+    SymplecticEuler,
+    /// Velocity Verlet (kick–drift–kick), second order; one force evaluation per step.
+    VelocityVerlet,
+}
+
+/// Which limit set a step's `dt` (reported in every [`StepStats`](crate::StepStats)).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum TimeStepLimit {
+    /// Acoustic CFL `λ_c ℓ/(c0 + |v|max)`.
+    SoundSpeed,
+    /// Force limit `λ_f √(ℓ/|a|max)`.
+    Force,
+    /// Viscous limit `λ_ν ℓ² ρ0/μ`.
+    Viscosity,
+    /// The user's maximum step.
+    Maximum,
+    /// A fixed step given by the user.
+    Fixed,
+}
+
+impl TimeStepLimit {
+    /// Lower-case name for tables and CSV files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::SoundSpeed => "sound_speed",
+            Self::Force => "force",
+            Self::Viscosity => "viscosity",
+            Self::Maximum => "maximum",
+            Self::Fixed => "fixed",
+        }
+    }
+}
+
+/// Time-step control (PHYSICS.md §6).
+///
+/// The limits use the smoothing length `ℓ = h/2` (half the support radius),
+/// the length the classical coefficients were written for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TimeStep {
+    /// `dt = min(λ_c ℓ/(c0 + |v|max), λ_f √(ℓ/|a|max), λ_ν ℓ² ρ0/μ, max)`.
+    Adaptive {
+        /// λ_c, acoustic Courant number (0.4).
+        courant: f32,
+        /// λ_f, force number (0.25).
+        force: f32,
+        /// λ_ν, viscous number (0.125).
+        viscous: f32,
+        /// Largest step allowed (s).
+        max: f32,
+    },
+    /// A fixed step (s). Checked against the adaptive limits every step; a
+    /// step above them is reported by [`StepStats::fixed_step_exceeds`](crate::StepStats::fixed_step_exceeds).
+    Fixed(f32),
+}
+
+impl TimeStep {
+    /// The default adaptive control with λ_c = 0.4, λ_f = 0.25, λ_ν = 0.125
+    /// and `max` seconds as the largest step.
+    pub fn adaptive(max: f32) -> Self {
+        Self::Adaptive {
+            courant: 0.4,
+            force: 0.25,
+            viscous: 0.125,
+            max,
+        }
+    }
+}
+
+/// The fluid and the numerical method, in SI units.
+///
+/// Build one with [`FluidParameters::water`] (the corrected default) or
+/// [`FluidParameters::paper`] (the source paper's model), adjust fields, and
+/// hand it to a [`Scene`](crate::Scene); it is validated when the solver is
+/// created ([`FluidParameters::validate`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FluidParameters {
+    /// Rest density ρ0 (kg/m³).
+    pub rest_density: f32,
+    /// Numerical sound speed c0 (m/s); the linear EOS stiffness is `K = c0²`.
+    pub sound_speed: f32,
+    /// Dynamic viscosity μ (Pa·s). Water: 1e-3.
+    pub dynamic_viscosity: f32,
+    /// Initial particle spacing dx (m).
+    pub particle_spacing: f32,
+    /// Support radius over particle spacing, h/dx (sane range 1.5–4).
+    pub support_ratio: f32,
+    /// Gravity (m/s²).
+    pub gravity: Vec2,
+    /// Equation of state.
+    pub equation_of_state: EquationOfState,
+    /// Clamp negative pressure to zero (avoids the tensile instability at a
+    /// free surface). Default on.
+    pub clamp_negative_pressure: bool,
+    /// Pressure-force form.
+    pub pressure_force: PressureForce,
+    /// Kernel whose gradient the pressure force uses.
+    pub pressure_kernel: PressureKernel,
+    /// Monaghan artificial viscosity α (0 = off; 0.01–0.1 typical for impacts).
+    pub artificial_viscosity: f32,
+    /// XSPH velocity smoothing ε (0 = off; ≤ 0.5).
+    pub xsph: f32,
+    /// Time integrator.
+    pub integrator: Integrator,
+    /// Time-step control.
+    pub time_step: TimeStep,
+    /// Largest density ratio ρ/ρ0 before a step fails (blow-up detection).
+    pub max_density_ratio: f32,
+}
+
+impl FluidParameters {
+    /// Water at spacing `dx` with the corrected default model: ρ0 = 1000 kg/m³,
+    /// μ = 1e-3 Pa·s, h/dx = 2, Tait EOS (γ = 7), symmetric pressure force
+    /// with the poly6 gradient ([`PressureKernel::Density`]),
+    /// negative pressure clamped, symplectic Euler, adaptive step, c0 = 20 m/s
+    /// (10 × √(2gH) for a 1 m column; scenes set their own).
+    pub fn water(particle_spacing: f32) -> Self {
+        Self {
+            rest_density: 1000.0,
+            sound_speed: 20.0,
+            dynamic_viscosity: 1e-3,
+            particle_spacing,
+            support_ratio: 2.0,
+            gravity: Vec2::new(0.0, -9.81),
+            equation_of_state: EquationOfState::Tait { gamma: 7.0 },
+            clamp_negative_pressure: true,
+            pressure_force: PressureForce::Symmetric,
+            pressure_kernel: PressureKernel::Density,
+            artificial_viscosity: 0.0,
+            xsph: 0.0,
+            integrator: Integrator::SymplecticEuler,
+            time_step: TimeStep::adaptive(1e-2),
+            max_density_ratio: 1.5,
+        }
+    }
+
+    /// The source paper's model as written (PHYSICS.md §3, "paper" preset):
+    /// linear EOS, the `muller2003` pressure force with the spiky gradient,
+    /// Müller viscosity, no
+    /// clamping, restitution walls; only the errata that would break it are
+    /// corrected (Eq. 10's stray factor r, Eq. 22's 3D constant, the viscosity sign).
+    pub fn paper(particle_spacing: f32) -> Self {
+        Self {
+            equation_of_state: EquationOfState::Linear,
+            pressure_kernel: PressureKernel::Spiky,
+            pressure_force: PressureForce::Muller2003,
+            clamp_negative_pressure: false,
+            // The paper's force gives only about ½∇p, so its effective sound
+            // speed is c0/√2: a stiffer K keeps the same compressibility.
+            max_density_ratio: 2.0,
+            ..Self::water(particle_spacing)
+        }
+    }
+
+    /// Support radius h = (h/dx)·dx (m).
+    pub fn support_radius(&self) -> f32 {
+        self.support_ratio * self.particle_spacing
+    }
+
+    /// Kinematic viscosity ν = μ/ρ0 (m²/s).
+    pub fn kinematic_viscosity(&self) -> f32 {
+        self.dynamic_viscosity / self.rest_density
+    }
+
+    /// Particle mass (kg per metre of depth), calibrated so that a square
+    /// lattice of spacing dx sits exactly at rest density:
+    /// `m = ρ0 / Σ_lattice W_poly6` (PHYSICS.md §3; with `m = ρ0 dx²` the
+    /// lattice would sit at 1.0146 ρ0 for h/dx = 2).
+    pub fn particle_mass(&self) -> f32 {
+        let dx = f64::from(self.particle_spacing);
+        let h = f64::from(self.support_radius());
+        let kernel = Kernel::<Poly6, f64, 2>::new(h);
+        let reach = (h / dx).ceil() as i64 + 1;
+        let mut sum = 0.0;
+        for i in -reach..=reach {
+            for j in -reach..=reach {
+                sum += kernel.value_from_squared(((i * i + j * j) as f64) * dx * dx);
+            }
+        }
+        (f64::from(self.rest_density) / sum) as f32
+    }
+
+    /// Checks every field; `expected_speed` is the largest flow speed the scene
+    /// expects (m/s, e.g. √(2gH) for a dam of height H), used to check that
+    /// c0 is high enough for weak compressibility.
+    ///
+    /// Returns the warnings (c0 below 10 × the expected speed).
+    pub fn validate(&self, expected_speed: f32) -> Result<Vec<String>, SolverError> {
+        fn positive(field: &'static str, value: f32) -> Result<(), SolverError> {
+            if value.is_finite() && value > 0.0 {
+                Ok(())
+            } else {
+                Err(invalid(field, value, "a finite number > 0"))
+            }
+        }
+        fn within(field: &'static str, value: f32, lo: f32, hi: f32) -> Result<(), SolverError> {
+            if value.is_finite() && (lo..=hi).contains(&value) {
+                Ok(())
+            } else {
+                Err(invalid(field, value, format!("a number in [{lo}, {hi}]")))
+            }
+        }
+        positive("fluid.rest_density", self.rest_density)?;
+        positive("fluid.sound_speed", self.sound_speed)?;
+        positive("fluid.particle_spacing", self.particle_spacing)?;
+        within("fluid.support_ratio", self.support_ratio, 1.2, 5.0)?;
+        if !(self.dynamic_viscosity.is_finite() && self.dynamic_viscosity >= 0.0) {
+            return Err(invalid(
+                "fluid.dynamic_viscosity",
+                self.dynamic_viscosity,
+                "a finite number ≥ 0",
+            ));
+        }
+        if !self.gravity.is_finite() {
+            return Err(invalid("fluid.gravity", self.gravity, "finite components"));
+        }
+        if let EquationOfState::Tait { gamma } = self.equation_of_state {
+            within("fluid.equation_of_state.gamma", gamma, 1.0, 10.0)?;
+        }
+        within(
+            "fluid.artificial_viscosity",
+            self.artificial_viscosity,
+            0.0,
+            1.0,
+        )?;
+        within("fluid.xsph", self.xsph, 0.0, 0.5)?;
+        within(
+            "fluid.max_density_ratio",
+            self.max_density_ratio,
+            1.01,
+            10.0,
+        )?;
+        match self.time_step {
+            TimeStep::Adaptive {
+                courant,
+                force,
+                viscous,
+                max,
+            } => {
+                within("fluid.time_step.courant", courant, 1e-3, 1.0)?;
+                within("fluid.time_step.force", force, 1e-3, 1.0)?;
+                within("fluid.time_step.viscous", viscous, 1e-3, 1.0)?;
+                positive("fluid.time_step.max", max)?;
+            }
+            TimeStep::Fixed(dt) => positive("fluid.time_step.fixed", dt)?,
+        }
+        let mut warnings = Vec::new();
+        if expected_speed.is_finite() && expected_speed > 0.0 {
+            // Mach 1/3 already means ~10 % density variation: reject; below
+            // Mach 1/10 (≈1 %) is the weakly compressible regime: warn between.
+            if self.sound_speed < 3.0 * expected_speed {
+                return Err(invalid(
+                    "fluid.sound_speed",
+                    self.sound_speed,
+                    format!(
+                        "≥ 3 × the expected speed {expected_speed:.3} m/s, i.e. ≥ {:.3} m/s (10 × recommended)",
+                        3.0 * expected_speed
+                    ),
+                ));
+            }
+            if self.sound_speed < 10.0 * expected_speed {
+                warnings.push(format!(
+                    "fluid.sound_speed = {} m/s is below 10 × the expected speed {expected_speed:.3} m/s: density errors above 1 % are likely",
+                    self.sound_speed
+                ));
+            }
+        }
+        Ok(warnings)
+    }
+
+    /// Pressure from density by the equation of state, clamped at 0 if
+    /// [`clamp_negative_pressure`](Self::clamp_negative_pressure) is set (Pa).
+    #[inline(always)]
+    pub fn pressure(&self, density: f32) -> f32 {
+        let c2 = self.sound_speed * self.sound_speed;
+        let p = match self.equation_of_state {
+            EquationOfState::Linear => c2 * (density - self.rest_density),
+            EquationOfState::Tait { gamma } => {
+                let b = self.rest_density * c2 / gamma;
+                let ratio = density / self.rest_density;
+                // γ = 7 (water) is the common case: three multiplications, not a powf.
+                let power = if gamma == 7.0 {
+                    let r2 = ratio * ratio;
+                    r2 * r2 * r2 * ratio
+                } else {
+                    ratio.powf(gamma)
+                };
+                b * (power - 1.0)
+            }
+        };
+        if self.clamp_negative_pressure {
+            p.max(0.0)
+        } else {
+            p
+        }
+    }
+}

@@ -1,0 +1,924 @@
+//! The time step: neighbour grid, density, forces, integration, walls,
+//! openings and checks, each a parallel per-particle gather.
+
+use std::time::{Duration, Instant};
+
+use glam::Vec2;
+use rayon::prelude::*;
+use sph_kernels::{Kernel, Poly6, Spiky, Viscosity};
+use sph_spatial::{CellOrder, Grid, GridConfig, NeighborLists, OutOfBounds, Periodic, permute};
+
+use crate::boundary::{Boundaries, FluidSide};
+use crate::error::SolverError;
+use crate::openings::{Counters, Inflow, Outflow};
+use crate::params::{
+    FluidParameters, Integrator, PressureForce, PressureKernel, TimeStep, TimeStepLimit,
+};
+use crate::scene::Scene;
+use crate::state::{Particles, StepStats};
+
+/// Particles are re-sorted by cell every this many steps, so that neighbours
+/// sit close in memory.
+const REORDER_INTERVAL: u64 = 16;
+
+/// Fixed chunk length of the deterministic reductions (energies): the sum
+/// order does not depend on the thread count.
+const REDUCTION_CHUNK: usize = 4096;
+
+/// Wall-clock time spent in each phase since the solver was created.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PhaseTimes {
+    /// Grid rebuild and particle reordering.
+    pub grid: Duration,
+    /// Density and pressure.
+    pub density: Duration,
+    /// Pressure, viscosity and body forces.
+    pub forces: Duration,
+    /// Time-step choice, integration, collision and checks.
+    pub integrate: Duration,
+    /// Wall motion, wall particles and openings.
+    pub boundaries: Duration,
+}
+
+/// The three kernels of the model, bound to the support radius once.
+#[derive(Clone, Copy, Debug)]
+struct Kernels {
+    density: Kernel<Poly6, f32, 2>,
+    pressure: Kernel<Spiky, f32, 2>,
+    viscosity: Kernel<Viscosity, f32, 2>,
+}
+
+/// A running simulation: state, walls, openings and the method.
+#[derive(Debug)]
+pub struct Solver {
+    parameters: FluidParameters,
+    mass: f32,
+    kernels: Kernels,
+    particles: Particles,
+    boundaries: Boundaries,
+    grid: Grid,
+    outflows: Vec<Outflow>,
+    inflows: Vec<Inflow>,
+    counters: Counters,
+    body_force: Vec2,
+    domain_min: Vec2,
+    domain_max: Vec2,
+    periodic: Periodic,
+    time: f64,
+    steps: u64,
+    next_id: u32,
+    accelerations_valid: bool,
+    max_density_error: f32,
+    warnings: Vec<String>,
+    phase_times: PhaseTimes,
+    // Scratch buffers reused every step (no allocation once warm).
+    order: Vec<u32>,
+    scratch_vec2: Vec<Vec2>,
+    scratch_u32: Vec<u32>,
+    drift: Vec<Vec2>,
+    neighbors: NeighborLists,
+    near_wall: Vec<bool>,
+    contact: Vec<bool>,
+    keep: Vec<bool>,
+    emitted: Vec<(Vec2, Vec2)>,
+}
+
+impl Solver {
+    /// Validates `scene` and sets up the solver. Every invalid parameter or
+    /// inconsistent scene is rejected here with a message naming the field.
+    pub fn new(scene: Scene) -> Result<Self, SolverError> {
+        let mut warnings = scene.fluid.validate(scene.expected_speed)?;
+        let p = &scene.fluid;
+        let h = p.support_radius();
+        let domain = scene.domain;
+        if !(domain.min.is_finite() && domain.max.is_finite() && domain.min.cmplt(domain.max).all())
+        {
+            return Err(SolverError::InvalidScene(format!(
+                "domain must have finite corners with min < max, got {}..{}",
+                domain.min, domain.max
+            )));
+        }
+        if !scene.body_force.is_finite() {
+            return Err(crate::error::invalid(
+                "scene.body_force",
+                scene.body_force,
+                "finite components",
+            ));
+        }
+        if scene.positions.len() != scene.velocities.len() {
+            return Err(SolverError::InvalidScene(format!(
+                "{} positions but {} velocities",
+                scene.positions.len(),
+                scene.velocities.len()
+            )));
+        }
+        if scene.positions.is_empty() && scene.inflows.is_empty() {
+            return Err(SolverError::InvalidScene(
+                "the scene has no fluid particles and no inflow".into(),
+            ));
+        }
+        if scene.positions.len() >= u32::MAX as usize / 2 {
+            return Err(SolverError::InvalidScene(format!(
+                "{} particles is more than this solver indexes",
+                scene.positions.len()
+            )));
+        }
+        for (k, inflow) in scene.inflows.iter().enumerate() {
+            inflow.validate(k)?;
+        }
+        let grid_config = grid_config(&scene, h);
+        let boundaries = Boundaries::new(
+            scene.walls.clone(),
+            p.particle_spacing,
+            h,
+            p.particle_mass(),
+            p.rest_density,
+            grid_config,
+        )?;
+        check_placement(&scene, &boundaries)?;
+
+        let n = scene.positions.len();
+        let particles = Particles {
+            positions: scene.positions.clone(),
+            velocities: scene.velocities.clone(),
+            accelerations: vec![p.gravity; n],
+            densities: vec![p.rest_density; n],
+            pressures: vec![0.0; n],
+            ids: (0..n as u32).collect(),
+        };
+        if let TimeStep::Fixed(dt) = p.time_step {
+            let limit = 0.5 * h / dt;
+            if scene.expected_speed > limit {
+                warnings.push(format!(
+                    "fluid.time_step.fixed = {dt} s lets a particle at the expected speed {} m/s move more than h/2 per step",
+                    scene.expected_speed
+                ));
+            }
+        }
+        Ok(Self {
+            mass: p.particle_mass(),
+            kernels: Kernels {
+                density: Kernel::new(h),
+                pressure: Kernel::new(h),
+                viscosity: Kernel::new(h),
+            },
+            parameters: *p,
+            particles,
+            boundaries,
+            grid: Grid::new(grid_config)?,
+            outflows: scene.outflows.clone(),
+            inflows: scene.inflows.clone(),
+            counters: Counters::default(),
+            body_force: scene.body_force,
+            domain_min: domain.min,
+            domain_max: domain.max,
+            periodic: domain.periodic,
+            time: 0.0,
+            steps: 0,
+            next_id: n as u32,
+            accelerations_valid: false,
+            max_density_error: 0.0,
+            warnings,
+            phase_times: PhaseTimes::default(),
+            order: Vec::new(),
+            scratch_vec2: Vec::new(),
+            scratch_u32: Vec::new(),
+            drift: Vec::new(),
+            neighbors: NeighborLists::new(),
+            near_wall: Vec::new(),
+            contact: Vec::new(),
+            keep: Vec::new(),
+            emitted: Vec::new(),
+        })
+    }
+
+    /// The fluid parameters.
+    pub fn parameters(&self) -> &FluidParameters {
+        &self.parameters
+    }
+
+    /// The particle mass (kg per metre of depth).
+    pub fn particle_mass(&self) -> f32 {
+        self.mass
+    }
+
+    /// Total fluid mass (kg per metre of depth): particle count × mass.
+    pub fn total_mass(&self) -> f64 {
+        f64::from(self.mass) * self.particles.len() as f64
+    }
+
+    /// The fluid particles.
+    pub fn particles(&self) -> &Particles {
+        &self.particles
+    }
+
+    /// The walls and their particles.
+    pub fn boundaries(&self) -> &Boundaries {
+        &self.boundaries
+    }
+
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Steps taken.
+    pub fn step_count(&self) -> u64 {
+        self.steps
+    }
+
+    /// Particles created and removed by openings so far.
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+
+    /// Warnings found at construction (e.g. a sound speed below 10 × the expected speed).
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
+    /// Wall-clock time per phase so far.
+    pub fn phase_times(&self) -> PhaseTimes {
+        self.phase_times
+    }
+
+    /// The outflows, to open or close them between steps (valves).
+    pub fn outflows_mut(&mut self) -> &mut [Outflow] {
+        &mut self.outflows
+    }
+
+    /// The inflows, to open or close them or change their velocity between steps.
+    pub fn inflows_mut(&mut self) -> &mut [Inflow] {
+        &mut self.inflows
+    }
+
+    /// Sets the vertex positions and velocities of wall `wall` (its state at
+    /// the start of the next step; during the step each vertex moves with its
+    /// velocity). For deforming walls driven by the caller (the heart).
+    pub fn set_wall_state(
+        &mut self,
+        wall: usize,
+        positions: &[Vec2],
+        velocities: &[Vec2],
+    ) -> Result<(), SolverError> {
+        self.boundaries.set_wall_state(wall, positions, velocities)
+    }
+
+    /// Advances until `time ≥ end_time`, returning the last step's stats
+    /// (`None` if no step was needed).
+    pub fn run_until(&mut self, end_time: f64) -> Result<Option<StepStats>, SolverError> {
+        let mut last = None;
+        while self.time < end_time {
+            last = Some(self.step()?);
+        }
+        Ok(last)
+    }
+
+    /// Advances the simulation by one time step.
+    ///
+    /// Fails (and leaves the state as it was at the failure) on non-finite
+    /// state, a density ratio above `max_density_ratio`, a particle that left
+    /// the domain with no opening to account for it, or (fixed step only) a
+    /// particle that moved more than h/2.
+    pub fn step(&mut self) -> Result<StepStats, SolverError> {
+        if !self.accelerations_valid || self.parameters.integrator == Integrator::SymplecticEuler {
+            self.evaluate()?;
+        }
+        let (dt, limit, fixed_step_exceeds) = self.time_step();
+
+        let start = Instant::now();
+        let end_time = self.time + f64::from(dt);
+        self.boundaries.advance(end_time as f32, dt)?;
+        self.phase_times.boundaries += start.elapsed();
+
+        let start = Instant::now();
+        let contacts = self.integrate(dt)?;
+        self.phase_times.integrate += start.elapsed();
+
+        let start = Instant::now();
+        let count_changed = self.apply_openings(dt);
+        self.check_domain()?;
+        self.phase_times.boundaries += start.elapsed();
+
+        self.time = end_time;
+        self.steps += 1;
+        if self.parameters.integrator == Integrator::VelocityVerlet {
+            // Second kick with the forces at the new positions.
+            self.evaluate()?;
+            let half = 0.5 * dt;
+            let accelerations = &self.particles.accelerations;
+            self.particles
+                .velocities
+                .par_iter_mut()
+                .zip(accelerations)
+                .for_each(|(v, a)| *v += half * *a);
+            self.accelerations_valid = true;
+        }
+        if count_changed {
+            self.accelerations_valid = false;
+        }
+        Ok(self.stats(dt, limit, fixed_step_exceeds, contacts))
+    }
+
+    /// Grid, density and pressure, forces: fills densities, pressures,
+    /// accelerations (and the XSPH drift correction).
+    fn evaluate(&mut self) -> Result<(), SolverError> {
+        let start = Instant::now();
+        self.rebuild_grid()?;
+        self.phase_times.grid += start.elapsed();
+
+        let start = Instant::now();
+        self.compute_density()?;
+        self.phase_times.density += start.elapsed();
+
+        let start = Instant::now();
+        self.compute_forces();
+        self.phase_times.forces += start.elapsed();
+        Ok(())
+    }
+
+    fn rebuild_grid(&mut self) -> Result<(), SolverError> {
+        self.grid.rebuild(&self.particles.positions)?;
+        if self.steps.is_multiple_of(REORDER_INTERVAL) {
+            self.grid
+                .sorting_permutation_into(CellOrder::ZOrder, &mut self.order);
+            let particles = &mut self.particles;
+            for field in [
+                &mut particles.positions,
+                &mut particles.velocities,
+                &mut particles.accelerations,
+            ] {
+                permute(field, &self.order, &mut self.scratch_vec2);
+                std::mem::swap(field, &mut self.scratch_vec2);
+            }
+            permute(&particles.ids, &self.order, &mut self.scratch_u32);
+            std::mem::swap(&mut particles.ids, &mut self.scratch_u32);
+            self.grid.rebuild(&self.particles.positions)?;
+        }
+        self.neighbors.build(
+            &self.grid,
+            &self.particles.positions,
+            self.parameters.support_radius(),
+        );
+        Ok(())
+    }
+
+    fn compute_density(&mut self) -> Result<(), SolverError> {
+        let p = &self.parameters;
+        let (grid, lists, boundaries, kernel, mass) = (
+            &self.grid,
+            &self.neighbors,
+            &self.boundaries,
+            self.kernels.density,
+            self.mass,
+        );
+        let positions = &self.particles.positions;
+        let rest_density = p.rest_density;
+        let periodic = self.periodic.x || self.periodic.y;
+        self.near_wall.resize(positions.len(), false);
+        self.particles
+            .densities
+            .par_iter_mut()
+            .zip(self.particles.pressures.par_iter_mut())
+            .zip(self.near_wall.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, ((density, pressure), near_wall))| {
+                let xi = positions[i];
+                let mut fluid = 0.0;
+                for &j in lists.neighbors(i) {
+                    let r = separation(grid, periodic, xi, positions[j as usize]);
+                    fluid += kernel.value_from_squared(r.length_squared());
+                }
+                let mut wall = 0.0;
+                let mut near = false;
+                boundaries.for_each_near(xi, |_, _, r, volume, _, _| {
+                    near = true;
+                    wall += volume * kernel.value(r);
+                });
+                *near_wall = near;
+                *density = mass * fluid + rest_density * wall;
+                *pressure = p.pressure(*density);
+            });
+        let densities = &self.particles.densities;
+        let max_ratio = p.max_density_ratio;
+        let worst = densities
+            .par_iter()
+            .map(|d| *d)
+            .reduce(|| f32::NEG_INFINITY, f32::max);
+        self.max_density_error = (worst / rest_density - 1.0).max(0.0);
+        let bad = densities
+            .par_iter()
+            .position_first(|d| !d.is_finite() || *d > max_ratio * rest_density);
+        if let Some(i) = bad {
+            let d = densities[i];
+            let (particle, position) = (self.particles.ids[i], positions[i]);
+            return Err(if d.is_finite() {
+                SolverError::DensityOutOfBounds {
+                    step: self.steps,
+                    particle,
+                    position,
+                    ratio: d / rest_density,
+                    max: max_ratio,
+                }
+            } else {
+                SolverError::NonFinite {
+                    step: self.steps,
+                    particle,
+                    quantity: "density",
+                    position,
+                }
+            });
+        }
+        Ok(())
+    }
+
+    fn compute_forces(&mut self) {
+        let p = self.parameters;
+        let Kernels {
+            density: poly6,
+            pressure: spiky,
+            viscosity,
+        } = self.kernels;
+        let (grid, lists, near_wall, boundaries, mass) = (
+            &self.grid,
+            &self.neighbors,
+            &self.near_wall,
+            &self.boundaries,
+            self.mass,
+        );
+        let periodic = self.periodic.x || self.periodic.y;
+        let particles = &self.particles;
+        let (positions, velocities, densities, pressures) = (
+            &particles.positions,
+            &particles.velocities,
+            &particles.densities,
+            &particles.pressures,
+        );
+        let h = spiky.support_radius();
+        let smoothing = 0.5 * h;
+        let body = p.gravity + self.body_force;
+        let mu = p.dynamic_viscosity;
+        let rho0 = p.rest_density;
+        let alpha = p.artificial_viscosity;
+        let xsph = p.xsph;
+        let symmetric = p.pressure_force == PressureForce::Symmetric;
+        let spiky_gradient = p.pressure_kernel == PressureKernel::Spiky;
+        let pressure_gradient = |d: f32| {
+            if spiky_gradient {
+                spiky.gradient_factor(d)
+            } else {
+                poly6.gradient_factor(d)
+            }
+        };
+        self.drift.resize(positions.len(), Vec2::ZERO);
+        let mut accelerations = std::mem::take(&mut self.scratch_vec2);
+        accelerations.resize(positions.len(), Vec2::ZERO);
+        accelerations
+            .par_iter_mut()
+            .zip(self.drift.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (acceleration, drift))| {
+                let (xi, vi, rho_i, p_i) =
+                    (positions[i], velocities[i], densities[i], pressures[i]);
+                let inv_rho_i = 1.0 / rho_i;
+                let p_term_i = p_i * inv_rho_i * inv_rho_i;
+                let mut pressure_sum = Vec2::ZERO;
+                let mut viscous_sum = Vec2::ZERO;
+                let mut artificial_sum = Vec2::ZERO;
+                let mut smoothing_sum = Vec2::ZERO;
+                for &j in lists.neighbors(i) {
+                    let j = j as usize;
+                    if j == i {
+                        continue;
+                    }
+                    let r = separation(grid, periodic, xi, positions[j]);
+                    let d = r.length();
+                    let gradient = pressure_gradient(d) * r;
+                    let (vj, rho_j, p_j) = (velocities[j], densities[j], pressures[j]);
+                    let inv_rho_j = 1.0 / rho_j;
+                    if symmetric {
+                        pressure_sum += (p_term_i + p_j * inv_rho_j * inv_rho_j) * gradient;
+                    } else {
+                        pressure_sum += (0.5 * (p_i + p_j) * inv_rho_j * inv_rho_i) * gradient;
+                    }
+                    viscous_sum += (viscosity.laplacian(d) * inv_rho_j) * (vj - vi);
+                    if alpha > 0.0 {
+                        let approach = (vi - vj).dot(r);
+                        if approach < 0.0 {
+                            let mu_ij =
+                                smoothing * approach / (d * d + 0.01 * smoothing * smoothing);
+                            artificial_sum += (2.0 * mu_ij / (rho_i + rho_j)) * gradient;
+                        }
+                    }
+                    if xsph > 0.0 {
+                        smoothing_sum += (2.0 * poly6.value(d) / (rho_i + rho_j)) * (vj - vi);
+                    }
+                }
+                let mut wall_pressure = Vec2::ZERO;
+                let mut wall_viscous = Vec2::ZERO;
+                let mut wall_artificial = Vec2::ZERO;
+                let walls_near = if near_wall[i] { Some(boundaries) } else { None };
+                walls_near.into_iter().for_each(|b| {
+                    b.for_each_near(xi, |_, r, d, volume, vb, no_slip| {
+                        if d <= 0.0 {
+                            return;
+                        }
+                        let gradient = pressure_gradient(d) * r;
+                        // Akinci et al. (2012): a_i = −ρ0 ψ_b (p_i/ρ_i²) ∇W_ib, the
+                        // gradient of the wall's share of the density times p/ρ²,
+                        // so walls are conservative. The symmetric form with a
+                        // mirrored p_b = p_i would double it and pump energy into
+                        // the fluid (a dam break gained 3× its energy that way).
+                        wall_pressure += (rho0 * volume * p_term_i) * gradient;
+                        wall_viscous += (no_slip * volume * viscosity.laplacian(d)) * (vb - vi);
+                        if alpha > 0.0 {
+                            let approach = (vi - vb).dot(r);
+                            if approach < 0.0 {
+                                let mu_ib =
+                                    smoothing * approach / (d * d + 0.01 * smoothing * smoothing);
+                                wall_artificial += (rho0 * volume * mu_ib * inv_rho_i) * gradient;
+                            }
+                        }
+                    })
+                });
+                let pressure_acceleration = -mass * pressure_sum - wall_pressure;
+                let viscous_acceleration = (mu * inv_rho_i) * (mass * viscous_sum + wall_viscous);
+                // Monaghan: a −= Σ m Π ∇W with Π = −α c0 μ_ij / ρ̄.
+                let artificial =
+                    (alpha * p.sound_speed) * (mass * artificial_sum + wall_artificial);
+                *acceleration = body + pressure_acceleration + viscous_acceleration + artificial;
+                *drift = (xsph * mass) * smoothing_sum;
+            });
+        self.scratch_vec2 = std::mem::replace(&mut self.particles.accelerations, accelerations);
+    }
+}
+
+impl Solver {
+    /// The step size and the limit that set it; with a fixed step, also the
+    /// adaptive limit it exceeds (if any).
+    fn time_step(&self) -> (f32, TimeStepLimit, Option<TimeStepLimit>) {
+        let p = &self.parameters;
+        let smoothing = 0.5 * p.support_radius();
+        let max_speed = self
+            .particles
+            .velocities
+            .par_iter()
+            .map(|v| v.length())
+            .reduce(|| 0.0, f32::max);
+        let max_acceleration = self
+            .particles
+            .accelerations
+            .par_iter()
+            .map(|a| a.length())
+            .reduce(|| 0.0, f32::max);
+        let (courant, force, viscous, max) = match p.time_step {
+            TimeStep::Adaptive {
+                courant,
+                force,
+                viscous,
+                max,
+            } => (courant, force, viscous, max),
+            TimeStep::Fixed(_) => (0.4, 0.25, 0.125, f32::INFINITY),
+        };
+        let mut limits = [
+            (
+                courant * smoothing / (p.sound_speed + max_speed),
+                TimeStepLimit::SoundSpeed,
+            ),
+            (f32::INFINITY, TimeStepLimit::Force),
+            (f32::INFINITY, TimeStepLimit::Viscosity),
+            (max, TimeStepLimit::Maximum),
+        ];
+        if max_acceleration > 0.0 {
+            limits[1].0 = force * (smoothing / max_acceleration).sqrt();
+        }
+        if p.dynamic_viscosity > 0.0 {
+            limits[2].0 = viscous * smoothing * smoothing / p.kinematic_viscosity();
+        }
+        let (adaptive, binding) =
+            limits
+                .into_iter()
+                .fold((f32::INFINITY, TimeStepLimit::Maximum), |best, l| {
+                    if l.0 < best.0 { l } else { best }
+                });
+        match p.time_step {
+            TimeStep::Adaptive { .. } => (adaptive, binding, None),
+            TimeStep::Fixed(dt) => (dt, TimeStepLimit::Fixed, (dt > adaptive).then_some(binding)),
+        }
+    }
+
+    /// Kick, drift, collide; checks finiteness and the displacement bound.
+    /// Returns the number of wall contacts.
+    fn integrate(&mut self, dt: f32) -> Result<usize, SolverError> {
+        let p = &self.parameters;
+        let kick = if p.integrator == Integrator::VelocityVerlet {
+            0.5 * dt
+        } else {
+            dt
+        };
+        let xsph = p.xsph > 0.0;
+        let boundaries = &self.boundaries;
+        let particles = &mut self.particles;
+        let n = particles.positions.len();
+        self.contact.resize(n, false);
+        self.drift.resize(n, Vec2::ZERO);
+        let drift = &self.drift;
+        self.near_wall.resize(n, true);
+        let near_wall = &self.near_wall;
+        let limit = 0.5 * p.support_radius();
+        // Per particle: the distance moved, so a too-large fixed step is caught.
+        let moved_too_far = particles
+            .positions
+            .par_iter_mut()
+            .zip(particles.velocities.par_iter_mut())
+            .zip(particles.accelerations.par_iter())
+            .zip(self.contact.par_iter_mut())
+            .enumerate()
+            .map(|(i, (((x, v), a), contact))| {
+                *v += kick * *a;
+                let previous = *x;
+                let drift_velocity = if xsph { *v + drift[i] } else { *v };
+                *x += dt * drift_velocity;
+                // A particle with no wall particle within h at the start of the
+                // step cannot reach a wall in it (it moves less than h/2).
+                *contact = near_wall[i] && boundaries.collide(x, v, previous, dt * a.length());
+                let moved = x.distance(previous);
+                if moved > limit || !moved.is_finite() {
+                    Some((i, moved))
+                } else {
+                    None
+                }
+            })
+            .reduce(
+                || None,
+                |a, b| match (a, b) {
+                    (Some(a), Some(b)) => Some(if a.0 < b.0 { a } else { b }),
+                    (a, b) => a.or(b),
+                },
+            );
+        let contacts = self.contact.par_iter().filter(|c| **c).count();
+        let particles = &self.particles;
+        if let Some(i) = particles
+            .positions
+            .par_iter()
+            .zip(&particles.velocities)
+            .position_first(|(x, v)| !(x.is_finite() && v.is_finite()))
+        {
+            let quantity = if particles.positions[i].is_finite() {
+                "velocity"
+            } else {
+                "position"
+            };
+            return Err(SolverError::NonFinite {
+                step: self.steps,
+                particle: particles.ids[i],
+                quantity,
+                position: particles.positions[i],
+            });
+        }
+        if let Some((i, distance)) = moved_too_far {
+            return Err(SolverError::StepTooLarge {
+                step: self.steps,
+                particle: particles.ids[i],
+                distance,
+                limit,
+            });
+        }
+        self.wrap_periodic();
+        Ok(contacts)
+    }
+
+    fn wrap_periodic(&mut self) {
+        let (min, max, periodic) = (self.domain_min, self.domain_max, self.periodic);
+        if !(periodic.x || periodic.y) {
+            return;
+        }
+        let size = max - min;
+        self.particles.positions.par_iter_mut().for_each(|x| {
+            if periodic.x {
+                x.x = min.x + (x.x - min.x).rem_euclid(size.x);
+                if x.x >= max.x {
+                    x.x = min.x;
+                }
+            }
+            if periodic.y {
+                x.y = min.y + (x.y - min.y).rem_euclid(size.y);
+                if x.y >= max.y {
+                    x.y = min.y;
+                }
+            }
+        });
+    }
+
+    /// Removes particles inside open outflows and emits from open inflows.
+    /// Returns whether the particle count changed.
+    fn apply_openings(&mut self, dt: f32) -> bool {
+        let mut changed = false;
+        if self.outflows.iter().any(|o| o.open) {
+            let outflows = &self.outflows;
+            self.keep.clear();
+            self.keep.par_extend(
+                self.particles
+                    .positions
+                    .par_iter()
+                    .map(|x| !outflows.iter().any(|o| o.contains(*x))),
+            );
+            let removed = self.keep.iter().filter(|k| !**k).count();
+            if removed > 0 {
+                self.particles.retain(&self.keep);
+                self.counters.removed += removed as u64;
+                changed = true;
+            }
+        }
+        if self.inflows.iter().any(|i| i.open) {
+            let (inflows, depth) = (&self.inflows, self.parameters.support_radius());
+            let particles = &mut self.particles;
+            particles
+                .velocities
+                .par_iter_mut()
+                .zip(&particles.positions)
+                .for_each(|(v, x)| {
+                    if let Some(inflow) = inflows.iter().find(|i| i.in_buffer(*x, depth)) {
+                        *v = inflow.velocity;
+                    }
+                });
+        }
+        self.emitted.clear();
+        for inflow in &mut self.inflows {
+            inflow.emit(dt, self.parameters.particle_spacing, &mut self.emitted);
+        }
+        for &(x, v) in &self.emitted {
+            self.particles.push(
+                x,
+                v,
+                self.next_id,
+                self.parameters.gravity,
+                self.parameters.rest_density,
+            );
+            self.next_id += 1;
+            self.counters.created += 1;
+            changed = true;
+        }
+        changed
+    }
+
+    /// Fails if a particle is outside the domain on a non-periodic axis.
+    fn check_domain(&self) -> Result<(), SolverError> {
+        let (min, max, periodic) = (self.domain_min, self.domain_max, self.periodic);
+        let outside = |x: &Vec2| {
+            (!periodic.x && (x.x < min.x || x.x > max.x))
+                || (!periodic.y && (x.y < min.y || x.y > max.y))
+        };
+        match self.particles.positions.par_iter().position_first(outside) {
+            Some(i) => Err(SolverError::Escaped {
+                step: self.steps,
+                particle: self.particles.ids[i],
+                position: self.particles.positions[i],
+                min,
+                max,
+            }),
+            None => Ok(()),
+        }
+    }
+
+    fn stats(
+        &self,
+        dt: f32,
+        limit: TimeStepLimit,
+        fixed_step_exceeds: Option<TimeStepLimit>,
+        contacts: usize,
+    ) -> StepStats {
+        let (kinetic, potential) = self.energies();
+        StepStats {
+            step: self.steps,
+            time: self.time,
+            dt,
+            limit,
+            fixed_step_exceeds,
+            max_speed: self
+                .particles
+                .velocities
+                .par_iter()
+                .map(|v| v.length())
+                .reduce(|| 0.0, f32::max),
+            max_density_error: self.max_density_error,
+            kinetic_energy: kinetic,
+            potential_energy: potential,
+            particle_count: self.particles.len(),
+            created: self.counters.created,
+            removed: self.counters.removed,
+            contacts,
+        }
+    }
+
+    /// Kinetic `Σ ½ m v²` and potential `−Σ m g·x` energy (J per metre of
+    /// depth), summed in fixed chunks so the result does not depend on the
+    /// thread count.
+    pub fn energies(&self) -> (f64, f64) {
+        let m = f64::from(self.mass);
+        let g = self.parameters.gravity.as_dvec2();
+        let chunks: Vec<(f64, f64)> = self
+            .particles
+            .velocities
+            .par_chunks(REDUCTION_CHUNK)
+            .zip(self.particles.positions.par_chunks(REDUCTION_CHUNK))
+            .map(|(v, x)| {
+                let kinetic: f64 = v.iter().map(|v| v.as_dvec2().length_squared()).sum();
+                let potential: f64 = x.iter().map(|x| -g.dot(x.as_dvec2())).sum();
+                (kinetic, potential)
+            })
+            .collect();
+        let (kinetic, potential) = chunks
+            .iter()
+            .fold((0.0, 0.0), |s, c| (s.0 + c.0, s.1 + c.1));
+        (0.5 * m * kinetic, m * potential)
+    }
+
+    /// Total momentum `Σ m v` (kg·m/s per metre of depth), deterministic.
+    pub fn momentum(&self) -> glam::DVec2 {
+        let m = f64::from(self.mass);
+        let chunks: Vec<glam::DVec2> = self
+            .particles
+            .velocities
+            .par_chunks(REDUCTION_CHUNK)
+            .map(|v| v.iter().map(|v| v.as_dvec2()).sum())
+            .collect();
+        chunks.iter().copied().sum::<glam::DVec2>() * m
+    }
+}
+
+/// `a − b`, by minimum image on periodic axes.
+#[inline(always)]
+fn separation(grid: &Grid, periodic: bool, a: Vec2, b: Vec2) -> Vec2 {
+    if periodic {
+        grid.displacement(a, b)
+    } else {
+        a - b
+    }
+}
+
+/// The neighbour grid over the domain: cell size h; a margin of h on
+/// non-periodic axes; exact period on periodic ones.
+fn grid_config(scene: &Scene, h: f32) -> GridConfig {
+    let d = scene.domain;
+    let margin = Vec2::new(
+        if d.periodic.x { 0.0 } else { h },
+        if d.periodic.y { 0.0 } else { h },
+    );
+    GridConfig {
+        min: d.min - margin,
+        max: d.max + margin,
+        cell_size: h,
+        out_of_bounds: OutOfBounds::Clamp,
+        periodic: d.periodic,
+    }
+}
+
+/// Rejects fluid placed outside the domain, inside an obstacle, or outside
+/// every container.
+fn check_placement(scene: &Scene, boundaries: &Boundaries) -> Result<(), SolverError> {
+    let d = scene.domain;
+    if let Some(i) = scene.positions.iter().position(|x| !x.is_finite()) {
+        return Err(SolverError::InvalidScene(format!(
+            "fluid particle {i} has a non-finite position {}",
+            scene.positions[i]
+        )));
+    }
+    if let Some(i) = scene.velocities.iter().position(|v| !v.is_finite()) {
+        return Err(SolverError::InvalidScene(format!(
+            "fluid particle {i} has a non-finite velocity {}",
+            scene.velocities[i]
+        )));
+    }
+    if let Some(i) = scene
+        .positions
+        .iter()
+        .position(|x| x.cmplt(d.min).any() || x.cmpgt(d.max).any())
+    {
+        return Err(SolverError::InvalidScene(format!(
+            "fluid particle {i} at {} is outside the domain {}..{}",
+            scene.positions[i], d.min, d.max
+        )));
+    }
+    let walls = boundaries.walls();
+    let containers: Vec<_> = walls
+        .iter()
+        .filter(|w| w.is_closed() && w.side() == FluidSide::Inside)
+        .collect();
+    let obstacles: Vec<_> = walls
+        .iter()
+        .filter(|w| w.is_closed() && w.side() == FluidSide::Outside)
+        .collect();
+    let misplaced = scene.positions.par_iter().position_first(|x| {
+        let in_container = containers.is_empty() || containers.iter().any(|w| w.contains(*x));
+        let in_obstacle = obstacles.iter().any(|w| w.contains(*x));
+        !in_container || in_obstacle
+    });
+    if let Some(i) = misplaced {
+        return Err(SolverError::InvalidScene(format!(
+            "fluid particle {i} at {} is outside the walls (outside every container or inside an obstacle)",
+            scene.positions[i]
+        )));
+    }
+    Ok(())
+}

@@ -1,0 +1,139 @@
+//! `cargo xtask`: the project's automation, with no dependencies so it builds in seconds.
+//!
+//! - `cargo xtask ci`: every check CI runs (fmt, clippy, tests, docs, integrals, benches compile).
+//! - `cargo xtask integrals`: the kernel moment table, then the kernel property tests at 4096 cases.
+
+use std::env;
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
+use std::time::Instant;
+
+mod tidy;
+
+const USAGE: &str = "\
+usage: cargo xtask <command>
+
+commands:
+  ci          run every check CI runs: fmt --check, clippy -D warnings, tests,
+              docs (warnings denied), integrals, benches compile
+  integrals   print the kernel moment table (f64 and f32, 2D and 3D), then run
+              the kernel property tests with PROPTEST_CASES=4096 (at least)
+";
+
+/// Property-test case count for `integrals` (the issue asks for at least 4096).
+const INTEGRAL_CASES: u32 = 4096;
+
+fn main() -> ExitCode {
+    let args: Vec<String> = env::args().skip(1).collect();
+    let result = match args.first().map(String::as_str) {
+        Some("ci") => ci(),
+        Some("integrals") => integrals(),
+        Some("-h" | "--help" | "help") | None => {
+            print!("{USAGE}");
+            return ExitCode::SUCCESS;
+        }
+        Some(other) => Err(format!("unknown command `{other}`\n\n{USAGE}")),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("xtask: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// The workspace root (the parent of this crate's manifest directory).
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("xtask lives one level below the workspace root")
+        .to_path_buf()
+}
+
+fn cargo() -> Command {
+    let mut command = Command::new(env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
+    command.current_dir(root());
+    command
+}
+
+/// Runs one named step, printing its duration; an error names the step.
+fn step(name: &str, mut command: Command) -> Result<(), String> {
+    println!("\n==> {name}");
+    let start = Instant::now();
+    let status = command
+        .status()
+        .map_err(|e| format!("{name}: could not start {command:?}: {e}"))?;
+    println!("<== {name}: {:.1} s", start.elapsed().as_secs_f64());
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!("{name} failed ({status})"))
+    }
+}
+
+fn ci() -> Result<(), String> {
+    let start = Instant::now();
+
+    let mut fmt = cargo();
+    fmt.args(["fmt", "--all", "--check"]);
+    step("fmt", fmt)?;
+
+    let mut clippy = cargo();
+    clippy.args([
+        "clippy",
+        "--workspace",
+        "--all-targets",
+        "--",
+        "-D",
+        "warnings",
+    ]);
+    step("clippy", clippy)?;
+
+    let mut test = cargo();
+    test.args(["test", "--workspace"]);
+    step("test", test)?;
+
+    let mut doc = cargo();
+    doc.args(["doc", "--workspace", "--no-deps"])
+        .env("RUSTDOCFLAGS", "-D warnings");
+    step("doc", doc)?;
+
+    integrals()?;
+
+    let mut bench = cargo();
+    bench.args(["bench", "--workspace", "--no-run"]);
+    step("bench --no-run", bench)?;
+
+    println!(
+        "\nci: all checks passed in {:.0} s",
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+fn integrals() -> Result<(), String> {
+    let mut table = cargo();
+    table.args([
+        "run",
+        "--quiet",
+        "-p",
+        "sph-kernels",
+        "--example",
+        "integrals",
+    ]);
+    step("integrals: moment table", table)?;
+
+    let cases = env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse::<u32>().ok())
+        .map_or(INTEGRAL_CASES, |n| n.max(INTEGRAL_CASES));
+    let mut properties = cargo();
+    properties
+        .args(["test", "-p", "sph-kernels", "--test", "properties"])
+        .env("PROPTEST_CASES", cases.to_string());
+    step(
+        &format!("integrals: kernel property tests ({cases} cases)"),
+        properties,
+    )
+}

@@ -1,0 +1,138 @@
+//! House rules as ordinary tests ("tidy"): the layering of `DESIGN.md`, a
+//! `//!` header on every source file, no placeholders.
+
+#[cfg(test)]
+mod tests {
+    use std::fs;
+    use std::path::{Path, PathBuf};
+
+    use crate::root;
+
+    /// The allowed dependency edges of DESIGN.md (normal `[dependencies]` only;
+    /// dev-dependencies are free). A crate missing here is a new crate: add it
+    /// to this table and to ARCHITECTURE.md together.
+    const ALLOWED: &[(&str, &[&str])] = &[
+        ("sph-kernels", &[]),
+        ("sph-spatial", &["glam", "rayon"]),
+        (
+            "sph-solver",
+            &[
+                "sph-kernels",
+                "sph-spatial",
+                "glam",
+                "rayon",
+                "serde",
+                "thiserror",
+            ],
+        ),
+        (
+            "sph-render",
+            &["wgpu", "bytemuck", "glam", "image", "thiserror", "pollster"],
+        ),
+        ("sph-heart", &["sph-solver", "glam", "rayon", "thiserror"]),
+    ];
+
+    /// The names listed in a manifest's `[dependencies]` table.
+    fn dependencies(manifest: &str) -> Vec<String> {
+        let mut names = Vec::new();
+        let mut inside = false;
+        for line in manifest.lines().map(str::trim) {
+            if line.starts_with('[') {
+                inside = line == "[dependencies]";
+                continue;
+            }
+            if inside && !line.is_empty() && !line.starts_with('#') {
+                let key = line.split(['=', '.']).next().unwrap_or("").trim();
+                names.push(key.to_string());
+            }
+        }
+        names
+    }
+
+    #[test]
+    fn crates_depend_only_along_allowed_edges() {
+        let crates = root().join("crates");
+        let mut checked = 0;
+        for entry in fs::read_dir(&crates).expect("crates/ is readable") {
+            let dir = entry.expect("directory entry").path();
+            let name = dir.file_name().unwrap().to_string_lossy().to_string();
+            let manifest =
+                fs::read_to_string(dir.join("Cargo.toml")).expect("every crate has a Cargo.toml");
+            if name == "sph-cli" {
+                continue; // the runner may use anything the libraries do, plus its CLI crates
+            }
+            let allowed = ALLOWED
+                .iter()
+                .find(|(crate_name, _)| *crate_name == name)
+                .unwrap_or_else(|| {
+                    panic!("crate `{name}` is not in the layering table of xtask/src/tidy.rs")
+                })
+                .1;
+            for dependency in dependencies(&manifest) {
+                assert!(
+                    allowed.contains(&dependency.as_str()),
+                    "`{name}` depends on `{dependency}`, which DESIGN.md does not allow (allowed: {allowed:?})"
+                );
+            }
+            checked += 1;
+        }
+        assert!(
+            checked >= 2,
+            "expected at least sph-kernels and sph-spatial, found {checked} crates"
+        );
+    }
+
+    fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+        for entry in
+            fs::read_dir(dir).unwrap_or_else(|e| panic!("{} is unreadable: {e}", dir.display()))
+        {
+            let path = entry.expect("directory entry").path();
+            let name = path.file_name().unwrap().to_string_lossy();
+            if path.is_dir() {
+                if name != "target" && !name.starts_with('.') {
+                    rust_files(&path, out);
+                }
+            } else if name.ends_with(".rs") {
+                out.push(path);
+            }
+        }
+    }
+
+    #[test]
+    fn every_source_file_has_a_header_and_no_placeholders() {
+        let root = root();
+        let mut files = Vec::new();
+        for top in ["crates", "xtask", "tests"] {
+            if root.join(top).is_dir() {
+                rust_files(&root.join(top), &mut files);
+            }
+        }
+        assert!(
+            files.len() > 5,
+            "found only {} Rust files: is the walk broken?",
+            files.len()
+        );
+        // Spelled in pieces so this file does not trip its own check.
+        let banned = [
+            concat!("todo", "!("),
+            concat!("unimplemented", "!("),
+            concat!("dbg", "!("),
+            concat!("#[", "ignore"),
+        ];
+        for file in files {
+            let text = fs::read_to_string(&file).expect("source file is readable");
+            assert!(
+                text.starts_with("//!"),
+                "{} does not start with a `//!` header",
+                file.display()
+            );
+            for pattern in banned {
+                assert!(
+                    !text.contains(pattern),
+                    "{} contains `{pattern}`",
+                    file.display()
+                );
+            }
+        }
+    }
+}
