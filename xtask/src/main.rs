@@ -18,6 +18,8 @@ commands:
               docs (warnings denied), integrals, benches compile
   integrals   print the kernel moment table (f64 and f32, 2D and 3D), then run
               the kernel property tests with PROPTEST_CASES=4096 (at least)
+  validate    run the validation suite (hydrostatic, dam break, Poiseuille,
+              Couette, Taylor-Green) and print the table [--quick] [--out DIR]
 ";
 
 /// Property-test case count for `integrals` (the issue asks for at least 4096).
@@ -28,6 +30,7 @@ fn main() -> ExitCode {
     let result = match args.first().map(String::as_str) {
         Some("ci") => ci(),
         Some("integrals") => integrals(),
+        Some("validate") => validate(&args[1..]),
         Some("-h" | "--help" | "help") | None => {
             print!("{USAGE}");
             return ExitCode::SUCCESS;
@@ -110,6 +113,24 @@ fn ci() -> Result<(), String> {
         start.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+/// Runs the validation suite (the `validate` binary of the `tests/` package)
+/// in release; its exit status says whether every metric passed.
+fn validate(args: &[String]) -> Result<(), String> {
+    let mut run = cargo();
+    run.args([
+        "run",
+        "--release",
+        "--quiet",
+        "-p",
+        "sph-tests",
+        "--bin",
+        "validate",
+        "--",
+    ])
+    .args(args);
+    step("validate", run)
 }
 
 fn integrals() -> Result<(), String> {

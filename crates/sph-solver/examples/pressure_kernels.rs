@@ -3,7 +3,7 @@
 //!
 //! 1. Two water blocks (1 m × 1 m each, dx = 0.05 m) meet at ±5 m/s with no
 //!    gravity and no viscosity: kinetic energy after 0.5 s over before.
-//! 2. A 0.5 m × 0.5 m tank (dx = 0.025 m, α = 0.05) left to settle: max and
+//! 2. A 0.5 m × 0.5 m tank (dx = 0.025 m, h/dx = 2, α = 0.05) left to settle: max and
 //!    mean speed after 6 s.
 //!
 //! Run: `cargo run --release -p sph-solver --example pressure_kernels`
@@ -42,6 +42,8 @@ fn collision(kernel: PressureKernel) -> Result<f64, sph_solver::SolverError> {
 fn settling(kernel: PressureKernel) -> Result<(f32, f32), sph_solver::SolverError> {
     let mut scene = scene::hydrostatic_tank(0.5, 0.5, 0.025);
     scene.fluid.pressure_kernel = kernel;
+    scene.fluid.artificial_viscosity = 0.05;
+    scene.fluid.support_ratio = 2.0;
     let mut solver = Solver::new(scene)?;
     let stats = solver.run_until(6.0)?.expect("at least one step");
     let v = solver.particles().velocities();

@@ -242,6 +242,27 @@ impl FluidParameters {
         (f64::from(self.rest_density) / sum) as f32
     }
 
+    /// Lattice calibration of the viscosity Laplacian: `4 / Σ_j V_j ∇²W(r_ij) r_ij²`
+    /// over a square lattice of spacing dx, so that the discrete operator has
+    /// the second moment 4 that the continuous `40/(π h⁵)(h − r)` has
+    /// (1.174 at h/dx = 2, 0.917 at 2.5; without it a Poiseuille flow at
+    /// h/dx = 2 runs 17 % too fast). The viscosity force is multiplied by it.
+    pub fn viscosity_calibration(&self) -> f32 {
+        let dx = f64::from(self.particle_spacing);
+        let h = f64::from(self.support_radius());
+        let volume = f64::from(self.particle_mass()) / f64::from(self.rest_density);
+        let laplacian = Kernel::<sph_kernels::Viscosity, f64, 2>::new(h);
+        let reach = (h / dx).ceil() as i64 + 1;
+        let mut moment = 0.0;
+        for i in -reach..=reach {
+            for j in -reach..=reach {
+                let r2 = ((i * i + j * j) as f64) * dx * dx;
+                moment += volume * laplacian.laplacian(r2.sqrt()) * r2;
+            }
+        }
+        (4.0 / moment) as f32
+    }
+
     /// Checks every field; `expected_speed` is the largest flow speed the scene
     /// expects (m/s, e.g. √(2gH) for a dam of height H), used to check that
     /// c0 is high enough for weak compressibility.

@@ -190,8 +190,11 @@ pub fn hydrostatic_tank(width: f32, depth: f32, particle_spacing: f32) -> Scene 
     let expected = (2.0 * STANDARD_GRAVITY * depth).sqrt();
     fluid.sound_speed = sound_speed_for(expected);
     // Damps the acoustic transient of the lattice settling under gravity;
-    // it does not change the equilibrium.
-    fluid.artificial_viscosity = IMPACT_ARTIFICIAL_VISCOSITY;
+    // neither changes the equilibrium. With h/dx = 2 the square lattice keeps
+    // rearranging (max speed 1e-3–1e-2 m/s after 10 s); with h/dx = 2.5 a
+    // 0.5 m tank is below 2e-4 m/s from 7 s on.
+    fluid.artificial_viscosity = 0.1;
+    fluid.support_ratio = 2.5;
     let (min, max) = (Vec2::ZERO, Vec2::new(width, 1.5 * depth));
     let mut scene = Scene::empty(
         "hydrostatic_tank",
@@ -398,14 +401,15 @@ pub fn channel(width: f32, particle_spacing: f32, body_force: f32, lid_speed: f3
     scene
 }
 
-/// Poiseuille flow of Morris et al. (1997): L = 1 mm, F = 1e-4 m/s², u_max = 1.25e-5 m/s.
+/// Start-up Poiseuille flow after Morris et al. (1997), as in VALIDATION.md:
+/// L = 1 mm, F = 2e-4 m/s², u_max = F L²/(8ν) = 2.5e-5 m/s.
 pub fn poiseuille(particle_spacing: f32) -> Scene {
-    channel(1e-3, particle_spacing, 1e-4, 0.0)
+    channel(1e-3, particle_spacing, 2e-4, 0.0)
 }
 
-/// Couette flow of Morris et al. (1997): L = 1 mm, lid at 1.25e-5 m/s.
+/// Start-up Couette flow after Morris et al. (1997): L = 1 mm, lid at 2.5e-5 m/s.
 pub fn couette(particle_spacing: f32) -> Scene {
-    channel(1e-3, particle_spacing, 0.0, 1.25e-5)
+    channel(1e-3, particle_spacing, 0.0, 2.5e-5)
 }
 
 /// The Taylor–Green vortex in the periodic unit square with peak speed 1 m/s

@@ -53,6 +53,7 @@ struct Kernels {
 pub struct Solver {
     parameters: FluidParameters,
     mass: f32,
+    viscosity_calibration: f32,
     kernels: Kernels,
     particles: Particles,
     boundaries: Boundaries,
@@ -157,6 +158,7 @@ impl Solver {
         }
         Ok(Self {
             mass: p.particle_mass(),
+            viscosity_calibration: p.viscosity_calibration(),
             kernels: Kernels {
                 density: Kernel::new(h),
                 pressure: Kernel::new(h),
@@ -457,7 +459,8 @@ impl Solver {
         let h = spiky.support_radius();
         let smoothing = 0.5 * h;
         let body = p.gravity + self.body_force;
-        let mu = p.dynamic_viscosity;
+        let mu = p.dynamic_viscosity * self.viscosity_calibration;
+        let wall_viscous_scale = self.boundaries.viscous_scale();
         let rho0 = p.rest_density;
         let alpha = p.artificial_viscosity;
         let xsph = p.xsph;
@@ -542,7 +545,8 @@ impl Solver {
                     })
                 });
                 let pressure_acceleration = -mass * pressure_sum - wall_pressure;
-                let viscous_acceleration = (mu * inv_rho_i) * (mass * viscous_sum + wall_viscous);
+                let viscous_acceleration =
+                    (mu * inv_rho_i) * (mass * viscous_sum + wall_viscous_scale * wall_viscous);
                 // Monaghan: a −= Σ m Π ∇W with Π = −α c0 μ_ij / ρ̄.
                 let artificial =
                     (alpha * p.sound_speed) * (mass * artificial_sum + wall_artificial);

@@ -166,10 +166,10 @@ fn periodic_box_conserves_momentum() {
 fn settled_tank_comes_to_rest() {
     let depth = 0.5;
     let mut solver = Solver::new(scene::hydrostatic_tank(0.5, depth, 0.025)).unwrap();
-    run(&mut solver, 6.0);
+    run(&mut solver, 7.0);
     let bound = 1e-3 * (9.81 * depth).sqrt();
     // Settled means it stays settled: check over a further 0.5 s.
-    while solver.time() < 6.5 {
+    while solver.time() < 7.5 {
         let stats = solver.step().unwrap();
         assert!(
             stats.max_speed < bound,

@@ -57,6 +57,8 @@ pub struct Boundaries {
     contact_distance: f32,
     /// The calibration γ of the Akinci volumes.
     volume_scale: f32,
+    /// The calibration of the wall term of the viscosity force.
+    viscous_scale: f32,
 }
 
 impl Boundaries {
@@ -108,6 +110,12 @@ impl Boundaries {
             !(wraps_x || wraps_y)
         });
         let count = anchors.len();
+        let volume_scale = flat_wall_calibration(
+            particle_spacing,
+            support_radius,
+            particle_mass,
+            rest_density,
+        );
         let no_slip = anchors
             .iter()
             .map(|a| walls[a.wall as usize].no_slip)
@@ -125,11 +133,13 @@ impl Boundaries {
             })?,
             kernel: Kernel::new(support_radius),
             contact_distance: 0.25 * particle_spacing,
-            volume_scale: flat_wall_calibration(
+            volume_scale,
+            viscous_scale: flat_wall_viscous_calibration(
                 particle_spacing,
                 support_radius,
                 particle_mass,
                 rest_density,
+                volume_scale,
             ),
         };
         boundaries.update()?;
@@ -223,6 +233,12 @@ impl Boundaries {
     /// The calibration factor γ of the wall volumes (see the module docs).
     pub fn volume_scale(&self) -> f32 {
         self.volume_scale
+    }
+
+    /// The calibration factor of the wall term of the viscosity force (see
+    /// [`flat_wall_viscous_calibration`]).
+    pub fn viscous_scale(&self) -> f32 {
+        self.viscous_scale
     }
 
     /// The contact distance r_c (m) the collision keeps particles at.
@@ -366,4 +382,46 @@ pub fn flat_wall_calibration(
         / self_sum;
     let rho0 = f64::from(rest_density);
     ((rho0 - f64::from(particle_mass) * fluid) / (rho0 * wall)) as f32
+}
+
+/// The factor that makes a flat no-slip wall give a linear shear flow no
+/// spurious viscous force: for `u = γ̇ (y − y_wall)` the wall sheet's term
+/// `Σ_b ψ_b (u_b − u_i) ∇²W_ib` on the first fluid row, times this factor,
+/// equals the term `Σ_j V_j (u_j − u_i) ∇²W_ij` of the missing rows beyond the
+/// wall (whose velocity continues the linear profile). 2.8 at h/dx = 2:
+/// a single sheet of small Akinci volumes is a weak no-slip wall without it.
+pub fn flat_wall_viscous_calibration(
+    particle_spacing: f32,
+    support_radius: f32,
+    particle_mass: f32,
+    rest_density: f32,
+    volume_scale: f32,
+) -> f32 {
+    let (dx, h) = (f64::from(particle_spacing), f64::from(support_radius));
+    let poly6 = Kernel::<Poly6, f64, 2>::new(h);
+    let laplacian = Kernel::<sph_kernels::Viscosity, f64, 2>::new(h);
+    let volume = f64::from(particle_mass) / f64::from(rest_density);
+    let reach = (h / dx).ceil() as i64 + 1;
+    // The particle at the origin, the wall at y = −dx/2, missing rows at y = −k dx.
+    let mut missing = 0.0;
+    for i in -reach..=reach {
+        for k in 1..=reach {
+            let (x, y) = (i as f64 * dx, k as f64 * dx);
+            missing += volume * laplacian.laplacian((x * x + y * y).sqrt()) * -y;
+        }
+    }
+    let spacing = 0.5 * dx;
+    let line_reach = (h / spacing).ceil() as i64 + 1;
+    let self_sum: f64 = (-line_reach..=line_reach)
+        .map(|k| poly6.value((k as f64 * spacing).abs()))
+        .sum();
+    let wall: f64 = (-line_reach..=line_reach)
+        .map(|k| {
+            let x = k as f64 * spacing;
+            f64::from(volume_scale) / self_sum
+                * laplacian.laplacian((x * x + 0.25 * dx * dx).sqrt())
+                * (-0.5 * dx)
+        })
+        .sum();
+    (missing / wall) as f32
 }

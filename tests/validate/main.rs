@@ -1,0 +1,71 @@
+//! `validate [--quick] [--out DIR]`: runs every validation case, prints the
+//! table, writes CSVs, plots and `results.md` under DIR (default
+//! `target/validation`), and exits non-zero when a metric fails.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use sph_tests::validation::{Settings, markdown, run_all, table, write_atomic};
+
+fn main() -> ExitCode {
+    let mut quick = false;
+    let mut out = PathBuf::from("target/validation");
+    let mut args = std::env::args().skip(1);
+    while let Some(arg) = args.next() {
+        match arg.as_str() {
+            "--quick" => quick = true,
+            "--out" => match args.next() {
+                Some(dir) => out = PathBuf::from(dir),
+                None => {
+                    eprintln!("validate: --out needs a directory");
+                    return ExitCode::from(2);
+                }
+            },
+            "-h" | "--help" => {
+                println!("usage: validate [--quick] [--out DIR]");
+                return ExitCode::SUCCESS;
+            }
+            other => {
+                eprintln!("validate: unknown argument `{other}` (expected --quick or --out DIR)");
+                return ExitCode::from(2);
+            }
+        }
+    }
+    if let Err(e) = std::fs::create_dir_all(&out) {
+        eprintln!(
+            "validate: cannot create output directory {}: {e}",
+            out.display()
+        );
+        return ExitCode::from(2);
+    }
+    let settings = Settings {
+        quick,
+        out: out.clone(),
+    };
+    let start = std::time::Instant::now();
+    let rows = run_all(&settings);
+    let text = table(&rows);
+    println!("{text}");
+    let failed = rows.iter().filter(|r| !r.pass).count();
+    let mode = if quick { "quick" } else { "full" };
+    let report = format!(
+        "Validation ({mode}), {:.0} s, {} metrics, {failed} failed.\n\n{}",
+        start.elapsed().as_secs_f64(),
+        rows.len(),
+        markdown(&rows)
+    );
+    if let Err(e) = write_atomic(&out.join("results.md"), &report) {
+        eprintln!("validate: cannot write results.md: {e}");
+    }
+    println!(
+        "validate ({mode}): {} metrics, {failed} failed, {:.0} s; outputs in {}",
+        rows.len(),
+        start.elapsed().as_secs_f64(),
+        out.display()
+    );
+    if failed == 0 {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    }
+}

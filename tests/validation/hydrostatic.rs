@@ -1,0 +1,207 @@
+//! Hydrostatic tank: the settled pressure profile against `ρ0 g (H − y)`,
+//! with the default (symmetric) pressure force and with the paper's.
+
+use std::fmt::Write as _;
+
+use sph_solver::scene::hydrostatic_tank;
+use sph_solver::{FluidParameters, Scene, Solver, SolverError};
+
+use super::plot::{Series, line_plot};
+use super::{Row, Settings, Tolerance, invariants, write_atomic};
+
+/// Probe bins: `(y, p_sim, p_ref)` averaged over the last `window` seconds.
+fn settle_and_probe(
+    scene: Scene,
+    settle: f64,
+    window: f64,
+) -> Result<(Solver, Vec<(f64, f64, f64)>, usize, f64), SolverError> {
+    let mut solver = Solver::new(scene)?;
+    let (count, mass) = (solver.particles().len(), solver.total_mass());
+    solver.run_until(settle)?;
+    let p = *solver.parameters();
+    let (dx, h, rho0, g) = (
+        f64::from(p.particle_spacing),
+        f64::from(p.support_radius()),
+        f64::from(p.rest_density),
+        f64::from(-p.gravity.y),
+    );
+    let width = f64::from(solver.boundaries().walls()[0].vertices()[1].x);
+    // Bins two lattice rows high, so that each holds whole rows.
+    let bin_height = 2.0 * dx;
+    let bins =
+        (f64::from(solver.boundaries().walls()[0].vertices()[2].y) / bin_height).ceil() as usize;
+    let mut sums = vec![(0.0f64, 0.0f64, 0usize); bins];
+    let mut surface_sum = 0.0;
+    let mut samples = 0usize;
+    let end = settle + window;
+    let mut next = settle;
+    while solver.time() < end {
+        solver.step()?;
+        if solver.time() < next {
+            continue;
+        }
+        next += window / 50.0;
+        let particles = solver.particles();
+        // The free surface: mean height of the top row of particles plus dx/2.
+        let top = particles
+            .positions()
+            .iter()
+            .map(|x| f64::from(x.y))
+            .fold(f64::NEG_INFINITY, f64::max);
+        let (row_sum, row_count) = particles
+            .positions()
+            .iter()
+            .map(|x| f64::from(x.y))
+            .filter(|y| *y > top - 0.5 * dx)
+            .fold((0.0, 0usize), |(s, n), y| (s + y, n + 1));
+        let surface = row_sum / row_count as f64 + 0.5 * dx;
+        surface_sum += surface;
+        samples += 1;
+        for (x, pressure) in particles.positions().iter().zip(particles.pressures()) {
+            let (x, y) = (f64::from(x.x), f64::from(x.y));
+            if x < h || x > width - h || y < h || y > surface - h {
+                continue;
+            }
+            let bin = (y / bin_height).floor() as usize;
+            if bin < bins {
+                sums[bin].0 += y;
+                sums[bin].1 += f64::from(*pressure);
+                sums[bin].2 += 1;
+            }
+        }
+    }
+    let surface = surface_sum / samples.max(1) as f64;
+    if std::env::var_os("DEBUG_HYDRO").is_some() {
+        let d = solver.particles().densities();
+        let ys: Vec<f32> = solver.particles().positions().iter().map(|x| x.y).collect();
+        eprintln!(
+            "surface {surface} mean rho {} max y {} min y {}",
+            d.iter().sum::<f32>() / d.len() as f32,
+            ys.iter().cloned().fold(0.0, f32::max),
+            ys.iter().cloned().fold(9.0, f32::min)
+        );
+        let mut sorted = ys.clone();
+        sorted.sort_by(f32::total_cmp);
+        eprintln!(
+            "y deciles {:?}",
+            (0..10)
+                .map(|k| sorted[k * sorted.len() / 10])
+                .collect::<Vec<_>>()
+        );
+    }
+    let probes = sums
+        .iter()
+        .filter(|s| s.2 > 0)
+        .map(|&(y, p, n)| {
+            let y = y / n as f64;
+            (y, p / n as f64, rho0 * g * (surface - y))
+        })
+        .collect();
+    Ok((solver, probes, count, mass))
+}
+
+/// Runs the hydrostatic case.
+pub(super) fn run(settings: &Settings) -> Result<Vec<Row>, SolverError> {
+    let case = "hydrostatic";
+    let dir = settings.case_dir(case);
+    let (width, depth, dx, settle) = if settings.quick {
+        (0.5, 0.5, 0.025, 6.0)
+    } else {
+        (1.0, 1.0, 0.02, 8.0)
+    };
+    let mut rows = Vec::new();
+
+    let scene = hydrostatic_tank(width, depth, dx);
+    let (solver, probes, count, mass) = settle_and_probe(scene.clone(), settle, 1.0)?;
+    let p = *solver.parameters();
+    let scale = f64::from(p.rest_density) * f64::from(-p.gravity.y) * f64::from(depth);
+    let worst = probes
+        .iter()
+        .map(|(_, sim, reference)| (sim - reference).abs() / scale)
+        .fold(0.0, f64::max);
+    rows.push(Row::new(
+        case,
+        "max |p − ρ0g(H−y)| / ρ0gH, symmetric",
+        worst,
+        0.0,
+        Tolerance::AtMost(0.05),
+    ));
+    rows.extend(invariants(case, &solver, count, mass));
+
+    // The paper's model (linear EOS, Müller force, spiky gradient) on the same tank.
+    let paper = Scene {
+        fluid: FluidParameters {
+            artificial_viscosity: 0.1,
+            support_ratio: p.support_ratio,
+            sound_speed: p.sound_speed,
+            ..FluidParameters::paper(dx)
+        },
+        ..scene
+    };
+    let (paper_solver, paper_probes, paper_count, paper_mass) =
+        settle_and_probe(paper, settle, 1.0)?;
+    // Pressure ratio in the lower half of the tank, where the hydrostatic part dominates.
+    let ratios: Vec<f64> = paper_probes
+        .iter()
+        .filter(|(y, _, _)| *y < 0.5 * f64::from(depth))
+        .map(|(_, sim, reference)| sim / reference)
+        .collect();
+    let ratio = ratios.iter().sum::<f64>() / ratios.len().max(1) as f64;
+    rows.push(Row::new(
+        case,
+        "p_sim/p_ref, paper force (≈2 expected)",
+        ratio,
+        2.0,
+        Tolerance::Range(1.6, 2.5),
+    ));
+    rows.extend(
+        invariants("hydrostatic/paper", &paper_solver, paper_count, paper_mass)
+            .into_iter()
+            .map(|mut r| {
+                r.case = case.into();
+                r.metric = format!("paper: {}", r.metric);
+                r
+            }),
+    );
+
+    let mut csv = String::from(
+        "# hydrostatic tank: probe height (m), SPH pressure (Pa) symmetric and paper force, reference rho0 g (H - y) (Pa)\ny,p_symmetric,p_reference,y_paper,p_paper,p_reference_paper\n",
+    );
+    for k in 0..probes.len().max(paper_probes.len()) {
+        let a = probes
+            .get(k)
+            .copied()
+            .unwrap_or((f64::NAN, f64::NAN, f64::NAN));
+        let b = paper_probes
+            .get(k)
+            .copied()
+            .unwrap_or((f64::NAN, f64::NAN, f64::NAN));
+        let _ = writeln!(
+            csv,
+            "{:.5},{:.3},{:.3},{:.5},{:.3},{:.3}",
+            a.0, a.1, a.2, b.0, b.1, b.2
+        );
+    }
+    let _ = write_atomic(&dir.join("profile.csv"), &csv);
+    line_plot(
+        &dir.join("profile.png"),
+        &format!("Hydrostatic tank, dx = {dx} m: pressure vs height"),
+        "height y (m)",
+        "pressure (Pa)",
+        &[
+            Series::line(
+                "reference ρ0 g (H − y)",
+                probes.iter().map(|(y, _, r)| (*y, *r)).collect(),
+            ),
+            Series::markers(
+                "SPH, symmetric force (default)",
+                probes.iter().map(|(y, s, _)| (*y, *s)).collect(),
+            ),
+            Series::markers(
+                "SPH, paper force (Müller 2003)",
+                paper_probes.iter().map(|(y, s, _)| (*y, *s)).collect(),
+            ),
+        ],
+    );
+    Ok(rows)
+}
