@@ -1,4 +1,4 @@
-//! `validate [--quick] [--out DIR]`: runs every validation case, prints the
+//! `validate [--quick] [--out DIR] [--case NAME]`: runs every validation case (or one), prints the
 //! table, writes CSVs, plots and `results.md` under DIR (default
 //! `target/validation`), and exits non-zero when a metric fails.
 
@@ -9,6 +9,7 @@ use sph_tests::validation::{Settings, markdown, run_all, table, write_atomic};
 
 fn main() -> ExitCode {
     let mut quick = false;
+    let mut only: Option<String> = None;
     let mut out = PathBuf::from("target/validation");
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
@@ -21,12 +22,23 @@ fn main() -> ExitCode {
                     return ExitCode::from(2);
                 }
             },
+            "--case" => match args.next() {
+                Some(name) => only = Some(name),
+                None => {
+                    eprintln!(
+                        "validate: --case needs a name (hydrostatic, dam_break, poiseuille, couette, taylor_green)"
+                    );
+                    return ExitCode::from(2);
+                }
+            },
             "-h" | "--help" => {
-                println!("usage: validate [--quick] [--out DIR]");
+                println!("usage: validate [--quick] [--out DIR] [--case NAME]");
                 return ExitCode::SUCCESS;
             }
             other => {
-                eprintln!("validate: unknown argument `{other}` (expected --quick or --out DIR)");
+                eprintln!(
+                    "validate: unknown argument `{other}` (expected --quick, --out DIR or --case NAME)"
+                );
                 return ExitCode::from(2);
             }
         }
@@ -41,6 +53,7 @@ fn main() -> ExitCode {
     let settings = Settings {
         quick,
         out: out.clone(),
+        only,
     };
     let start = std::time::Instant::now();
     let rows = run_all(&settings);

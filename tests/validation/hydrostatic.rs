@@ -9,12 +9,14 @@ use sph_solver::{FluidParameters, Scene, Solver, SolverError};
 use super::plot::{Series, line_plot};
 use super::{Row, Settings, Tolerance, invariants, write_atomic};
 
+/// A probe: mean height (m), SPH pressure (Pa), reference pressure (Pa).
+type Probe = (f64, f64, f64);
+
+/// The settled solver, its probes, and the initial particle count and mass.
+type Settled = (Solver, Vec<Probe>, usize, f64);
+
 /// Probe bins: `(y, p_sim, p_ref)` averaged over the last `window` seconds.
-fn settle_and_probe(
-    scene: Scene,
-    settle: f64,
-    window: f64,
-) -> Result<(Solver, Vec<(f64, f64, f64)>, usize, f64), SolverError> {
+fn settle_and_probe(scene: Scene, settle: f64, window: f64) -> Result<Settled, SolverError> {
     let mut solver = Solver::new(scene)?;
     let (count, mass) = (solver.particles().len(), solver.total_mass());
     solver.run_until(settle)?;
@@ -71,24 +73,6 @@ fn settle_and_probe(
         }
     }
     let surface = surface_sum / samples.max(1) as f64;
-    if std::env::var_os("DEBUG_HYDRO").is_some() {
-        let d = solver.particles().densities();
-        let ys: Vec<f32> = solver.particles().positions().iter().map(|x| x.y).collect();
-        eprintln!(
-            "surface {surface} mean rho {} max y {} min y {}",
-            d.iter().sum::<f32>() / d.len() as f32,
-            ys.iter().cloned().fold(0.0, f32::max),
-            ys.iter().cloned().fold(9.0, f32::min)
-        );
-        let mut sorted = ys.clone();
-        sorted.sort_by(f32::total_cmp);
-        eprintln!(
-            "y deciles {:?}",
-            (0..10)
-                .map(|k| sorted[k * sorted.len() / 10])
-                .collect::<Vec<_>>()
-        );
-    }
     let probes = sums
         .iter()
         .filter(|s| s.2 > 0)

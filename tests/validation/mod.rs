@@ -24,6 +24,8 @@ pub struct Settings {
     pub quick: bool,
     /// Output folder; each case writes into a subfolder.
     pub out: PathBuf,
+    /// Run only the case of this name.
+    pub only: Option<String>,
 }
 
 impl Settings {
@@ -158,9 +160,12 @@ pub fn invariants(
     ]
 }
 
-/// Runs every case.
+/// A validation case: settings in, table rows out.
+type CaseFn = fn(&Settings) -> Result<Vec<Row>, SolverError>;
+
+/// Runs every case (or the one named in `settings.only`).
 pub fn run_all(settings: &Settings) -> Vec<Row> {
-    let cases: [(&str, fn(&Settings) -> Result<Vec<Row>, SolverError>); 5] = [
+    let cases: [(&str, CaseFn); 5] = [
         ("hydrostatic", hydrostatic::run),
         ("dam_break", dam_break::run),
         ("poiseuille", channel::run_poiseuille),
@@ -169,6 +174,9 @@ pub fn run_all(settings: &Settings) -> Vec<Row> {
     ];
     let mut rows = Vec::new();
     for (name, case) in cases {
+        if settings.only.as_deref().is_some_and(|only| only != name) {
+            continue;
+        }
         let start = std::time::Instant::now();
         eprintln!("validate: {name} …");
         match case(settings) {
