@@ -4,7 +4,7 @@
 use std::fmt::Write as _;
 
 use sph_solver::scene::hydrostatic_tank;
-use sph_solver::{FluidParameters, Scene, Solver, SolverError};
+use sph_solver::{FluidParameters, PressureForce, Scene, Solver, SolverError};
 
 use super::plot::{Series, line_plot};
 use super::{Row, Settings, Tolerance, invariants, write_atomic};
@@ -110,15 +110,28 @@ pub(super) fn run(settings: &Settings) -> Result<Vec<Row>, SolverError> {
         0.0,
         Tolerance::AtMost(0.05),
     ));
+    // Where the error sits: the same metric without the probes within 2h of the floor.
+    let h = f64::from(p.support_radius());
+    let interior = probes
+        .iter()
+        .filter(|(y, _, _)| *y >= 2.0 * h)
+        .map(|(_, sim, reference)| (sim - reference).abs() / scale)
+        .fold(0.0, f64::max);
+    rows.push(Row::new(
+        case,
+        "same, probes ≥ 2h above the floor",
+        interior,
+        0.0,
+        Tolerance::Report,
+    ));
     rows.extend(invariants(case, &solver, count, mass));
 
-    // The paper's model (linear EOS, Müller force, spiky gradient) on the same tank.
+    // The paper's force form (Eq. 12/17), everything else as the default,
+    // so the difference is the force form alone.
     let paper = Scene {
         fluid: FluidParameters {
-            artificial_viscosity: 0.1,
-            support_ratio: p.support_ratio,
-            sound_speed: p.sound_speed,
-            ..FluidParameters::paper(dx)
+            pressure_force: PressureForce::Muller2003,
+            ..p
         },
         ..scene
     };

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 use std::time::Instant;
 
+mod golden;
 mod tidy;
 
 const USAGE: &str = "\
@@ -20,6 +21,8 @@ commands:
               the kernel property tests with PROPTEST_CASES=4096 (at least)
   validate    run the validation suite (hydrostatic, dam break, Poiseuille,
               Couette, Taylor-Green) and print the table [--quick] [--out DIR]
+  golden      sph-render golden images, GPU and CPU, FLIP-compared with
+              tests/golden/*.png [--bless: rewrite them] [--require-gpu]
 ";
 
 /// Property-test case count for `integrals` (the issue asks for at least 4096).
@@ -31,6 +34,7 @@ fn main() -> ExitCode {
         Some("ci") => ci(),
         Some("integrals") => integrals(),
         Some("validate") => validate(&args[1..]),
+        Some("golden") => golden::run(&args[1..]),
         Some("-h" | "--help" | "help") | None => {
             print!("{USAGE}");
             return ExitCode::SUCCESS;
@@ -103,6 +107,7 @@ fn ci() -> Result<(), String> {
     step("doc", doc)?;
 
     integrals()?;
+    golden::run(&["--require-gpu".to_string()])?;
 
     let mut bench = cargo();
     bench.args(["bench", "--workspace", "--no-run"]);

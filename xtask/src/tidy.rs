@@ -27,7 +27,15 @@ mod tests {
         ),
         (
             "sph-render",
-            &["wgpu", "bytemuck", "glam", "image", "thiserror", "pollster"],
+            &[
+                "wgpu",
+                "bytemuck",
+                "glam",
+                "image",
+                "thiserror",
+                "pollster",
+                "rayon",
+            ],
         ),
         ("sph-heart", &["sph-solver", "glam", "rayon", "thiserror"]),
     ];

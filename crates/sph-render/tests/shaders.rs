@@ -1,0 +1,64 @@
+//! Every `shaders/*.wgsl` parses and validates with naga (the WGSL front end
+//! wgpu uses), so a broken shader fails CI before any GPU sees it. An
+//! unreadable or empty folder fails too.
+
+use std::path::Path;
+
+#[test]
+fn every_shader_parses_and_validates() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shaders");
+    let entries =
+        std::fs::read_dir(&dir).unwrap_or_else(|e| panic!("{} is unreadable: {e}", dir.display()));
+    let mut checked = Vec::new();
+    for entry in entries {
+        let path = entry.expect("directory entry").path();
+        if path.extension().is_none_or(|e| e != "wgsl") {
+            continue;
+        }
+        let source = std::fs::read_to_string(&path)
+            .unwrap_or_else(|e| panic!("{} is unreadable: {e}", path.display()));
+        let module = naga::front::wgsl::parse_str(&source).unwrap_or_else(|e| {
+            panic!(
+                "{}",
+                e.emit_to_string_with_path(&source, &path.display().to_string())
+            )
+        });
+        let mut validator = naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::empty(),
+        );
+        if let Err(e) = validator.validate(&module) {
+            panic!(
+                "{}",
+                e.emit_to_string_with_path(&source, &path.display().to_string())
+            );
+        }
+        for entry_point in ["vs_main", "fs_main"] {
+            assert!(
+                module.entry_points.iter().any(|e| e.name == entry_point),
+                "{} has no `{entry_point}`",
+                path.display()
+            );
+        }
+        checked.push(
+            path.file_name()
+                .expect("file name")
+                .to_string_lossy()
+                .into_owned(),
+        );
+    }
+    checked.sort();
+    // The renderer include_str!s exactly these; a missing one fails here by name.
+    for expected in [
+        "overlay.wgsl",
+        "particles.wgsl",
+        "surface_shade.wgsl",
+        "surface_splat.wgsl",
+        "walls.wgsl",
+    ] {
+        assert!(
+            checked.iter().any(|c| c == expected),
+            "shaders/{expected} is missing (found {checked:?})"
+        );
+    }
+}
