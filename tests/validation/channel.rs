@@ -136,22 +136,21 @@ fn run_channel(settings: &Settings, case: &str, couette: bool) -> Result<Vec<Row
         for (y, u, e) in &profile {
             let _ = writeln!(csv, "{t},{y:.6e},{u:.6e},{e:.6e}");
         }
-        plot.push(Series::markers(
-            format!("SPH t = {t} s"),
-            profile.iter().map(|(y, u, _)| (*u, *y / WIDTH)).collect(),
-        ));
+        plot.push(
+            Series::markers(
+                format!("SPH t = {t} s"),
+                profile
+                    .iter()
+                    .map(|(y, u, _)| (*u / u_max, *y / WIDTH))
+                    .collect(),
+            )
+            .colored(k),
+        );
         let fine: Vec<(f64, f64)> = (0..=50)
             .map(|i| i as f64 / 50.0 * WIDTH)
-            .map(|y| (exact(y, solver.time()), y / WIDTH))
+            .map(|y| (exact(y, solver.time()) / u_max, y / WIDTH))
             .collect();
-        plot.push(Series::line(
-            if k == 0 {
-                "exact (series)".to_string()
-            } else {
-                String::new()
-            },
-            fine,
-        ));
+        plot.push(Series::line(format!("exact t = {t} s"), fine).colored(k));
     }
     rows.extend(invariants(case, &solver, count, mass));
     let _ = write_atomic(&dir.join("profiles.csv"), &csv);
@@ -161,7 +160,7 @@ fn run_channel(settings: &Settings, case: &str, couette: bool) -> Result<Vec<Row
             "{} start-up, dx = L/{rows_across}",
             if couette { "Couette" } else { "Poiseuille" }
         ),
-        "u (m/s)",
+        "u / u_max",
         "y/L",
         &plot,
     );

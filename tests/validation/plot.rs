@@ -18,15 +18,24 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
     /// Draw as markers (reference data) instead of a line.
     pub markers: bool,
+    /// Palette index (defaults to the series' position).
+    pub color: Option<usize>,
 }
 
 impl Series {
+    /// The same series in palette colour `color`.
+    pub fn colored(mut self, color: usize) -> Self {
+        self.color = Some(color);
+        self
+    }
+
     /// A line series.
     pub fn line(label: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
         Self {
             label: label.into(),
             points,
             markers: false,
+            color: None,
         }
     }
 
@@ -36,6 +45,7 @@ impl Series {
             label: label.into(),
             points,
             markers: true,
+            color: None,
         }
     }
 }
@@ -111,7 +121,7 @@ fn draw(
         .label_style(("sans-serif", 14))
         .draw()?;
     for (k, s) in series.iter().enumerate() {
-        let color = COLORS[k % COLORS.len()];
+        let color = COLORS[s.color.unwrap_or(k) % COLORS.len()];
         if s.markers {
             chart
                 .draw_series(

@@ -98,7 +98,9 @@ fn ci() -> Result<(), String> {
     step("clippy", clippy)?;
 
     let mut test = cargo();
-    test.args(["test", "--workspace"]);
+    // The golden-image test runs here, inside the workspace test (one build of
+    // the wgpu stack), and must find a GPU adapter: CI installs lavapipe.
+    test.args(["test", "--workspace"]).env("SPH_RENDER_REQUIRE_GPU", "1");
     step("test", test)?;
 
     let mut doc = cargo();
@@ -107,10 +109,12 @@ fn ci() -> Result<(), String> {
     step("doc", doc)?;
 
     integrals()?;
-    golden::run(&["--require-gpu".to_string()])?;
 
     let mut bench = cargo();
-    bench.args(["bench", "--workspace", "--no-run"]);
+    // Built with the test profile: CI only checks that the benches compile,
+    // and this reuses the test build instead of compiling the wgpu stack a
+    // second time in release.
+    bench.args(["bench", "--workspace", "--no-run", "--profile", "test"]);
     step("bench --no-run", bench)?;
 
     println!(

@@ -74,7 +74,7 @@ pub enum SolverError {
     /// A particle moved further than half a support radius in one step, so
     /// the wall collision could miss it: the time step is too large.
     #[error(
-        "step {step}: particle {particle} moved {distance:.3e} m in one step (limit {limit:.3e} m = h/2); the fixed time step is too large"
+        "step {step}: particle {particle} moved {distance:.3e} m in one step (limit {limit:.3e} m = h/2); the time step is too large (a fixed step, or forces beyond the adaptive limits)"
     )]
     StepTooLarge {
         /// Step number.

@@ -280,8 +280,9 @@ impl Solver {
     ///
     /// Fails (and leaves the state as it was at the failure) on non-finite
     /// state, a density ratio above `max_density_ratio`, a particle that left
-    /// the domain with no opening to account for it, or (fixed step only) a
-    /// particle that moved more than h/2.
+    /// the domain with no opening to account for it, or a particle that moved
+    /// more than h/2 in the step (the wall collision could miss it; normally
+    /// only a too-large fixed step does that).
     pub fn step(&mut self) -> Result<StepStats, SolverError> {
         if !self.accelerations_valid || self.parameters.integrator == Integrator::SymplecticEuler {
             self.evaluate()?;
