@@ -2,37 +2,6 @@
 // background, the colour bar (a vertical ramp through a colormap) and the
 // bitmap-font labels. Formulas as in crates/sph-render/src/cpu.rs (draw_rects).
 
-struct Globals {
-    target_size: vec2<f32>,
-    world_min: vec2<f32>,
-    world_max: vec2<f32>,
-    offset: vec2<f32>,
-    scale: f32,
-    point_radius: f32,
-    kernel_radius: f32,
-    kernel_amplitude: f32,
-    range_min: f32,
-    range_inv_span: f32,
-    use_lut: u32,
-    output_linear: u32,
-    threshold: f32,
-    depth_pixels: f32,
-    rim_pixels: f32,
-    wall_half_width: f32,
-    particle_color: vec4<f32>,
-    shallow: vec4<f32>,
-    deep: vec4<f32>,
-    highlight: vec4<f32>,
-};
-
-struct Luts {
-    particle: array<vec4<f32>, 256>,
-    wall: array<vec4<f32>, 256>,
-};
-
-@group(0) @binding(0) var<uniform> globals: Globals;
-@group(0) @binding(1) var<uniform> luts: Luts;
-
 struct VertexOutput {
     @builtin(position) position: vec4<f32>,
     @location(0) @interpolate(flat) min_corner: vec2<f32>,
@@ -51,17 +20,6 @@ fn lookup(lut: u32, t: f32) -> vec4<f32> {
     return luts.wall[i] + (luts.wall[i + 1u] - luts.wall[i]) * f;
 }
 
-fn srgb_to_linear(c: vec3<f32>) -> vec3<f32> {
-    return select(pow((c + 0.055) / 1.055, vec3<f32>(2.4)), c / 12.92, c <= vec3<f32>(0.04045));
-}
-
-fn output_color(c: vec3<f32>) -> vec3<f32> {
-    if globals.output_linear == 1u {
-        return srgb_to_linear(c);
-    }
-    return c;
-}
-
 @vertex
 fn vs_main(
     @builtin(vertex_index) vertex: u32,
@@ -76,12 +34,7 @@ fn vs_main(
     );
     let pixel = min_corner + (max_corner - min_corner) * corners[vertex];
     var out: VertexOutput;
-    out.position = vec4<f32>(
-        pixel.x / globals.target_size.x * 2.0 - 1.0,
-        1.0 - pixel.y / globals.target_size.y * 2.0,
-        0.0,
-        1.0,
-    );
+    out.position = pixel_to_clip(pixel);
     out.min_corner = min_corner;
     out.max_corner = max_corner;
     out.color = color;

@@ -4,51 +4,9 @@
 // surface, a lit rim along it. Formula as in crates/sph-render/src/frame.rs
 // (shade_surface).
 
-struct Globals {
-    target_size: vec2<f32>,
-    world_min: vec2<f32>,
-    world_max: vec2<f32>,
-    offset: vec2<f32>,
-    scale: f32,
-    point_radius: f32,
-    kernel_radius: f32,
-    kernel_amplitude: f32,
-    range_min: f32,
-    range_inv_span: f32,
-    use_lut: u32,
-    output_linear: u32,
-    threshold: f32,
-    depth_pixels: f32,
-    rim_pixels: f32,
-    wall_half_width: f32,
-    particle_color: vec4<f32>,
-    shallow: vec4<f32>,
-    deep: vec4<f32>,
-    highlight: vec4<f32>,
-};
-
-struct Luts {
-    particle: array<vec4<f32>, 256>,
-    wall: array<vec4<f32>, 256>,
-};
-
-@group(0) @binding(0) var<uniform> globals: Globals;
-@group(0) @binding(1) var<uniform> luts: Luts;
-
 @group(1) @binding(0) var field: texture_2d<f32>;
 
 const LIGHT: vec2<f32> = vec2<f32>(-0.6, -0.8);
-
-fn srgb_to_linear(c: vec3<f32>) -> vec3<f32> {
-    return select(pow((c + 0.055) / 1.055, vec3<f32>(2.4)), c / 12.92, c <= vec3<f32>(0.04045));
-}
-
-fn output_color(c: vec3<f32>) -> vec3<f32> {
-    if globals.output_linear == 1u {
-        return srgb_to_linear(c);
-    }
-    return c;
-}
 
 fn load(p: vec2<i32>) -> f32 {
     let size = vec2<i32>(textureDimensions(field));

@@ -3,37 +3,6 @@
 // additive blending. Formula as in crates/sph-render/src/frame.rs (splat_weight);
 // weights below the smallest normal half (2^-14) are dropped.
 
-struct Globals {
-    target_size: vec2<f32>,
-    world_min: vec2<f32>,
-    world_max: vec2<f32>,
-    offset: vec2<f32>,
-    scale: f32,
-    point_radius: f32,
-    kernel_radius: f32,
-    kernel_amplitude: f32,
-    range_min: f32,
-    range_inv_span: f32,
-    use_lut: u32,
-    output_linear: u32,
-    threshold: f32,
-    depth_pixels: f32,
-    rim_pixels: f32,
-    wall_half_width: f32,
-    particle_color: vec4<f32>,
-    shallow: vec4<f32>,
-    deep: vec4<f32>,
-    highlight: vec4<f32>,
-};
-
-struct Luts {
-    particle: array<vec4<f32>, 256>,
-    wall: array<vec4<f32>, 256>,
-};
-
-@group(0) @binding(0) var<uniform> globals: Globals;
-@group(0) @binding(1) var<uniform> luts: Luts;
-
 struct VertexOutput {
     @builtin(position) position: vec4<f32>,
     @location(0) @interpolate(flat) center: vec2<f32>,
@@ -51,12 +20,7 @@ fn vs_main(@builtin(vertex_index) vertex: u32, @location(0) world: vec2<f32>) ->
     );
     let pixel = center + corners[vertex] * (globals.kernel_radius + 1.0);
     var out: VertexOutput;
-    out.position = vec4<f32>(
-        pixel.x / globals.target_size.x * 2.0 - 1.0,
-        1.0 - pixel.y / globals.target_size.y * 2.0,
-        0.0,
-        1.0,
-    );
+    out.position = pixel_to_clip(pixel);
     out.center = center;
     return out;
 }

@@ -3,37 +3,6 @@
 // by the per-vertex scalar through the wall colormap. Formulas as in
 // crates/sph-render/src/cpu.rs (draw_walls).
 
-struct Globals {
-    target_size: vec2<f32>,
-    world_min: vec2<f32>,
-    world_max: vec2<f32>,
-    offset: vec2<f32>,
-    scale: f32,
-    point_radius: f32,
-    kernel_radius: f32,
-    kernel_amplitude: f32,
-    range_min: f32,
-    range_inv_span: f32,
-    use_lut: u32,
-    output_linear: u32,
-    threshold: f32,
-    depth_pixels: f32,
-    rim_pixels: f32,
-    wall_half_width: f32,
-    particle_color: vec4<f32>,
-    shallow: vec4<f32>,
-    deep: vec4<f32>,
-    highlight: vec4<f32>,
-};
-
-struct Luts {
-    particle: array<vec4<f32>, 256>,
-    wall: array<vec4<f32>, 256>,
-};
-
-@group(0) @binding(0) var<uniform> globals: Globals;
-@group(0) @binding(1) var<uniform> luts: Luts;
-
 struct VertexOutput {
     @builtin(position) position: vec4<f32>,
     @location(0) @interpolate(flat) a: vec2<f32>,
@@ -50,17 +19,6 @@ fn wall_colormap(t: f32) -> vec4<f32> {
     let a = luts.wall[i];
     let b = luts.wall[i + 1u];
     return a + (b - a) * f;
-}
-
-fn srgb_to_linear(c: vec3<f32>) -> vec3<f32> {
-    return select(pow((c + 0.055) / 1.055, vec3<f32>(2.4)), c / 12.92, c <= vec3<f32>(0.04045));
-}
-
-fn output_color(c: vec3<f32>) -> vec3<f32> {
-    if globals.output_linear == 1u {
-        return srgb_to_linear(c);
-    }
-    return c;
 }
 
 @vertex
@@ -91,12 +49,7 @@ fn vs_main(
     }
     let pixel = end + across * (margin * corner.y);
     var out: VertexOutput;
-    out.position = vec4<f32>(
-        pixel.x / globals.target_size.x * 2.0 - 1.0,
-        1.0 - pixel.y / globals.target_size.y * 2.0,
-        0.0,
-        1.0,
-    );
+    out.position = pixel_to_clip(pixel);
     out.a = a;
     out.b = b;
     out.t = t;

@@ -100,7 +100,8 @@ fn ci() -> Result<(), String> {
     let mut test = cargo();
     // The golden-image test runs here, inside the workspace test (one build of
     // the wgpu stack), and must find a GPU adapter: CI installs lavapipe.
-    test.args(["test", "--workspace"]).env("SPH_RENDER_REQUIRE_GPU", "1");
+    test.args(["test", "--workspace"])
+        .env("SPH_RENDER_REQUIRE_GPU", "1");
     step("test", test)?;
 
     let mut doc = cargo();

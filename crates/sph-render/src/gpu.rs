@@ -18,11 +18,26 @@ use crate::RenderError;
 use crate::frame::{Frame, OverlayRect, Segment};
 use crate::scene::{Mode, Scene, Style};
 
-const PARTICLES_WGSL: &str = include_str!("../../../shaders/particles.wgsl");
-const SURFACE_SPLAT_WGSL: &str = include_str!("../../../shaders/surface_splat.wgsl");
-const SURFACE_SHADE_WGSL: &str = include_str!("../../../shaders/surface_shade.wgsl");
-const WALLS_WGSL: &str = include_str!("../../../shaders/walls.wgsl");
-const OVERLAY_WGSL: &str = include_str!("../../../shaders/overlay.wgsl");
+const PARTICLES_WGSL: &str = concat!(
+    include_str!("../../../shaders/common.wgsl"),
+    include_str!("../../../shaders/particles.wgsl")
+);
+const SURFACE_SPLAT_WGSL: &str = concat!(
+    include_str!("../../../shaders/common.wgsl"),
+    include_str!("../../../shaders/surface_splat.wgsl")
+);
+const SURFACE_SHADE_WGSL: &str = concat!(
+    include_str!("../../../shaders/common.wgsl"),
+    include_str!("../../../shaders/surface_shade.wgsl")
+);
+const WALLS_WGSL: &str = concat!(
+    include_str!("../../../shaders/common.wgsl"),
+    include_str!("../../../shaders/walls.wgsl")
+);
+const OVERLAY_WGSL: &str = concat!(
+    include_str!("../../../shaders/common.wgsl"),
+    include_str!("../../../shaders/overlay.wgsl")
+);
 
 /// Format of the density field: renderable and blendable on every adapter
 /// (32-bit float blending is an optional feature).

@@ -1,4 +1,5 @@
-//! Every `shaders/*.wgsl` parses and validates with naga (the WGSL front end
+//! Every `shaders/*.wgsl` pipeline file, prefixed with `common.wgsl` exactly
+//! as the renderer does, parses and validates with naga (the WGSL front end
 //! wgpu uses), so a broken shader fails CI before any GPU sees it. An
 //! unreadable or empty folder fails too.
 
@@ -9,14 +10,17 @@ fn every_shader_parses_and_validates() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shaders");
     let entries =
         std::fs::read_dir(&dir).unwrap_or_else(|e| panic!("{} is unreadable: {e}", dir.display()));
+    let common = std::fs::read_to_string(dir.join("common.wgsl"))
+        .unwrap_or_else(|e| panic!("shaders/common.wgsl is unreadable: {e}"));
     let mut checked = Vec::new();
     for entry in entries {
         let path = entry.expect("directory entry").path();
-        if path.extension().is_none_or(|e| e != "wgsl") {
+        if path.extension().is_none_or(|e| e != "wgsl") || path.ends_with("common.wgsl") {
             continue;
         }
-        let source = std::fs::read_to_string(&path)
-            .unwrap_or_else(|e| panic!("{} is unreadable: {e}", path.display()));
+        let source = common.clone()
+            + &std::fs::read_to_string(&path)
+                .unwrap_or_else(|e| panic!("{} is unreadable: {e}", path.display()));
         let module = naga::front::wgsl::parse_str(&source).unwrap_or_else(|e| {
             panic!(
                 "{}",

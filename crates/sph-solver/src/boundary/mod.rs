@@ -346,6 +346,61 @@ impl Boundaries {
     }
 }
 
+/// The reference configuration of the flat-wall calibrations: a square fluid
+/// lattice of spacing dx whose first row passes through the origin, and a
+/// straight wall dx/2 below it sampled at dx/2 (as [`Boundaries`] samples walls).
+struct FlatWall {
+    dx: f64,
+    reach: i64,
+    poly6: Kernel<Poly6, f64, 2>,
+}
+
+impl FlatWall {
+    fn new(particle_spacing: f32, support_radius: f32) -> Self {
+        let (dx, h) = (f64::from(particle_spacing), f64::from(support_radius));
+        Self {
+            dx,
+            reach: (h / dx).ceil() as i64 + 1,
+            poly6: Kernel::new(h),
+        }
+    }
+
+    /// `Σ f(x, y, r)` over lattice points `(i dx, k dx)` for every column `i`
+    /// in reach and the rows `k` given (k ≥ 0 above the wall, k < 0 beyond it).
+    fn lattice(
+        &self,
+        rows: std::ops::RangeInclusive<i64>,
+        f: impl Fn(f64, f64, f64) -> f64,
+    ) -> f64 {
+        let mut sum = 0.0;
+        for i in -self.reach..=self.reach {
+            for k in rows.clone() {
+                let (x, y) = (i as f64 * self.dx, k as f64 * self.dx);
+                sum += f(x, y, (x * x + y * y).sqrt());
+            }
+        }
+        sum
+    }
+
+    /// `Σ_b f(r_b) / Σ_b' W_bb'` over the wall samples, `r_b` their distance
+    /// from the origin: the wall sum with Akinci volumes (γ = 1).
+    fn sheet(&self, f: impl Fn(f64) -> f64) -> f64 {
+        let spacing = 0.5 * self.dx;
+        let reach = 2 * self.reach + 1;
+        let self_sum: f64 = (-reach..=reach)
+            .map(|k| self.poly6.value((k as f64 * spacing).abs()))
+            .sum();
+        let offset = 0.5 * self.dx;
+        let sum: f64 = (-reach..=reach)
+            .map(|k| {
+                let x = k as f64 * spacing;
+                f((x * x + offset * offset).sqrt())
+            })
+            .sum();
+        sum / self_sum
+    }
+}
+
 /// The factor γ that makes the first row of a fluid lattice next to a flat
 /// wall sit exactly at rest density: `ρ = m Σ_fluid W + ρ0 γ Σ_b W_ib/Σ_b' W_bb' = ρ0`,
 /// computed in f64 for a lattice of spacing `dx` whose first row is dx/2
@@ -356,32 +411,11 @@ pub fn flat_wall_calibration(
     particle_mass: f32,
     rest_density: f32,
 ) -> f32 {
-    let (dx, h) = (f64::from(particle_spacing), f64::from(support_radius));
-    let kernel = Kernel::<Poly6, f64, 2>::new(h);
-    let spacing = 0.5 * dx;
-    let reach = (h / dx).ceil() as i64 + 1;
-    // Fluid part at (0, dx/2): neighbours at (i dx, dx/2 + j dx), j ≥ 0.
-    let mut fluid = 0.0;
-    for i in -reach..=reach {
-        for j in 0..=reach {
-            let (x, y) = (i as f64 * dx, j as f64 * dx);
-            fluid += kernel.value((x * x + y * y).sqrt());
-        }
-    }
-    // Wall part: an infinite line of samples, all with the same Σ W_bb'.
-    let line_reach = (h / spacing).ceil() as i64 + 1;
-    let self_sum: f64 = (-line_reach..=line_reach)
-        .map(|k| kernel.value((k as f64 * spacing).abs()))
-        .sum();
-    let wall: f64 = (-line_reach..=line_reach)
-        .map(|k| {
-            let x = k as f64 * spacing;
-            kernel.value((x * x + 0.25 * dx * dx).sqrt())
-        })
-        .sum::<f64>()
-        / self_sum;
+    let wall = FlatWall::new(particle_spacing, support_radius);
+    let fluid = wall.lattice(0..=wall.reach, |_, _, r| wall.poly6.value(r));
+    let sheet = wall.sheet(|r| wall.poly6.value(r));
     let rho0 = f64::from(rest_density);
-    ((rho0 - f64::from(particle_mass) * fluid) / (rho0 * wall)) as f32
+    ((rho0 - f64::from(particle_mass) * fluid) / (rho0 * sheet)) as f32
 }
 
 /// The factor that makes a flat no-slip wall give a linear shear flow no
@@ -397,31 +431,41 @@ pub fn flat_wall_viscous_calibration(
     rest_density: f32,
     volume_scale: f32,
 ) -> f32 {
-    let (dx, h) = (f64::from(particle_spacing), f64::from(support_radius));
-    let poly6 = Kernel::<Poly6, f64, 2>::new(h);
-    let laplacian = Kernel::<sph_kernels::Viscosity, f64, 2>::new(h);
+    let wall = FlatWall::new(particle_spacing, support_radius);
+    let laplacian = Kernel::<sph_kernels::Viscosity, f64, 2>::new(f64::from(support_radius));
     let volume = f64::from(particle_mass) / f64::from(rest_density);
-    let reach = (h / dx).ceil() as i64 + 1;
-    // The particle at the origin, the wall at y = −dx/2, missing rows at y = −k dx.
-    let mut missing = 0.0;
-    for i in -reach..=reach {
-        for k in 1..=reach {
-            let (x, y) = (i as f64 * dx, k as f64 * dx);
-            missing += volume * laplacian.laplacian((x * x + y * y).sqrt()) * -y;
+    // Missing rows at y = −k dx carry u − u_i = γ̇ y; the wall samples carry −γ̇ dx/2.
+    let missing = wall.lattice(-wall.reach..=-1, |_, y, r| {
+        volume * laplacian.laplacian(r) * y
+    });
+    let half = 0.5 * wall.dx;
+    let sheet = f64::from(volume_scale) * wall.sheet(|r| laplacian.laplacian(r) * -half);
+    (missing / sheet) as f32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Both calibrations against an independent computation of the same sums
+    /// (a short Python script, h/dx = 2 and 2.5, dx = 1, ρ0 = 1): γ = 0.264216
+    /// and 0.307418, viscous factor 2.82175 and 3.44683.
+    #[test]
+    fn flat_wall_calibrations_match_an_independent_computation() {
+        for (ratio, gamma, viscous) in [(2.0f32, 0.264_216, 2.821_75), (2.5, 0.307_418, 3.446_83)] {
+            let fluid = crate::FluidParameters {
+                rest_density: 1.0,
+                support_ratio: ratio,
+                ..crate::FluidParameters::water(1.0)
+            };
+            let mass = fluid.particle_mass();
+            let g = flat_wall_calibration(1.0, ratio, mass, 1.0);
+            let v = flat_wall_viscous_calibration(1.0, ratio, mass, 1.0, g);
+            assert!((g - gamma).abs() < 1e-5, "h/dx = {ratio}: γ = {g}");
+            assert!(
+                (v - viscous).abs() < 1e-4,
+                "h/dx = {ratio}: viscous factor {v}"
+            );
         }
     }
-    let spacing = 0.5 * dx;
-    let line_reach = (h / spacing).ceil() as i64 + 1;
-    let self_sum: f64 = (-line_reach..=line_reach)
-        .map(|k| poly6.value((k as f64 * spacing).abs()))
-        .sum();
-    let wall: f64 = (-line_reach..=line_reach)
-        .map(|k| {
-            let x = k as f64 * spacing;
-            f64::from(volume_scale) / self_sum
-                * laplacian.laplacian((x * x + 0.25 * dx * dx).sqrt())
-                * (-0.5 * dx)
-        })
-        .sum();
-    (missing / wall) as f32
 }
