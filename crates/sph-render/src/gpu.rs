@@ -18,26 +18,22 @@ use crate::RenderError;
 use crate::frame::{Frame, OverlayRect, Segment};
 use crate::scene::{Mode, Scene, Style};
 
-const PARTICLES_WGSL: &str = concat!(
-    include_str!("../../../shaders/common.wgsl"),
-    include_str!("../../../shaders/particles.wgsl")
-);
-const SURFACE_SPLAT_WGSL: &str = concat!(
-    include_str!("../../../shaders/common.wgsl"),
-    include_str!("../../../shaders/surface_splat.wgsl")
-);
-const SURFACE_SHADE_WGSL: &str = concat!(
-    include_str!("../../../shaders/common.wgsl"),
-    include_str!("../../../shaders/surface_shade.wgsl")
-);
-const WALLS_WGSL: &str = concat!(
-    include_str!("../../../shaders/common.wgsl"),
-    include_str!("../../../shaders/walls.wgsl")
-);
-const OVERLAY_WGSL: &str = concat!(
-    include_str!("../../../shaders/common.wgsl"),
-    include_str!("../../../shaders/overlay.wgsl")
-);
+/// A pipeline's WGSL source: the shared prelude `shaders/common.wgsl` (bind
+/// group, colour helpers), then the pipeline's own file.
+macro_rules! pipeline_wgsl {
+    ($name:literal) => {
+        concat!(
+            include_str!("../../../shaders/common.wgsl"),
+            include_str!(concat!("../../../shaders/", $name, ".wgsl"))
+        )
+    };
+}
+
+const PARTICLES_WGSL: &str = pipeline_wgsl!("particles");
+const SURFACE_SPLAT_WGSL: &str = pipeline_wgsl!("surface_splat");
+const SURFACE_SHADE_WGSL: &str = pipeline_wgsl!("surface_shade");
+const WALLS_WGSL: &str = pipeline_wgsl!("walls");
+const OVERLAY_WGSL: &str = pipeline_wgsl!("overlay");
 
 /// Format of the density field: renderable and blendable on every adapter
 /// (32-bit float blending is an optional feature).
