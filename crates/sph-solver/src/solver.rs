@@ -474,86 +474,102 @@ impl Solver {
                 poly6.gradient_factor(d)
             }
         };
-        self.drift.resize(positions.len(), Vec2::ZERO);
+        // The XSPH correction is stored only when it is on (8 bytes a particle).
+        let xsph_on = xsph > 0.0;
+        if xsph_on {
+            self.drift.resize(positions.len(), Vec2::ZERO);
+        } else {
+            self.drift = Vec::new();
+        }
         let mut accelerations = std::mem::take(&mut self.scratch_vec2);
         accelerations.resize(positions.len(), Vec2::ZERO);
-        accelerations
-            .par_iter_mut()
-            .zip(self.drift.par_iter_mut())
-            .enumerate()
-            .for_each(|(i, (acceleration, drift))| {
-                let (xi, vi, rho_i, p_i) =
-                    (positions[i], velocities[i], densities[i], pressures[i]);
-                let inv_rho_i = 1.0 / rho_i;
-                let p_term_i = p_i * inv_rho_i * inv_rho_i;
-                let mut pressure_sum = Vec2::ZERO;
-                let mut viscous_sum = Vec2::ZERO;
-                let mut artificial_sum = Vec2::ZERO;
-                let mut smoothing_sum = Vec2::ZERO;
-                for &j in lists.neighbors(i) {
-                    let j = j as usize;
-                    if j == i {
-                        continue;
-                    }
-                    let r = separation(grid, periodic, xi, positions[j]);
-                    let d = r.length();
-                    let gradient = pressure_gradient(d) * r;
-                    let (vj, rho_j, p_j) = (velocities[j], densities[j], pressures[j]);
-                    let inv_rho_j = 1.0 / rho_j;
-                    if symmetric {
-                        pressure_sum += (p_term_i + p_j * inv_rho_j * inv_rho_j) * gradient;
-                    } else {
-                        pressure_sum += (0.5 * (p_i + p_j) * inv_rho_j * inv_rho_i) * gradient;
-                    }
-                    viscous_sum += (viscosity.laplacian(d) * inv_rho_j) * (vj - vi);
-                    if alpha > 0.0 {
-                        let approach = (vi - vj).dot(r);
-                        if approach < 0.0 {
-                            let mu_ij =
-                                smoothing * approach / (d * d + 0.01 * smoothing * smoothing);
-                            artificial_sum += (2.0 * mu_ij / (rho_i + rho_j)) * gradient;
-                        }
-                    }
-                    if xsph > 0.0 {
-                        smoothing_sum += (2.0 * poly6.value(d) / (rho_i + rho_j)) * (vj - vi);
+        // Acceleration and XSPH drift correction of particle i.
+        let force = |i: usize| -> (Vec2, Vec2) {
+            let (xi, vi, rho_i, p_i) = (positions[i], velocities[i], densities[i], pressures[i]);
+            let inv_rho_i = 1.0 / rho_i;
+            let p_term_i = p_i * inv_rho_i * inv_rho_i;
+            let mut pressure_sum = Vec2::ZERO;
+            let mut viscous_sum = Vec2::ZERO;
+            let mut artificial_sum = Vec2::ZERO;
+            let mut smoothing_sum = Vec2::ZERO;
+            for &j in lists.neighbors(i) {
+                let j = j as usize;
+                if j == i {
+                    continue;
+                }
+                let r = separation(grid, periodic, xi, positions[j]);
+                let d = r.length();
+                let gradient = pressure_gradient(d) * r;
+                let (vj, rho_j, p_j) = (velocities[j], densities[j], pressures[j]);
+                let inv_rho_j = 1.0 / rho_j;
+                if symmetric {
+                    pressure_sum += (p_term_i + p_j * inv_rho_j * inv_rho_j) * gradient;
+                } else {
+                    pressure_sum += (0.5 * (p_i + p_j) * inv_rho_j * inv_rho_i) * gradient;
+                }
+                viscous_sum += (viscosity.laplacian(d) * inv_rho_j) * (vj - vi);
+                if alpha > 0.0 {
+                    let approach = (vi - vj).dot(r);
+                    if approach < 0.0 {
+                        let mu_ij = smoothing * approach / (d * d + 0.01 * smoothing * smoothing);
+                        artificial_sum += (2.0 * mu_ij / (rho_i + rho_j)) * gradient;
                     }
                 }
-                let mut wall_pressure = Vec2::ZERO;
-                let mut wall_viscous = Vec2::ZERO;
-                let mut wall_artificial = Vec2::ZERO;
-                let walls_near = if near_wall[i] { Some(boundaries) } else { None };
-                walls_near.into_iter().for_each(|b| {
-                    b.for_each_near(xi, |_, r, d, volume, vb, no_slip| {
-                        if d <= 0.0 {
-                            return;
+                if xsph > 0.0 {
+                    smoothing_sum += (2.0 * poly6.value(d) / (rho_i + rho_j)) * (vj - vi);
+                }
+            }
+            let mut wall_pressure = Vec2::ZERO;
+            let mut wall_viscous = Vec2::ZERO;
+            let mut wall_artificial = Vec2::ZERO;
+            let walls_near = if near_wall[i] { Some(boundaries) } else { None };
+            walls_near.into_iter().for_each(|b| {
+                b.for_each_near(xi, |_, r, d, volume, vb, no_slip| {
+                    if d <= 0.0 {
+                        return;
+                    }
+                    let gradient = pressure_gradient(d) * r;
+                    // Akinci et al. (2012): a_i = −ρ0 ψ_b (p_i/ρ_i²) ∇W_ib, the
+                    // gradient of the wall's share of the density times p/ρ²,
+                    // so walls are conservative. The symmetric form with a
+                    // mirrored p_b = p_i would double it and pump energy into
+                    // the fluid (a dam break gained 3× its energy that way).
+                    wall_pressure += (rho0 * volume * p_term_i) * gradient;
+                    wall_viscous += (no_slip * volume * viscosity.laplacian(d)) * (vb - vi);
+                    if alpha > 0.0 {
+                        let approach = (vi - vb).dot(r);
+                        if approach < 0.0 {
+                            let mu_ib =
+                                smoothing * approach / (d * d + 0.01 * smoothing * smoothing);
+                            wall_artificial += (rho0 * volume * mu_ib * inv_rho_i) * gradient;
                         }
-                        let gradient = pressure_gradient(d) * r;
-                        // Akinci et al. (2012): a_i = −ρ0 ψ_b (p_i/ρ_i²) ∇W_ib, the
-                        // gradient of the wall's share of the density times p/ρ²,
-                        // so walls are conservative. The symmetric form with a
-                        // mirrored p_b = p_i would double it and pump energy into
-                        // the fluid (a dam break gained 3× its energy that way).
-                        wall_pressure += (rho0 * volume * p_term_i) * gradient;
-                        wall_viscous += (no_slip * volume * viscosity.laplacian(d)) * (vb - vi);
-                        if alpha > 0.0 {
-                            let approach = (vi - vb).dot(r);
-                            if approach < 0.0 {
-                                let mu_ib =
-                                    smoothing * approach / (d * d + 0.01 * smoothing * smoothing);
-                                wall_artificial += (rho0 * volume * mu_ib * inv_rho_i) * gradient;
-                            }
-                        }
-                    })
-                });
-                let pressure_acceleration = -mass * pressure_sum - wall_pressure;
-                let viscous_acceleration =
-                    (mu * inv_rho_i) * (mass * viscous_sum + wall_viscous_scale * wall_viscous);
-                // Monaghan: a −= Σ m Π ∇W with Π = −α c0 μ_ij / ρ̄.
-                let artificial =
-                    (alpha * p.sound_speed) * (mass * artificial_sum + wall_artificial);
-                *acceleration = body + pressure_acceleration + viscous_acceleration + artificial;
-                *drift = (xsph * mass) * smoothing_sum;
+                    }
+                })
             });
+            let pressure_acceleration = -mass * pressure_sum - wall_pressure;
+            let viscous_acceleration =
+                (mu * inv_rho_i) * (mass * viscous_sum + wall_viscous_scale * wall_viscous);
+            // Monaghan: a −= Σ m Π ∇W with Π = −α c0 μ_ij / ρ̄.
+            let artificial = (alpha * p.sound_speed) * (mass * artificial_sum + wall_artificial);
+            (
+                body + pressure_acceleration + viscous_acceleration + artificial,
+                (xsph * mass) * smoothing_sum,
+            )
+        };
+        if xsph_on {
+            accelerations
+                .par_iter_mut()
+                .zip(self.drift.par_iter_mut())
+                .enumerate()
+                .for_each(|(i, (a, d))| {
+                    (*a, *d) = force(i);
+                });
+        } else {
+            accelerations
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(i, a)| *a = force(i).0);
+        }
         self.scratch_vec2 = std::mem::replace(&mut self.particles.accelerations, accelerations);
     }
 }
@@ -626,7 +642,7 @@ impl Solver {
         let particles = &mut self.particles;
         let n = particles.positions.len();
         self.contact.resize(n, false);
-        self.drift.resize(n, Vec2::ZERO);
+        // Filled by compute_forces for every particle when XSPH is on, empty otherwise.
         let drift = &self.drift;
         self.near_wall.resize(n, true);
         let near_wall = &self.near_wall;

@@ -240,9 +240,16 @@ fn results_are_bit_identical_for_1_and_2_threads() {
 }
 
 #[test]
-fn velocity_verlet_and_paper_preset_run_the_dam_break() {
+fn velocity_verlet_xsph_and_paper_preset_run_the_dam_break() {
     let mut scene = small_dam_break();
     scene.fluid.integrator = Integrator::VelocityVerlet;
+    let mut solver = Solver::new(scene).unwrap();
+    run(&mut solver, 0.5);
+    assert_eq!(outside_container(&solver), 0);
+
+    // XSPH smoothing on: the drift correction path.
+    let mut scene = small_dam_break();
+    scene.fluid.xsph = 0.3;
     let mut solver = Solver::new(scene).unwrap();
     run(&mut solver, 0.5);
     assert_eq!(outside_container(&solver), 0);
