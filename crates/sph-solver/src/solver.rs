@@ -71,6 +71,7 @@ pub struct Solver {
     accelerations_valid: bool,
     max_density_error: f32,
     warnings: Vec<String>,
+    warned_fixed_step: bool,
     phase_times: PhaseTimes,
     // Scratch buffers reused every step (no allocation once warm).
     order: Vec<u32>,
@@ -181,6 +182,7 @@ impl Solver {
             accelerations_valid: false,
             max_density_error: 0.0,
             warnings,
+            warned_fixed_step: false,
             phase_times: PhaseTimes::default(),
             order: Vec::new(),
             scratch_vec2: Vec::new(),
@@ -234,7 +236,8 @@ impl Solver {
         self.counters
     }
 
-    /// Warnings found at construction (e.g. a sound speed below 10 × the expected speed).
+    /// Warnings: those found at construction (e.g. a sound speed below 10 ×
+    /// the expected speed) and, once, a fixed time step above the adaptive limits.
     pub fn warnings(&self) -> &[String] {
         &self.warnings
     }
@@ -288,6 +291,17 @@ impl Solver {
             self.evaluate()?;
         }
         let (dt, limit, fixed_step_exceeds) = self.time_step();
+        if let Some(exceeded) = fixed_step_exceeds
+            && !self.warned_fixed_step
+        {
+            // Reported every step in StepStats; said once here in words.
+            self.warned_fixed_step = true;
+            self.warnings.push(format!(
+                "step {}: fluid.time_step.fixed = {dt} s is above the adaptive {} limit; the run may blow up",
+                self.steps,
+                exceeded.name()
+            ));
+        }
 
         let start = Instant::now();
         let end_time = self.time + f64::from(dt);

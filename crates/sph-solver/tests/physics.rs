@@ -438,3 +438,24 @@ fn obstacle_and_polyline_walls_keep_fluid_out() {
     assert_eq!(inside, 0);
     assert_eq!(outside_container(&solver), 0);
 }
+
+/// A fixed step above the adaptive limits is allowed, reported in every
+/// step's stats and said once in the warnings.
+#[test]
+fn a_too_large_fixed_step_is_reported() {
+    let mut scene = small_dam_break();
+    scene.fluid.time_step = TimeStep::Fixed(1e-3);
+    let mut solver = Solver::new(scene).unwrap();
+    let stats = solver.step().unwrap();
+    assert_eq!(
+        stats.fixed_step_exceeds,
+        Some(sph_solver::TimeStepLimit::SoundSpeed)
+    );
+    solver.step().unwrap();
+    let said: Vec<_> = solver
+        .warnings()
+        .iter()
+        .filter(|w| w.contains("fluid.time_step.fixed"))
+        .collect();
+    assert_eq!(said.len(), 1, "{:?}", solver.warnings());
+}
