@@ -2,9 +2,11 @@
 //! with the corrections of `PHYSICS.md` and particle walls that never leak.
 //!
 //! - Density by poly6 (self included), pressure by a linear or Tait equation
-//!   of state, pressure force by the spiky gradient in the symmetric
-//!   (momentum-conserving) form or the paper's form, viscosity by the 2D
-//!   viscosity-kernel Laplacian `40/(π h⁵)(h − r)`, gravity and body forces.
+//!   of state, pressure force in the symmetric (momentum-conserving) form or
+//!   the paper's form, with the poly6 gradient (energy-conserving, default) or
+//!   the paper's spiky gradient ([`PressureKernel`]), viscosity by the 2D
+//!   viscosity-kernel Laplacian `40/(π h⁵)(h − r)` (lattice-calibrated),
+//!   gravity and body forces.
 //! - Walls ([`boundary`]) sampled with Akinci (2012) particles that add
 //!   density and push back, plus a collision layer with Newton's law of
 //!   restitution; walls may move and deform.

@@ -5,9 +5,12 @@
 //! Two layers, both always on:
 //! 1. **Wall particles** at spacing `dx/2` along every wall, with volume
 //!    `ψ_b = γ/Σ_b' W_bb'` (Akinci et al. 2012, times a calibration γ). They
-//!    add `ρ0 ψ_b W_ib` to a fluid particle's density, push back with the
-//!    mirrored pressure (`p_b = p_i`, `ρ_b = ρ_i`) and carry the wall velocity
-//!    into the viscosity sum (no-slip, scaled by [`Wall::no_slip`]).
+//!    add `ρ0 ψ_b W_ib` to a fluid particle's density, push back with
+//!    Akinci's `a_i = −ρ0 ψ_b (p_i/ρ_i²) ∇W_ib` (the gradient of the wall's
+//!    share of the density: conservative; the mirrored symmetric form would
+//!    double it and pump energy in) and carry the wall velocity into the
+//!    viscosity sum (no-slip, scaled by [`Wall::no_slip`] and by the
+//!    calibration of [`flat_wall_viscous_calibration`]).
 //!
 //!    Why γ: a single sheet of particles with Akinci's `1/Σ W_bb'` volumes
 //!    counts as a region of full density *at the sheet*, so the first fluid
