@@ -49,3 +49,21 @@ fn output_color(c: vec3<f32>) -> vec3<f32> {
 fn pixel_to_clip(pixel: vec2<f32>) -> vec4<f32> {
     return vec4<f32>(pixel.x / globals.target_size.x * 2.0 - 1.0, 1.0 - pixel.y / globals.target_size.y * 2.0, 0.0, 1.0);
 }
+
+// World coordinates (m) to pixels (origin top left, letterboxed), as
+// `Frame::to_pixels` in crates/sph-render/src/frame.rs.
+fn world_to_pixel(world: vec2<f32>) -> vec2<f32> {
+    return vec2<f32>(
+        globals.offset.x + (world.x - globals.world_min.x) * globals.scale,
+        globals.offset.y + (globals.world_max.y - world.y) * globals.scale,
+    );
+}
+
+// Corner `k` (0..6) of the quad [-1, 1]², as two triangles.
+fn quad_corner(k: u32) -> vec2<f32> {
+    var corners = array<vec2<f32>, 6>(
+        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, -1.0), vec2<f32>(1.0, 1.0),
+        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, 1.0), vec2<f32>(-1.0, 1.0),
+    );
+    return corners[k];
+}

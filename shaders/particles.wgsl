@@ -23,15 +23,8 @@ fn vs_main(
     @location(0) world: vec2<f32>,
     @location(1) scalar: f32,
 ) -> VertexOutput {
-    var corners = array<vec2<f32>, 6>(
-        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, -1.0), vec2<f32>(1.0, 1.0),
-        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, 1.0), vec2<f32>(-1.0, 1.0),
-    );
-    let center = vec2<f32>(
-        globals.offset.x + (world.x - globals.world_min.x) * globals.scale,
-        globals.offset.y + (globals.world_max.y - world.y) * globals.scale,
-    );
-    let pixel = center + corners[vertex] * (globals.point_radius + 1.0);
+    let center = world_to_pixel(world);
+    let pixel = center + quad_corner(vertex) * (globals.point_radius + 1.0);
     var out: VertexOutput;
     out.position = pixel_to_clip(pixel);
     out.center = center;

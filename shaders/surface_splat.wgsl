@@ -10,15 +10,8 @@ struct VertexOutput {
 
 @vertex
 fn vs_main(@builtin(vertex_index) vertex: u32, @location(0) world: vec2<f32>) -> VertexOutput {
-    var corners = array<vec2<f32>, 6>(
-        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, -1.0), vec2<f32>(1.0, 1.0),
-        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, 1.0), vec2<f32>(-1.0, 1.0),
-    );
-    let center = vec2<f32>(
-        globals.offset.x + (world.x - globals.world_min.x) * globals.scale,
-        globals.offset.y + (globals.world_max.y - world.y) * globals.scale,
-    );
-    let pixel = center + corners[vertex] * (globals.kernel_radius + 1.0);
+    let center = world_to_pixel(world);
+    let pixel = center + quad_corner(vertex) * (globals.kernel_radius + 1.0);
     var out: VertexOutput;
     out.position = pixel_to_clip(pixel);
     out.center = center;

@@ -30,11 +30,7 @@ fn vs_main(
     @location(3) use_lut: u32,
     @location(4) color: vec4<f32>,
 ) -> VertexOutput {
-    var corners = array<vec2<f32>, 6>(
-        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, -1.0), vec2<f32>(1.0, 1.0),
-        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, 1.0), vec2<f32>(-1.0, 1.0),
-    );
-    let corner = corners[vertex];
+    let corner = quad_corner(vertex);
     let ab = b - a;
     let length = sqrt(dot(ab, ab));
     var along = vec2<f32>(1.0, 0.0);

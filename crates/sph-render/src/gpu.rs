@@ -544,21 +544,12 @@ impl GpuRenderer {
             .as_ref()
             .is_none_or(|t| t.size != (width, height))
         {
-            let texture = self.device.create_texture(&wgpu::TextureDescriptor {
-                label: Some("sph-render target"),
-                size: wgpu::Extent3d {
-                    width,
-                    height,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: HEADLESS_FORMAT,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-                view_formats: &[],
-            });
-            let view = texture.create_view(&Default::default());
+            let target = self.sized_texture(
+                "sph-render target",
+                (width, height),
+                HEADLESS_FORMAT,
+                wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            );
             let padded = padded_bytes_per_row(width);
             self.readback = Some(self.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("sph-render readback"),
@@ -566,11 +557,7 @@ impl GpuRenderer {
                 usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             }));
-            self.target = Some(SizedTexture {
-                size: (width, height),
-                texture,
-                view,
-            });
+            self.target = Some(target);
         }
         let target = self.target.as_ref().expect("created above");
         let view = target.view.clone();
@@ -627,44 +614,57 @@ impl GpuRenderer {
         Ok(())
     }
 
+    /// A 2D texture of `size` pixels with its default view.
+    fn sized_texture(
+        &self,
+        label: &str,
+        size: (u32, u32),
+        format: wgpu::TextureFormat,
+        usage: wgpu::TextureUsages,
+    ) -> SizedTexture {
+        let texture = self.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some(label),
+            size: wgpu::Extent3d {
+                width: size.0,
+                height: size.1,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&Default::default());
+        SizedTexture {
+            size,
+            texture,
+            view,
+        }
+    }
+
     fn field_view(&mut self, width: u32, height: u32) -> (wgpu::TextureView, wgpu::BindGroup) {
         if self
             .field
             .as_ref()
             .is_none_or(|(t, _)| t.size != (width, height))
         {
-            let texture = self.device.create_texture(&wgpu::TextureDescriptor {
-                label: Some("sph-render density field"),
-                size: wgpu::Extent3d {
-                    width,
-                    height,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: FIELD_FORMAT,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                    | wgpu::TextureUsages::TEXTURE_BINDING,
-                view_formats: &[],
-            });
-            let view = texture.create_view(&Default::default());
+            let field = self.sized_texture(
+                "sph-render density field",
+                (width, height),
+                FIELD_FORMAT,
+                wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            );
             let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("sph-render field"),
                 layout: &self.field_layout,
                 entries: &[wgpu::BindGroupEntry {
                     binding: 0,
-                    resource: wgpu::BindingResource::TextureView(&view),
+                    resource: wgpu::BindingResource::TextureView(&field.view),
                 }],
             });
-            self.field = Some((
-                SizedTexture {
-                    size: (width, height),
-                    texture,
-                    view,
-                },
-                bind_group,
-            ));
+            self.field = Some((field, bind_group));
         }
         let (texture, bind_group) = self.field.as_ref().expect("created above");
         (texture.view.clone(), bind_group.clone())
