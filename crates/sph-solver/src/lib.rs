@@ -48,6 +48,6 @@ pub use params::{
     TimeStepLimit,
 };
 pub use scene::{Domain, Scene};
-pub use solver::{PhaseTimes, Solver};
+pub use solver::{InflowSnapshot, PhaseTimes, Solver, SolverSnapshot, WallSnapshot};
 pub use sph_spatial::Periodic;
 pub use state::{Particles, StepStats};

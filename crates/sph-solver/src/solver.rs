@@ -17,6 +17,9 @@ use crate::params::{
 use crate::scene::Scene;
 use crate::state::{Particles, StepStats};
 
+mod snapshot;
+pub use snapshot::{InflowSnapshot, SolverSnapshot, WallSnapshot};
+
 /// Particles are re-sorted by cell every this many steps, so that neighbours
 /// sit close in memory.
 const REORDER_INTERVAL: u64 = 16;

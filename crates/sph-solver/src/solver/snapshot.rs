@@ -1,0 +1,252 @@
+//! The complete evolving state of a [`Solver`] as plain data, for
+//! checkpoints: a solver rebuilt from the same scene and given a snapshot
+//! continues bit for bit as the original would have.
+//!
+//! Everything a step reads from the previous one is here: particle arrays in
+//! their current (reordered) order, time and step count (the reorder cadence
+//! depends on it), ids, counters, the opening states, wall vertices, and the
+//! flags of the Verlet integrator and the once-only warnings. Scratch buffers,
+//! grids and neighbour lists are rebuilt every step and are not.
+
+use glam::Vec2;
+
+use super::Solver;
+use crate::error::SolverError;
+use crate::openings::Counters;
+use crate::state::Particles;
+
+/// One wall's moving state: vertex positions and velocities.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WallSnapshot {
+    /// Vertex positions (m).
+    pub vertices: Vec<Vec2>,
+    /// Vertex velocities (m/s).
+    pub velocities: Vec<Vec2>,
+}
+
+/// One inflow's state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InflowSnapshot {
+    /// Whether it emits.
+    pub open: bool,
+    /// Distance the last emitted row has travelled (m).
+    pub travelled: f32,
+    /// Velocity of new particles (m/s).
+    pub velocity: Vec2,
+}
+
+/// The evolving state of a solver (see the module docs).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SolverSnapshot {
+    /// Simulated time (s).
+    pub time: f64,
+    /// Steps taken.
+    pub steps: u64,
+    /// The id the next created particle gets.
+    pub next_id: u32,
+    /// Particles created and removed so far.
+    pub counters: Counters,
+    /// Whether the stored accelerations belong to the stored positions (Verlet).
+    pub accelerations_valid: bool,
+    /// Largest |ρ/ρ0 − 1| of the last density pass.
+    pub max_density_error: f32,
+    /// Whether the fixed-step warning has been given.
+    pub warned_fixed_step: bool,
+    /// Positions (m).
+    pub positions: Vec<Vec2>,
+    /// Velocities (m/s).
+    pub velocities: Vec<Vec2>,
+    /// Accelerations (m/s²).
+    pub accelerations: Vec<Vec2>,
+    /// Densities (kg/m³).
+    pub densities: Vec<f32>,
+    /// Pressures (Pa).
+    pub pressures: Vec<f32>,
+    /// Stable particle ids.
+    pub ids: Vec<u32>,
+    /// Every wall's vertices, in scene order.
+    pub walls: Vec<WallSnapshot>,
+    /// Whether each outflow is open, in scene order.
+    pub outflows_open: Vec<bool>,
+    /// Every inflow's state, in scene order.
+    pub inflows: Vec<InflowSnapshot>,
+}
+
+impl Solver {
+    /// The evolving state, for a checkpoint ([`Solver::restore`] undoes it).
+    pub fn snapshot(&self) -> SolverSnapshot {
+        let p = &self.particles;
+        SolverSnapshot {
+            time: self.time,
+            steps: self.steps,
+            next_id: self.next_id,
+            counters: self.counters,
+            accelerations_valid: self.accelerations_valid,
+            max_density_error: self.max_density_error,
+            warned_fixed_step: self.warned_fixed_step,
+            positions: p.positions.clone(),
+            velocities: p.velocities.clone(),
+            accelerations: p.accelerations.clone(),
+            densities: p.densities.clone(),
+            pressures: p.pressures.clone(),
+            ids: p.ids.clone(),
+            walls: self
+                .boundaries
+                .walls()
+                .iter()
+                .map(|w| WallSnapshot {
+                    vertices: w.vertices().to_vec(),
+                    velocities: w.velocities().to_vec(),
+                })
+                .collect(),
+            outflows_open: self.outflows.iter().map(|o| o.open).collect(),
+            inflows: self
+                .inflows
+                .iter()
+                .map(|i| InflowSnapshot {
+                    open: i.open,
+                    travelled: i.travelled,
+                    velocity: i.velocity,
+                })
+                .collect(),
+        }
+    }
+
+    /// Puts this solver into the state `snapshot` was taken in. The solver
+    /// must have been built from the same scene; shapes that do not match
+    /// (array lengths, wall, outflow and inflow counts) are an error and
+    /// leave the solver unchanged.
+    pub fn restore(&mut self, snapshot: &SolverSnapshot) -> Result<(), SolverError> {
+        let s = snapshot;
+        let n = s.positions.len();
+        let mismatch = |what: &str| {
+            Err(SolverError::InvalidScene(format!(
+                "checkpoint does not fit this scene: {what}"
+            )))
+        };
+        if [
+            s.velocities.len(),
+            s.accelerations.len(),
+            s.densities.len(),
+            s.pressures.len(),
+            s.ids.len(),
+        ]
+        .iter()
+        .any(|&len| len != n)
+        {
+            return mismatch("particle arrays of different lengths");
+        }
+        if s.walls.len() != self.boundaries.walls().len() {
+            return mismatch("a different number of walls");
+        }
+        for (k, (w, wall)) in s.walls.iter().zip(self.boundaries.walls()).enumerate() {
+            if w.vertices.len() != wall.vertices().len() || w.velocities.len() != w.vertices.len() {
+                return mismatch(&format!("wall {k} has a different vertex count"));
+            }
+        }
+        if s.outflows_open.len() != self.outflows.len() || s.inflows.len() != self.inflows.len() {
+            return mismatch("a different number of openings");
+        }
+        if let Some(k) = s
+            .positions
+            .iter()
+            .chain(&s.velocities)
+            .chain(&s.accelerations)
+            .position(|v| !v.is_finite())
+        {
+            return mismatch(&format!("non-finite particle state (entry {k})"));
+        }
+        if s.walls
+            .iter()
+            .flat_map(|w| w.vertices.iter().chain(&w.velocities))
+            .any(|v| !v.is_finite())
+        {
+            return mismatch("non-finite wall state");
+        }
+        for (k, w) in s.walls.iter().enumerate() {
+            self.boundaries
+                .set_wall_state(k, &w.vertices, &w.velocities)?;
+        }
+        self.particles = Particles {
+            positions: s.positions.clone(),
+            velocities: s.velocities.clone(),
+            accelerations: s.accelerations.clone(),
+            densities: s.densities.clone(),
+            pressures: s.pressures.clone(),
+            ids: s.ids.clone(),
+        };
+        self.time = s.time;
+        self.steps = s.steps;
+        self.next_id = s.next_id;
+        self.counters = s.counters;
+        self.accelerations_valid = s.accelerations_valid;
+        self.max_density_error = s.max_density_error;
+        self.warned_fixed_step = s.warned_fixed_step;
+        for (outflow, &open) in self.outflows.iter_mut().zip(&s.outflows_open) {
+            outflow.open = open;
+        }
+        for (inflow, state) in self.inflows.iter_mut().zip(&s.inflows) {
+            inflow.open = state.open;
+            inflow.travelled = state.travelled;
+            inflow.velocity = state.velocity;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::Solver;
+    use crate::scene::{Container, DamBreak, piston, sloshing};
+
+    /// Runs `a` for `split` steps, snapshots, restores into a fresh solver `b`
+    /// and checks both end bit-identical after `split + rest` steps.
+    fn resumes_bit_identically(scene: crate::Scene, split: usize, rest: usize) {
+        let mut a = Solver::new(scene.clone()).expect("valid scene");
+        for _ in 0..split {
+            a.step().expect("step");
+        }
+        let snapshot = a.snapshot();
+        let mut b = Solver::new(scene).expect("valid scene");
+        b.restore(&snapshot).expect("same scene");
+        for _ in 0..rest {
+            a.step().expect("step");
+            b.step().expect("step");
+        }
+        assert_eq!(a.snapshot(), b.snapshot());
+        assert_eq!(a.time().to_bits(), b.time().to_bits());
+    }
+
+    #[test]
+    fn dam_break_resumes_bit_identically() {
+        let scene = DamBreak {
+            particle_spacing: 0.05,
+            ..DamBreak::default()
+        }
+        .build();
+        // 37 steps: not a multiple of the reorder interval.
+        resumes_bit_identically(scene, 37, 40);
+    }
+
+    #[test]
+    fn moving_walls_resume_bit_identically() {
+        let scene = sloshing(Container::Circle { radius: 0.3 }, 0.5, 0.02, 1.5, 0.02);
+        resumes_bit_identically(scene, 25, 30);
+        let scene = piston(1.0, 0.2, 0.6, 0.5, 0.2, 0.02);
+        resumes_bit_identically(scene, 25, 30);
+    }
+
+    #[test]
+    fn a_snapshot_of_another_scene_is_refused() {
+        let small = DamBreak {
+            particle_spacing: 0.05,
+            ..DamBreak::default()
+        }
+        .build();
+        let snapshot = Solver::new(small).expect("valid").snapshot();
+        let mut other = Solver::new(piston(1.0, 0.2, 0.6, 0.5, 0.2, 0.02)).expect("valid");
+        let before = other.snapshot();
+        assert!(other.restore(&snapshot).is_err());
+        assert_eq!(other.snapshot(), before);
+    }
+}
