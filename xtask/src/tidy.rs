@@ -38,6 +38,27 @@ mod tests {
             ],
         ),
         ("sph-heart", &["sph-solver", "glam", "rayon", "thiserror"]),
+        (
+            "sph-cli",
+            &[
+                "sph-solver",
+                "sph-render",
+                "sph-heart",
+                "glam",
+                "rayon",
+                "image",
+                "plotters",
+                "clap",
+                "serde",
+                "serde_json",
+                "serde_path_to_error",
+                "toml",
+                "indicatif",
+                "anyhow",
+                "ctrlc",
+                "crc32fast",
+            ],
+        ),
     ];
 
     /// The names listed in a manifest's `[dependencies]` table.
@@ -66,9 +87,6 @@ mod tests {
             let name = dir.file_name().unwrap().to_string_lossy().to_string();
             let manifest =
                 fs::read_to_string(dir.join("Cargo.toml")).expect("every crate has a Cargo.toml");
-            if name == "sph-cli" {
-                continue; // the runner may use anything the libraries do, plus its CLI crates
-            }
             let allowed = ALLOWED
                 .iter()
                 .find(|(crate_name, _)| *crate_name == name)

@@ -1,0 +1,324 @@
+//! The command line: clap definitions and the `run`, `resume`, `scenes` and
+//! `check` commands.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use crate::config::{self, InputError, SceneFile, input_error};
+use crate::run::{Options, Outcome, Simulation};
+use crate::{checkpoint, heart, output, run, scenes};
+
+/// Runs 2D SPH liquid scenes (Müller et al. 2003, corrected) and writes
+/// pictures, animations and ParaView data.
+#[derive(Parser, Debug)]
+#[command(name = "sph", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run a scene (a TOML file or a built-in name; default: dam_break).
+    Run(RunArgs),
+    /// Continue an interrupted or finished run from its checkpoint.
+    Resume {
+        /// The run's output directory.
+        dir: PathBuf,
+        /// A new end time (s), to extend a finished run.
+        #[arg(long)]
+        end_time: Option<f64>,
+        /// No progress display.
+        #[arg(long, short)]
+        quiet: bool,
+        /// Worker threads (results do not depend on it).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// List the built-in scenes.
+    Scenes,
+    /// Check a scene file (and overrides) without running it.
+    Check {
+        /// A TOML file or a built-in scene name.
+        scene: String,
+        /// Override a field by its dotted path, e.g. `fluid.dx=0.01`.
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
+    },
+}
+
+#[derive(clap::Args, Debug, Default)]
+struct RunArgs {
+    /// A TOML scene file or a built-in scene name (`sph scenes`).
+    scene: Option<String>,
+    /// Output directory (default: out/<scene name>).
+    #[arg(long, short)]
+    out: Option<PathBuf>,
+    /// Override a field by its dotted path, e.g. `--set fluid.dx=0.01 --set scene.column_width=0.5`.
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    set: Vec<String>,
+    /// Simulated end time (s); same as `--set run.end_time=S`.
+    #[arg(long, value_name = "S")]
+    end_time: Option<f64>,
+    /// Frames per simulated second; same as `--set output.fps=N`.
+    #[arg(long, value_name = "N")]
+    fps: Option<f64>,
+    /// Frame renderer; same as `--set output.renderer=…`.
+    #[arg(long, value_parser = ["auto", "gpu", "cpu"])]
+    renderer: Option<String>,
+    /// Per-frame particle data; same as `--set output.particles=…`.
+    #[arg(long, value_parser = ["vtk", "csv", "none"])]
+    particles: Option<String>,
+    /// Worker threads (0 = one per core; results do not depend on it).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Overwrite an output directory that holds a different run.
+    #[arg(long)]
+    force: bool,
+    /// No progress display.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+/// Parses the command line, runs the command and returns the exit code.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match dispatch(cli.command) {
+        Ok(code) => code,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            if error.chain().any(|e| e.is::<InputError>()) {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(1)
+            }
+        }
+    }
+}
+
+fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
+    match command.unwrap_or(Command::Run(RunArgs::default())) {
+        Command::Run(args) => run_command(args),
+        Command::Resume {
+            dir,
+            end_time,
+            quiet,
+            threads,
+        } => resume_command(&dir, end_time, quiet, threads),
+        Command::Scenes => {
+            println!("Built-in scenes (`sph run NAME`; the files are in scenes/):");
+            for b in scenes::BUILT_IN {
+                println!("  {:<18} {}", b.name, b.summary);
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Check { scene, set } => {
+            let (text, source) = read_scene(&scene)?;
+            let file = config::load(&text, &source, &set)?;
+            let particles = check_buildable(&file)?;
+            println!(
+                "{source}: ok — {} with {particles} particles, to t = {} s",
+                file.kind.name(),
+                file.run.end_time
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+/// The text of a scene argument: a built-in name or a file path.
+fn read_scene(scene: &str) -> anyhow::Result<(String, String)> {
+    let path = Path::new(scene);
+    if !path.exists()
+        && let Some(b) = scenes::built_in(scene)
+    {
+        return Ok((b.toml.to_string(), format!("{scene} (built-in)")));
+    }
+    let text = fs::read_to_string(path).map_err(|e| {
+        input_error(format!(
+            "cannot read scene file {scene}: {e} (built-in scenes: {})",
+            config::KINDS.join(", ")
+        ))
+    })?;
+    Ok((text, scene.to_string()))
+}
+
+/// Builds the scene once to check it (placement, solver validation); returns the particle count.
+fn check_buildable(file: &SceneFile) -> anyhow::Result<usize> {
+    scenes::check_memory(file)?;
+    let sim = simulation(file)?;
+    Ok(sim.solver().particles().len())
+}
+
+fn simulation(file: &SceneFile) -> anyhow::Result<Box<dyn Simulation>> {
+    Ok(match &file.kind {
+        config::SceneKind::Heart(heart) => Box::new(heart::Heart::new(heart, file)?),
+        _ => Box::new(run::Plain::new(scenes::build(file)?)?),
+    })
+}
+
+fn set_threads(threads: usize) -> anyhow::Result<()> {
+    if threads > 0 {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build_global()
+            .map_err(|e| anyhow::anyhow!("cannot start {threads} threads: {e}"))?;
+    }
+    Ok(())
+}
+
+fn run_command(args: RunArgs) -> anyhow::Result<ExitCode> {
+    let scene = args.scene.as_deref().unwrap_or("dam_break");
+    let (text, source) = read_scene(scene)?;
+    let mut overrides = args.set.clone();
+    if let Some(t) = args.end_time {
+        overrides.push(format!("run.end_time={t}"));
+    }
+    if let Some(fps) = args.fps {
+        overrides.push(format!("output.fps={fps}"));
+    }
+    if let Some(r) = &args.renderer {
+        overrides.push(format!("output.renderer=\"{r}\""));
+    }
+    if let Some(p) = &args.particles {
+        overrides.push(format!("output.particles=\"{p}\""));
+    }
+    if let Some(n) = args.threads {
+        overrides.push(format!("run.threads={n}"));
+    }
+    let file = config::load(&text, &source, &overrides)?;
+    scenes::check_memory(&file)?;
+    set_threads(file.run.threads)?;
+    let out = args
+        .out
+        .unwrap_or_else(|| PathBuf::from("out").join(file.kind.name()));
+    let effective = effective_text(&file)?;
+    let mut sim = simulation(&file)?;
+    run::prepare_directory(&out, &effective, args.force)?;
+    let options = Options {
+        out: out.clone(),
+        quiet: args.quiet,
+    };
+    finish(
+        run::drive(sim.as_mut(), &file, &effective, &options, None)?,
+        &out,
+    )
+}
+
+/// The effective scene as TOML (file + overrides), with a header line.
+fn effective_text(file: &SceneFile) -> anyhow::Result<String> {
+    Ok(format!(
+        "# The effective scene of this run (file + --set overrides), written by sph {}.\n{}",
+        env!("CARGO_PKG_VERSION"),
+        toml::to_string(&file.table)?
+    ))
+}
+
+fn resume_command(
+    dir: &Path,
+    end_time: Option<f64>,
+    quiet: bool,
+    threads: Option<usize>,
+) -> anyhow::Result<ExitCode> {
+    let scene_path = dir.join(run::SCENE_FILE);
+    let text = fs::read_to_string(&scene_path).map_err(|e| {
+        input_error(format!(
+            "{} is not a run directory: cannot read {}: {e}",
+            dir.display(),
+            scene_path.display()
+        ))
+    })?;
+    let checkpoint_path = dir.join(run::CHECKPOINT_FILE);
+    let bytes = fs::read(&checkpoint_path).map_err(|e| {
+        input_error(format!(
+            "cannot read checkpoint {}: {e}",
+            checkpoint_path.display()
+        ))
+    })?;
+    let checkpoint = checkpoint::decode(&bytes, &checkpoint_path.display().to_string())?;
+    if checkpoint.scene_checksum != checkpoint::scene_checksum(&text) {
+        return Err(input_error(format!(
+            "{} belongs to another scene than {} (the scene file was edited after the run started)",
+            checkpoint_path.display(),
+            scene_path.display()
+        )));
+    }
+    let mut overrides = Vec::new();
+    if let Some(t) = end_time {
+        overrides.push(format!("run.end_time={t}"));
+    }
+    if let Some(n) = threads {
+        overrides.push(format!("run.threads={n}"));
+    }
+    let file = config::load(&text, &scene_path.display().to_string(), &overrides)?;
+    if matches!(file.kind, config::SceneKind::Heart(_)) {
+        return Err(input_error(
+            "the heart scene cannot be resumed from a checkpoint yet (its 0-D and cable state is not checkpointed)",
+        ));
+    }
+    set_threads(file.run.threads)?;
+    let mut plain = run::Plain::new(scenes::build(&file)?)?;
+    plain.restore(&checkpoint.snapshot)?;
+    // An extended end time changes the effective scene: keep the run
+    // directory's scene.toml and checkpoint in step.
+    let effective = if overrides.is_empty() {
+        text
+    } else {
+        let extended = effective_text(&file)?;
+        output::atomic_write(&scene_path, extended.as_bytes())?;
+        extended
+    };
+    let options = Options {
+        out: dir.to_path_buf(),
+        quiet,
+    };
+    finish(
+        run::drive(
+            &mut plain,
+            &file,
+            &effective,
+            &options,
+            Some(checkpoint.progress),
+        )?,
+        dir,
+    )
+}
+
+fn finish(outcome: Outcome, out: &Path) -> anyhow::Result<ExitCode> {
+    match outcome {
+        Outcome::Completed(line) => {
+            println!("Wrote {}:", out.display());
+            for (name, what) in [
+                ("frames/", "PNG frames"),
+                ("animation.gif", "animation"),
+                ("animation.mp4", "animation (ffmpeg)"),
+                ("particles.pvd", "ParaView collection of particles/*.vtp"),
+                ("particles/", "particle data per frame"),
+                ("frames.csv", "frame index"),
+                ("diagnostics.csv", "energies, dt, density error, counts"),
+                ("diagnostics.png", "diagnostics plot"),
+                ("timeseries.csv", "heart time series"),
+                ("beats.csv", "per-beat figures"),
+                ("activation.csv", "activation map along the wall"),
+                ("pv_loop.png", "pressure-volume loop"),
+                ("wiggers.png", "Wiggers diagram"),
+                ("activation.png", "activation map"),
+                ("summary.json", "summary"),
+                ("checkpoint.bin", "checkpoint (`sph resume`)"),
+            ] {
+                if out.join(name).exists() {
+                    println!("  {:<18} {what}", name);
+                }
+            }
+            println!("{line}");
+            Ok(ExitCode::SUCCESS)
+        }
+        Outcome::Interrupted(line) => {
+            eprintln!("{line}");
+            Ok(ExitCode::from(130))
+        }
+    }
+}

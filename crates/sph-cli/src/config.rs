@@ -1,0 +1,914 @@
+//! Scene files: TOML in, a checked [`SceneFile`] out.
+//!
+//! Loading goes in four steps, each with its own kind of message:
+//!
+//! 1. the text is parsed as TOML (syntax errors come with line and column);
+//! 2. `--set path=value` overrides are applied to the parsed table;
+//! 3. each section is deserialised with unknown fields rejected, so a typo or
+//!    a wrong type is reported with its dotted path (and the line it is on);
+//! 4. values are range-checked, again naming the path, the value and what is
+//!    allowed.
+//!
+//! The scene table is kept as the *effective* scene (file + overrides): the
+//! runner writes it into the output directory, and `sph resume` rebuilds the
+//! run from it.
+
+use std::fmt;
+
+use serde::Deserialize;
+use serde::de::DeserializeOwned;
+use toml::{Table, Value};
+
+/// A user-input error: exit code 2, message shown as is.
+#[derive(Debug)]
+pub struct InputError(pub String);
+
+impl fmt::Display for InputError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for InputError {}
+
+/// Shorthand for an input error as an `anyhow::Error`.
+pub fn input_error(message: impl Into<String>) -> anyhow::Error {
+    anyhow::Error::new(InputError(message.into()))
+}
+
+/// The sections of a scene file (see `scenes/*.toml` and the README).
+#[derive(Clone, Debug)]
+pub struct SceneFile {
+    /// The effective table (file + overrides), kept for the output directory.
+    pub table: Table,
+    /// `[scene] kind = …`.
+    pub kind: SceneKind,
+    /// `[fluid]`.
+    pub fluid: FluidSection,
+    /// `[boundary]`.
+    pub boundary: BoundarySection,
+    /// `[run]`.
+    pub run: RunSection,
+    /// `[output]`.
+    pub output: OutputSection,
+}
+
+/// The scene kinds and their geometry (the `[scene]` table).
+#[derive(Clone, Debug, PartialEq)]
+pub enum SceneKind {
+    /// Martin & Moyce dam break.
+    DamBreak(DamBreakScene),
+    /// Still water in a box.
+    HydrostaticTank(TankScene),
+    /// A drop falling into a pool.
+    DropIntoPool(DropScene),
+    /// Water in an oscillating container.
+    Sloshing(SloshingScene),
+    /// A piston pushing water along a channel.
+    Piston(PistonScene),
+    /// Start-up of body-force-driven channel flow.
+    Poiseuille(PoiseuilleScene),
+    /// Start-up of lid-driven channel flow.
+    Couette(CouetteScene),
+    /// The decaying Taylor–Green vortex.
+    TaylorGreen(TaylorGreenScene),
+    /// The beating left ventricle with SPH blood.
+    Heart(HeartScene),
+}
+
+impl SceneKind {
+    /// The `kind` string.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::DamBreak(_) => "dam_break",
+            Self::HydrostaticTank(_) => "hydrostatic_tank",
+            Self::DropIntoPool(_) => "drop_into_pool",
+            Self::Sloshing(_) => "sloshing",
+            Self::Piston(_) => "piston",
+            Self::Poiseuille(_) => "poiseuille",
+            Self::Couette(_) => "couette",
+            Self::TaylorGreen(_) => "taylor_green",
+            Self::Heart(_) => "heart",
+        }
+    }
+}
+
+/// `kind = "dam_break"`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct DamBreakScene {
+    /// Column width W (m).
+    pub column_width: f32,
+    /// Column height H (m).
+    pub column_height: f32,
+    /// Tank width (m).
+    pub tank_width: f32,
+    /// Tank height (m).
+    pub tank_height: f32,
+}
+
+impl Default for DamBreakScene {
+    fn default() -> Self {
+        Self {
+            column_width: 1.0,
+            column_height: 2.0,
+            tank_width: 4.0,
+            tank_height: 3.0,
+        }
+    }
+}
+
+/// `kind = "hydrostatic_tank"`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct TankScene {
+    /// Tank width (m).
+    pub width: f32,
+    /// Water depth H (m).
+    pub depth: f32,
+}
+
+impl Default for TankScene {
+    fn default() -> Self {
+        Self {
+            width: 1.0,
+            depth: 0.5,
+        }
+    }
+}
+
+/// `kind = "drop_into_pool"`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct DropScene {
+    /// Tank width (m).
+    pub width: f32,
+    /// Pool depth (m).
+    pub depth: f32,
+    /// Drop radius (m).
+    pub radius: f32,
+    /// Height of the drop's centre (m).
+    pub height: f32,
+}
+
+impl Default for DropScene {
+    fn default() -> Self {
+        Self {
+            width: 1.0,
+            depth: 0.3,
+            radius: 0.1,
+            height: 0.8,
+        }
+    }
+}
+
+/// `kind = "sloshing"`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct SloshingScene {
+    /// `"circle"` or `"polygon"`.
+    pub container: String,
+    /// Number of sides of a polygon container (≥ 3).
+    pub sides: u32,
+    /// Radius (circumradius of a polygon) (m).
+    pub radius: f32,
+    /// Filled fraction of the height, in (0, 1).
+    pub fill: f32,
+    /// Horizontal oscillation amplitude (m).
+    pub amplitude: f32,
+    /// Oscillation frequency (Hz).
+    pub frequency: f32,
+}
+
+impl Default for SloshingScene {
+    fn default() -> Self {
+        Self {
+            container: "circle".into(),
+            sides: 7,
+            radius: 0.5,
+            fill: 0.45,
+            amplitude: 0.05,
+            frequency: 1.0,
+        }
+    }
+}
+
+/// `kind = "piston"`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct PistonScene {
+    /// Channel length (m).
+    pub length: f32,
+    /// Water depth (m); the channel is twice as high.
+    pub height: f32,
+    /// Length of the water block at the right end (m).
+    pub water_length: f32,
+    /// Piston speed (m/s).
+    pub speed: f32,
+    /// Piston travel (m).
+    pub stroke: f32,
+}
+
+impl Default for PistonScene {
+    fn default() -> Self {
+        Self {
+            length: 2.0,
+            height: 0.3,
+            water_length: 1.5,
+            speed: 0.5,
+            stroke: 0.4,
+        }
+    }
+}
+
+/// `kind = "poiseuille"`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct PoiseuilleScene {
+    /// Channel width L (m).
+    pub width: f32,
+    /// Driving body force per unit mass F (m/s²).
+    pub body_force: f32,
+}
+
+impl Default for PoiseuilleScene {
+    fn default() -> Self {
+        Self {
+            width: 1e-3,
+            body_force: 2e-4,
+        }
+    }
+}
+
+/// `kind = "couette"`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct CouetteScene {
+    /// Channel width L (m).
+    pub width: f32,
+    /// Speed of the upper plate (m/s).
+    pub lid_speed: f32,
+}
+
+impl Default for CouetteScene {
+    fn default() -> Self {
+        Self {
+            width: 1e-3,
+            lid_speed: 2.5e-5,
+        }
+    }
+}
+
+/// `kind = "taylor_green"`: the periodic unit square; `fluid.dx` sets the
+/// particle count (1/dx per side).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct TaylorGreenScene {
+    /// Reynolds number U L/ν with U = 1 m/s, L = 1 m.
+    pub reynolds: f32,
+}
+
+impl Default for TaylorGreenScene {
+    fn default() -> Self {
+        Self { reynolds: 100.0 }
+    }
+}
+
+/// A `[scene]` table that takes nothing but `kind`.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct NoFields {}
+
+/// `[heart]` (with `kind = "heart"`): the ventricle of HEART.md with SPH blood.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct HeartScene {
+    /// Beats simulated with SPH blood (each about 0.8 s).
+    pub beats: usize,
+    /// Beats of the 0-D model run first to reach its periodic state.
+    pub warmup_beats: usize,
+}
+
+impl Default for HeartScene {
+    fn default() -> Self {
+        Self {
+            beats: 1,
+            warmup_beats: 5,
+        }
+    }
+}
+
+/// `[fluid]`: every field is optional; an absent one keeps the scene's default.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct FluidSection {
+    /// `"water"` (the corrected model, default) or `"paper"` (Müller 2003 as written).
+    pub preset: Option<String>,
+    /// Particle spacing dx (m).
+    pub dx: Option<f32>,
+    /// h/dx.
+    pub support_ratio: Option<f32>,
+    /// ρ0 (kg/m³).
+    pub rest_density: Option<f32>,
+    /// c0 (m/s).
+    pub sound_speed: Option<f32>,
+    /// μ (Pa·s).
+    pub dynamic_viscosity: Option<f32>,
+    /// Gravity [gx, gy] (m/s²).
+    pub gravity: Option<[f32; 2]>,
+    /// `"tait"` or `"linear"`.
+    pub equation_of_state: Option<String>,
+    /// Tait exponent γ.
+    pub gamma: Option<f32>,
+    /// Clamp negative pressure to zero.
+    pub clamp_negative_pressure: Option<bool>,
+    /// `"symmetric"` or `"muller2003"`.
+    pub pressure_force: Option<String>,
+    /// `"density"` (poly6 gradient) or `"spiky"`.
+    pub pressure_kernel: Option<String>,
+    /// Monaghan α.
+    pub artificial_viscosity: Option<f32>,
+    /// XSPH ε.
+    pub xsph: Option<f32>,
+    /// `"symplectic_euler"` or `"velocity_verlet"`.
+    pub integrator: Option<String>,
+    /// Blow-up threshold on ρ/ρ0.
+    pub max_density_ratio: Option<f32>,
+    /// `[fluid.time_step]`.
+    pub time_step: TimeStepSection,
+}
+
+/// `[fluid.time_step]`: adaptive unless `fixed` is given.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct TimeStepSection {
+    /// A fixed step (s); replaces the adaptive control.
+    pub fixed: Option<f32>,
+    /// Acoustic Courant number λ_c.
+    pub courant: Option<f32>,
+    /// Force number λ_f.
+    pub force: Option<f32>,
+    /// Viscous number λ_ν.
+    pub viscous: Option<f32>,
+    /// Largest adaptive step (s).
+    pub max: Option<f32>,
+}
+
+/// `[boundary]`: applied to every wall of the scene when given.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct BoundarySection {
+    /// Coefficient of restitution e ∈ [0, 1].
+    pub restitution: Option<f32>,
+    /// Tangential friction on contact ∈ [0, 1].
+    pub friction: Option<f32>,
+    /// No-slip factor of the wall particles ∈ [0, 1].
+    pub no_slip: Option<f32>,
+}
+
+/// `[run]`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct RunSection {
+    /// Simulated time to reach (s). For the heart it is ignored (`scene.beats`).
+    pub end_time: f64,
+    /// Worker threads (0 = one per core). Results do not depend on it.
+    pub threads: usize,
+    /// Simulated time between checkpoints (s); 0 = only at the end.
+    pub checkpoint_interval: f64,
+}
+
+impl Default for RunSection {
+    fn default() -> Self {
+        Self {
+            end_time: 2.0,
+            threads: 0,
+            checkpoint_interval: 0.5,
+        }
+    }
+}
+
+/// `[output]`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct OutputSection {
+    /// Frames per simulated second (0 = no frames).
+    pub fps: f64,
+    /// Frame width (pixels).
+    pub width: u32,
+    /// Frame height (pixels).
+    pub height: u32,
+    /// `"points"` (discs coloured by `color_by`) or `"surface"` (the liquid look).
+    pub mode: String,
+    /// The particle colour: `"speed"`, `"density"`, `"pressure"` or `"none"`.
+    pub color_by: String,
+    /// `"viridis"`, `"plasma"`, `"coolwarm"` or `"grey"`.
+    pub colormap: String,
+    /// Write PNG frames.
+    pub frames: bool,
+    /// Write `animation.gif` (and `animation.mp4` when ffmpeg is on PATH).
+    pub animation: bool,
+    /// Per-frame particle data: `"vtk"`, `"csv"` or `"none"`.
+    pub particles: String,
+    /// `"auto"` (a real GPU if there is one, else the CPU renderer), `"gpu"` or `"cpu"`.
+    pub renderer: String,
+    /// Diagnostics rows per simulated second.
+    pub diagnostics_rate: f64,
+}
+
+impl Default for OutputSection {
+    fn default() -> Self {
+        Self {
+            fps: 30.0,
+            width: 960,
+            height: 540,
+            mode: "points".into(),
+            color_by: "speed".into(),
+            colormap: "viridis".into(),
+            frames: true,
+            animation: true,
+            particles: "vtk".into(),
+            renderer: "auto".into(),
+            diagnostics_rate: 200.0,
+        }
+    }
+}
+
+/// Parses `text` (named `source` in messages), applies `overrides`
+/// (`path=value`), and checks every field.
+pub fn load(text: &str, source: &str, overrides: &[String]) -> anyhow::Result<SceneFile> {
+    let mut table: Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| input_error(format!("{source}: invalid TOML: {e}")))?;
+    let mut overridden = Vec::new();
+    for assignment in overrides {
+        let path = apply_override(&mut table, assignment)?;
+        overridden.push(path);
+    }
+    let context = Context {
+        text,
+        source,
+        overridden: &overridden,
+    };
+    let file = typed(&table, &context)?;
+    check(&file)?;
+    Ok(file)
+}
+
+/// Where a value came from, for messages.
+struct Context<'a> {
+    text: &'a str,
+    source: &'a str,
+    overridden: &'a [String],
+}
+
+impl Context<'_> {
+    /// " (line N)" or " (set by --set)" for `path`, or "" if unknown.
+    fn location(&self, path: &str) -> String {
+        if self.overridden.iter().any(|p| p == path) {
+            return " (set by --set)".into();
+        }
+        locate(self.text, path).map_or(String::new(), |line| format!(" (line {line})"))
+    }
+
+    fn error(&self, path: &str, message: impl fmt::Display) -> anyhow::Error {
+        input_error(format!(
+            "{}: `{path}`{}: {message}",
+            self.source,
+            self.location(path)
+        ))
+    }
+}
+
+/// The 1-based line on which `path` (`section.key`, or `section.sub.key`) is
+/// assigned in `text`, found by tracking `[section]` headers.
+fn locate(text: &str, path: &str) -> Option<usize> {
+    let (section, key) = path.rsplit_once('.').unwrap_or(("", path));
+    let mut current = String::new();
+    for (k, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if let Some(header) = line.strip_prefix('[') {
+            current = header.trim_end_matches(']').trim().to_string();
+            if current == path {
+                return Some(k + 1);
+            }
+            continue;
+        }
+        if current == section
+            && let Some((lhs, _)) = line.split_once('=')
+            && lhs.trim() == key
+        {
+            return Some(k + 1);
+        }
+    }
+    None
+}
+
+/// Applies one `path=value` override; the value is read as a TOML value
+/// (`0.01`, `true`, `[0, -9.81]`, `"cpu"`), and as a string if it is not one.
+fn apply_override(table: &mut Table, assignment: &str) -> anyhow::Result<String> {
+    let (path, raw) = assignment.split_once('=').ok_or_else(|| {
+        input_error(format!(
+            "--set {assignment}: expected `path=value`, e.g. `fluid.dx=0.01`"
+        ))
+    })?;
+    let path = path.trim();
+    let raw = raw.trim();
+    if path.is_empty() || path.split('.').any(str::is_empty) {
+        return Err(input_error(format!(
+            "--set {assignment}: `{path}` is not a dotted path like `scene.column_width`"
+        )));
+    }
+    let value = match format!("v = {raw}").parse::<Table>() {
+        Ok(mut parsed) => parsed.remove("v").unwrap_or(Value::String(raw.into())),
+        Err(_) => Value::String(raw.into()),
+    };
+    let keys: Vec<&str> = path.split('.').collect();
+    let mut current = table;
+    for (k, key) in keys.iter().enumerate() {
+        if k + 1 == keys.len() {
+            current.insert((*key).to_string(), value);
+            break;
+        }
+        let entry = current
+            .entry((*key).to_string())
+            .or_insert_with(|| Value::Table(Table::new()));
+        current = match entry {
+            Value::Table(inner) => inner,
+            _ => {
+                return Err(input_error(format!(
+                    "--set {assignment}: `{}` is a value, not a table",
+                    keys[..=k].join(".")
+                )));
+            }
+        };
+    }
+    Ok(path.to_string())
+}
+
+/// Deserialises `value` as `T`, naming the failing field by its dotted path under `prefix`.
+fn section<T: DeserializeOwned>(
+    value: Option<&Value>,
+    prefix: &str,
+    context: &Context<'_>,
+) -> anyhow::Result<T> {
+    let value = match value {
+        None => Value::Table(Table::new()),
+        Some(v @ Value::Table(_)) => v.clone(),
+        Some(other) => {
+            return Err(context.error(
+                prefix,
+                format!("expected a table, found {}", other.type_str()),
+            ));
+        }
+    };
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let inner = e.path().to_string();
+        let path = if inner == "." || inner.is_empty() {
+            prefix.to_string()
+        } else {
+            format!("{prefix}.{inner}")
+        };
+        // An unknown field is reported at its parent; name the field itself.
+        let message = e.inner().to_string();
+        let path = match message
+            .strip_prefix("unknown field `")
+            .and_then(|rest| rest.split('`').next())
+        {
+            Some(field) => format!("{path}.{field}"),
+            None => path,
+        };
+        context.error(&path, message)
+    })
+}
+
+const SECTIONS: [&str; 6] = ["scene", "fluid", "boundary", "run", "output", "heart"];
+
+fn typed(table: &Table, context: &Context<'_>) -> anyhow::Result<SceneFile> {
+    for key in table.keys() {
+        if !SECTIONS.contains(&key.as_str()) {
+            return Err(context.error(
+                key,
+                format!("unknown section, expected one of {}", SECTIONS.join(", ")),
+            ));
+        }
+    }
+    let mut scene = match table.get("scene") {
+        Some(Value::Table(t)) => t.clone(),
+        Some(other) => {
+            return Err(context.error(
+                "scene",
+                format!("expected a table, found {}", other.type_str()),
+            ));
+        }
+        None => {
+            return Err(input_error(format!(
+                "{}: missing `[scene]` table with `kind = \"…\"` (one of {})",
+                context.source,
+                KINDS.join(", ")
+            )));
+        }
+    };
+    let kind = match scene.remove("kind") {
+        Some(Value::String(kind)) => kind,
+        Some(other) => {
+            return Err(context.error(
+                "scene.kind",
+                format!("expected a string, found {}", other.type_str()),
+            ));
+        }
+        None => {
+            return Err(context.error(
+                "scene",
+                format!("missing field `kind` (one of {})", KINDS.join(", ")),
+            ));
+        }
+    };
+    let scene = Value::Table(scene);
+    let s = Some(&scene);
+    let kind = match kind.as_str() {
+        "dam_break" => SceneKind::DamBreak(section(s, "scene", context)?),
+        "hydrostatic_tank" => SceneKind::HydrostaticTank(section(s, "scene", context)?),
+        "drop_into_pool" => SceneKind::DropIntoPool(section(s, "scene", context)?),
+        "sloshing" => SceneKind::Sloshing(section(s, "scene", context)?),
+        "piston" => SceneKind::Piston(section(s, "scene", context)?),
+        "poiseuille" => SceneKind::Poiseuille(section(s, "scene", context)?),
+        "couette" => SceneKind::Couette(section(s, "scene", context)?),
+        "taylor_green" => SceneKind::TaylorGreen(section(s, "scene", context)?),
+        "heart" => {
+            section::<NoFields>(s, "scene", context)?;
+            SceneKind::Heart(section(table.get("heart"), "heart", context)?)
+        }
+        other => {
+            return Err(context.error(
+                "scene.kind",
+                format!(
+                    "unknown scene `{other}`, expected one of {}",
+                    KINDS.join(", ")
+                ),
+            ));
+        }
+    };
+    if table.contains_key("heart") && !matches!(kind, SceneKind::Heart(_)) {
+        return Err(context.error(
+            "heart",
+            "the `[heart]` section belongs to `kind = \"heart\"` only",
+        ));
+    }
+    Ok(SceneFile {
+        table: table.clone(),
+        kind,
+        fluid: section(table.get("fluid"), "fluid", context)?,
+        boundary: section(table.get("boundary"), "boundary", context)?,
+        run: section(table.get("run"), "run", context)?,
+        output: section(table.get("output"), "output", context)?,
+    })
+}
+
+/// The scene kinds, as written in `[scene] kind`.
+pub const KINDS: [&str; 9] = [
+    "dam_break",
+    "hydrostatic_tank",
+    "drop_into_pool",
+    "sloshing",
+    "piston",
+    "poiseuille",
+    "couette",
+    "taylor_green",
+    "heart",
+];
+
+/// A range check: `Ok` if `value` is finite and in `lo..=hi`.
+fn within(path: &str, value: f64, lo: f64, hi: f64) -> anyhow::Result<()> {
+    if value.is_finite() && (lo..=hi).contains(&value) {
+        Ok(())
+    } else {
+        Err(input_error(format!(
+            "`{path}` = {value} is out of range: allowed {lo} ≤ {path} ≤ {hi}"
+        )))
+    }
+}
+
+/// A check that `value` is finite and > 0.
+fn positive(path: &str, value: f64) -> anyhow::Result<()> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(input_error(format!(
+            "`{path}` = {value} is out of range: it must be a finite number > 0"
+        )))
+    }
+}
+
+fn one_of(path: &str, value: &str, allowed: &[&str]) -> anyhow::Result<()> {
+    if allowed.contains(&value) {
+        Ok(())
+    } else {
+        Err(input_error(format!(
+            "`{path}` = \"{value}\" is not allowed: expected one of {}",
+            allowed
+                .iter()
+                .map(|a| format!("\"{a}\""))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )))
+    }
+}
+
+/// Range checks the solver does not do itself (it checks the fluid).
+fn check(file: &SceneFile) -> anyhow::Result<()> {
+    match &file.kind {
+        SceneKind::DamBreak(s) => {
+            positive("scene.column_width", s.column_width.into())?;
+            positive("scene.column_height", s.column_height.into())?;
+            positive("scene.tank_width", s.tank_width.into())?;
+            positive("scene.tank_height", s.tank_height.into())?;
+            if s.column_width > s.tank_width || s.column_height > s.tank_height {
+                return Err(input_error(format!(
+                    "the water column ({} × {} m, `scene.column_width` × `scene.column_height`) does not fit in the tank ({} × {} m): particles would be placed outside the walls",
+                    s.column_width, s.column_height, s.tank_width, s.tank_height
+                )));
+            }
+        }
+        SceneKind::HydrostaticTank(s) => {
+            positive("scene.width", s.width.into())?;
+            positive("scene.depth", s.depth.into())?;
+        }
+        SceneKind::DropIntoPool(s) => {
+            positive("scene.width", s.width.into())?;
+            positive("scene.depth", s.depth.into())?;
+            positive("scene.radius", s.radius.into())?;
+            positive("scene.height", s.height.into())?;
+            if 2.0 * s.radius >= s.width || s.height - s.radius <= s.depth {
+                return Err(input_error(format!(
+                    "the drop (radius {} m at height {} m) must lie above the pool (depth {} m) and inside the tank (width {} m)",
+                    s.radius, s.height, s.depth, s.width
+                )));
+            }
+        }
+        SceneKind::Sloshing(s) => {
+            one_of("scene.container", &s.container, &["circle", "polygon"])?;
+            within("scene.sides", s.sides.into(), 3.0, 64.0)?;
+            positive("scene.radius", s.radius.into())?;
+            within("scene.fill", s.fill.into(), 0.01, 0.95)?;
+            within("scene.amplitude", s.amplitude.into(), 0.0, 10.0)?;
+            within("scene.frequency", s.frequency.into(), 0.0, 100.0)?;
+        }
+        SceneKind::Piston(s) => {
+            positive("scene.length", s.length.into())?;
+            positive("scene.height", s.height.into())?;
+            positive("scene.water_length", s.water_length.into())?;
+            positive("scene.speed", s.speed.into())?;
+            positive("scene.stroke", s.stroke.into())?;
+            if s.water_length >= s.length || s.stroke >= s.water_length {
+                return Err(input_error(format!(
+                    "need `scene.stroke` ({}) < `scene.water_length` ({}) < `scene.length` ({}): the piston starts at the water and must stop before the far wall",
+                    s.stroke, s.water_length, s.length
+                )));
+            }
+        }
+        SceneKind::Poiseuille(s) => {
+            positive("scene.width", s.width.into())?;
+            within("scene.body_force", s.body_force.into(), -1e3, 1e3)?;
+        }
+        SceneKind::Couette(s) => {
+            positive("scene.width", s.width.into())?;
+            within("scene.lid_speed", s.lid_speed.into(), -1e3, 1e3)?;
+        }
+        SceneKind::TaylorGreen(s) => within("scene.reynolds", s.reynolds.into(), 1.0, 1e5)?,
+        SceneKind::Heart(s) => {
+            within("heart.beats", s.beats as f64, 1.0, 100.0)?;
+            within("heart.warmup_beats", s.warmup_beats as f64, 0.0, 100.0)?;
+        }
+    }
+    let fluid = &file.fluid;
+    if let Some(dx) = fluid.dx {
+        positive("fluid.dx", dx.into())?;
+    }
+    if let Some(ratio) = fluid.support_ratio {
+        within("fluid.support_ratio", ratio.into(), 1.2, 5.0)?;
+    }
+    if let Some(preset) = &fluid.preset {
+        one_of("fluid.preset", preset, &["water", "paper"])?;
+    }
+    if let Some(eos) = &fluid.equation_of_state {
+        one_of("fluid.equation_of_state", eos, &["tait", "linear"])?;
+    }
+    if let Some(force) = &fluid.pressure_force {
+        one_of("fluid.pressure_force", force, &["symmetric", "muller2003"])?;
+    }
+    if let Some(kernel) = &fluid.pressure_kernel {
+        one_of("fluid.pressure_kernel", kernel, &["density", "spiky"])?;
+    }
+    if let Some(integrator) = &fluid.integrator {
+        one_of(
+            "fluid.integrator",
+            integrator,
+            &["symplectic_euler", "velocity_verlet"],
+        )?;
+    }
+    let b = &file.boundary;
+    for (path, value) in [
+        ("boundary.restitution", b.restitution),
+        ("boundary.friction", b.friction),
+        ("boundary.no_slip", b.no_slip),
+    ] {
+        if let Some(value) = value {
+            within(path, value.into(), 0.0, 1.0)?;
+        }
+    }
+    let run = &file.run;
+    positive("run.end_time", run.end_time)?;
+    within("run.threads", run.threads as f64, 0.0, 1024.0)?;
+    within("run.checkpoint_interval", run.checkpoint_interval, 0.0, 1e9)?;
+    let out = &file.output;
+    within("output.fps", out.fps, 0.0, 1000.0)?;
+    within("output.width", out.width.into(), 16.0, 8192.0)?;
+    within("output.height", out.height.into(), 16.0, 8192.0)?;
+    one_of("output.mode", &out.mode, &["points", "surface"])?;
+    one_of(
+        "output.color_by",
+        &out.color_by,
+        &["speed", "density", "pressure", "none"],
+    )?;
+    one_of(
+        "output.colormap",
+        &out.colormap,
+        &["viridis", "plasma", "coolwarm", "grey"],
+    )?;
+    one_of("output.particles", &out.particles, &["vtk", "csv", "none"])?;
+    one_of("output.renderer", &out.renderer, &["auto", "gpu", "cpu"])?;
+    within("output.diagnostics_rate", out.diagnostics_rate, 0.0, 1e6)?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn error(text: &str, overrides: &[&str]) -> String {
+        let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+        load(text, "test.toml", &overrides)
+            .expect_err("should be rejected")
+            .to_string()
+    }
+
+    #[test]
+    fn a_minimal_file_takes_every_default() {
+        let file = load("[scene]\nkind = \"dam_break\"\n", "t", &[]).expect("valid");
+        assert_eq!(file.kind, SceneKind::DamBreak(DamBreakScene::default()));
+        assert_eq!(file.run, RunSection::default());
+        assert_eq!(file.output, OutputSection::default());
+    }
+
+    #[test]
+    fn overrides_reach_every_section_by_dotted_path() {
+        let file = load(
+            "[scene]\nkind = \"dam_break\"\n",
+            "t",
+            &[
+                "fluid.dx=0.05".into(),
+                "scene.column_width=0.5".into(),
+                "output.renderer=cpu".into(),
+                "fluid.time_step.fixed=1e-4".into(),
+                "fluid.gravity=[0, -1]".into(),
+            ],
+        )
+        .expect("valid");
+        assert_eq!(file.fluid.dx, Some(0.05));
+        assert_eq!(file.fluid.time_step.fixed, Some(1e-4));
+        assert_eq!(file.fluid.gravity, Some([0.0, -1.0]));
+        assert_eq!(file.output.renderer, "cpu");
+        let SceneKind::DamBreak(scene) = file.kind else {
+            panic!("dam break")
+        };
+        assert_eq!(scene.column_width, 0.5);
+    }
+
+    #[test]
+    fn messages_name_the_path_the_line_and_what_is_allowed() {
+        let text = "[scene]\nkind = \"dam_break\"\n\n[fluid]\ndxx = 0.01\n";
+        let e = error(text, &[]);
+        assert!(e.contains("`fluid.dxx` (line 5)"), "{e}");
+        assert!(e.contains("unknown field"), "{e}");
+        let e = error("[scene]\nkind = \"dam_break\"\n[fluid]\ndx = \"a\"\n", &[]);
+        assert!(
+            e.contains("`fluid.dx` (line 4)") && e.contains("invalid type"),
+            "{e}"
+        );
+        let e = error(
+            "[scene]\nkind = \"dam_break\"\n",
+            &["boundary.restitution=1.5"],
+        );
+        assert!(
+            e.contains("boundary.restitution") && e.contains("≤ 1"),
+            "{e}"
+        );
+        let e = error("[scene]\nkind = \"dam_brake\"\n", &[]);
+        assert!(e.contains("unknown scene `dam_brake`"), "{e}");
+        let e = error("[scene\nkind = 1", &[]);
+        assert!(e.contains("invalid TOML") && e.contains("line 1"), "{e}");
+        let e = error("[scene]\nkind = \"dam_break\"\n", &["scene.nope=1"]);
+        assert!(e.contains("`scene.nope` (set by --set)"), "{e}");
+    }
+}

@@ -1,0 +1,296 @@
+//! The heart scene in the runner: [`sph_heart::HeartSimulation`] driven beat
+//! by beat, with its own outputs — `timeseries.csv`, `beats.csv`,
+//! `activation.csv`, the PV loop, a Wiggers diagram and the activation map —
+//! and the wall coloured by membrane potential in every frame.
+
+use std::path::Path;
+
+use glam::Vec2;
+use sph_heart::{HeartParameters, HeartSimulation, SphParameters};
+use sph_render::{Range, Rect};
+use sph_solver::{Solver, StepStats};
+
+use crate::config::{FluidSection, HeartScene, SceneFile, input_error};
+use crate::output::{self, Panel};
+use crate::run::Simulation;
+
+/// Pa per mmHg.
+const PA_PER_MMHG: f64 = 133.322;
+
+/// The heart as a [`Simulation`].
+pub struct Heart {
+    simulation: HeartSimulation,
+    beats: usize,
+}
+
+impl Heart {
+    /// Builds the coupled simulation (runs the 0-D warm-up beats first).
+    pub fn new(scene: &HeartScene, file: &SceneFile) -> anyhow::Result<Self> {
+        reject_unused_fluid_fields(&file.fluid)?;
+        let sph = SphParameters {
+            particle_spacing: f64::from(file.fluid.dx.unwrap_or(1e-3)),
+            warmup_beats: scene.warmup_beats,
+            ..SphParameters::default()
+        };
+        let simulation = HeartSimulation::new(HeartParameters::default(), sph)
+            .map_err(|e| input_error(format!("invalid heart scene: {e}")))?;
+        Ok(Self {
+            simulation,
+            beats: scene.beats,
+        })
+    }
+}
+
+/// The heart takes its blood properties from HEART.md; only `fluid.dx` is read.
+fn reject_unused_fluid_fields(fluid: &FluidSection) -> anyhow::Result<()> {
+    let unused = FluidSection {
+        dx: None,
+        ..fluid.clone()
+    };
+    if unused != FluidSection::default() {
+        return Err(input_error(
+            "the heart scene reads only `fluid.dx` from [fluid] (blood: ρ0 = 1060 kg/m³, ν = 2e-5 m²/s, c0 = 10 m/s, as in HEART.md); remove the other [fluid] fields",
+        ));
+    }
+    Ok(())
+}
+
+impl Simulation for Heart {
+    fn solver(&self) -> &Solver {
+        self.simulation.solver()
+    }
+
+    fn step(&mut self) -> anyhow::Result<StepStats> {
+        Ok(self.simulation.step()?)
+    }
+
+    fn finished(&self, _end_time: f64) -> bool {
+        self.simulation.beats().len() >= self.beats
+    }
+
+    fn fraction(&self, _end_time: f64) -> f64 {
+        let period = 60.0 / 75.0;
+        let elapsed = self.simulation.model().time() - self.simulation.start_time();
+        (elapsed / (period * self.beats as f64)).clamp(0.0, 0.999)
+    }
+
+    fn world(&self) -> Rect {
+        let polygon = self.simulation.container_polygon();
+        let (mut min, mut max) = (Vec2::splat(f32::MAX), Vec2::splat(f32::MIN));
+        for p in &polygon {
+            min = min.min(p.as_vec2());
+            max = max.max(p.as_vec2());
+        }
+        let margin = 0.08 * (max - min).max_element();
+        Rect::new(min - margin, max + margin)
+    }
+
+    fn domain(&self) -> (Vec2, Vec2) {
+        (Vec2::splat(-1.0), Vec2::splat(1.0))
+    }
+
+    fn range(&self, field: &str) -> Range {
+        match field {
+            "speed" => Range::Fixed { min: 0.0, max: 1.0 },
+            _ => Range::Auto,
+        }
+    }
+
+    fn resumable(&self) -> bool {
+        false
+    }
+
+    fn wall_scalars(&self) -> Vec<Option<Vec<f32>>> {
+        let v = self.simulation.model().electro().cable().v();
+        let walls = self.solver().boundaries().walls().len();
+        let mut scalars = vec![None; walls];
+        if let (Some(first), Some(last)) = (v.first(), v.last()) {
+            let mut wall: Vec<f32> = Vec::with_capacity(v.len() + 2);
+            wall.push(*first as f32);
+            wall.extend(v.iter().map(|x| *x as f32));
+            wall.push(*last as f32);
+            let ventricle = self.solver().boundaries().walls()[0].vertices().len();
+            if wall.len() == ventricle {
+                scalars[0] = Some(wall);
+            }
+        }
+        scalars
+    }
+
+    fn finish(&self, dir: &Path) -> anyhow::Result<Vec<String>> {
+        let s = &self.simulation;
+        output::atomic_write(&dir.join("timeseries.csv"), s.timeseries_csv().as_bytes())?;
+        output::atomic_write(&dir.join("beats.csv"), s.beats_csv().as_bytes())?;
+        output::atomic_write(
+            &dir.join("activation.csv"),
+            s.model().activation_map_csv().as_bytes(),
+        )?;
+        let samples = s.samples();
+        let mmhg = |p: f64| p / PA_PER_MMHG;
+        let ml = |v: f64| v * 1e6;
+        output::plot_png(
+            &dir.join("pv_loop.png"),
+            &[Panel {
+                title: "Pressure-volume loop (SPH beats)".into(),
+                x_label: "LV volume (mL)".into(),
+                y_label: "LV pressure (mmHg)".into(),
+                series: vec![(
+                    "P_LV(V)".into(),
+                    samples
+                        .iter()
+                        .map(|x| (ml(x.volume), mmhg(x.p_lv)))
+                        .collect(),
+                )],
+            }],
+            700,
+            600,
+        )?;
+        let t = |x: &sph_heart::SphSample| x.time;
+        output::plot_png(
+            &dir.join("wiggers.png"),
+            &[
+                Panel {
+                    title: "Wiggers diagram: pressures".into(),
+                    x_label: "t (s)".into(),
+                    y_label: "mmHg".into(),
+                    series: vec![
+                        (
+                            "left ventricle".into(),
+                            samples.iter().map(|x| (t(x), mmhg(x.p_lv))).collect(),
+                        ),
+                        (
+                            "aorta".into(),
+                            samples.iter().map(|x| (t(x), mmhg(x.p_ao))).collect(),
+                        ),
+                    ],
+                },
+                Panel {
+                    title: "LV volume: 0-D model and SPH chamber area".into(),
+                    x_label: "t (s)".into(),
+                    y_label: "mL, cm2".into(),
+                    series: vec![
+                        (
+                            "volume (mL)".into(),
+                            samples.iter().map(|x| (t(x), ml(x.volume))).collect(),
+                        ),
+                        (
+                            "SPH area x 3 (cm2)".into(),
+                            samples
+                                .iter()
+                                .map(|x| (t(x), 3.0 * x.sph_area * 1e4))
+                                .collect(),
+                        ),
+                    ],
+                },
+                Panel {
+                    title: "Valve flows".into(),
+                    x_label: "t (s)".into(),
+                    y_label: "mL/s".into(),
+                    series: vec![
+                        (
+                            "mitral".into(),
+                            samples.iter().map(|x| (t(x), ml(x.flows.0))).collect(),
+                        ),
+                        (
+                            "aortic".into(),
+                            samples.iter().map(|x| (t(x), ml(x.flows.1))).collect(),
+                        ),
+                    ],
+                },
+                Panel {
+                    title: "Excitation".into(),
+                    x_label: "t (s)".into(),
+                    y_label: "v_SA, e".into(),
+                    series: vec![
+                        (
+                            "SA potential v".into(),
+                            samples.iter().map(|x| (t(x), x.v_sa)).collect(),
+                        ),
+                        (
+                            "mean activation e".into(),
+                            samples.iter().map(|x| (t(x), x.activation)).collect(),
+                        ),
+                    ],
+                },
+            ],
+            900,
+            260,
+        )?;
+        let model = s.model();
+        let mut written = vec![
+            "timeseries.csv".to_string(),
+            "beats.csv".into(),
+            "activation.csv".into(),
+            "pv_loop.png".into(),
+            "wiggers.png".into(),
+        ];
+        if let Some(beat) = model.beats().last() {
+            let geometry = model.geometry();
+            let arc = |k: usize| geometry.node_arc(k) * 100.0;
+            output::plot_png(
+                &dir.join("activation.png"),
+                &[Panel {
+                    title: format!("Activation map along the wall (beat {})", beat.index),
+                    x_label: "arc length from the left hinge (cm)".into(),
+                    y_label: "ms".into(),
+                    series: vec![
+                        (
+                            "activation time".into(),
+                            beat.activation_ms
+                                .iter()
+                                .enumerate()
+                                .map(|(k, t)| (arc(k), *t))
+                                .collect(),
+                        ),
+                        (
+                            "action potential duration".into(),
+                            beat.apd_ms
+                                .iter()
+                                .enumerate()
+                                .map(|(k, t)| (arc(k), *t))
+                                .collect(),
+                        ),
+                    ],
+                }],
+                900,
+                500,
+            )?;
+            written.push("activation.png".into());
+        }
+        Ok(written)
+    }
+
+    fn summary(&self) -> serde_json::Map<String, serde_json::Value> {
+        let s = &self.simulation;
+        let beats: Vec<serde_json::Value> = s
+            .beats()
+            .iter()
+            .map(|b| {
+                serde_json::json!({
+                    "beat": b.index,
+                    "hr_bpm": b.hr_bpm,
+                    "edv_ml": b.edv_ml,
+                    "esv_ml": b.esv_ml,
+                    "sv_ml": b.sv_ml,
+                    "ef": b.ef,
+                    "plv_max_mmhg": b.plv_max_mmhg,
+                    "pao_sys_mmhg": b.pao_sys_mmhg,
+                    "pao_dia_mmhg": b.pao_dia_mmhg,
+                })
+            })
+            .collect();
+        let mut map = serde_json::Map::new();
+        map.insert("beats".into(), beats.into());
+        map.insert(
+            "heart_checks".into(),
+            serde_json::json!({
+                "bookkeeping_exact": s.bookkeeping_exact(),
+                "worst_leak": s.worst_leak(),
+                "worst_area_tracking": s.worst_area_tracking(),
+                "max_density_error": s.max_density_error(),
+                "min_hinge_clearance_m": s.min_hinge_clearance(),
+            }),
+        );
+        map
+    }
+}

@@ -1,0 +1,25 @@
+//! # sph-cli
+//!
+//! The `sph` runner as a library: scene files ([`config`]), the built-in
+//! scenes ([`scenes`]), the run loop ([`run`]), output writers ([`output`]),
+//! checkpoints ([`checkpoint`]), frames ([`render`]), the heart scene
+//! ([`heart`]) and the command line ([`cli`]). The binary `sph` is
+//! [`cli::main`].
+//!
+//! `sph` runs 2D SPH scenes from TOML files and writes PNG frames, an
+//! animation, ParaView (VTK) particle data, diagnostics, plots and
+//! checkpoints. `sph` with no arguments runs the built-in dam break into
+//! `out/dam_break/`.
+//!
+//! Exit codes: 0 done, 1 the simulation failed, 2 bad input (scene file,
+//! parameters, files, output directory, checkpoint), 130 interrupted (a
+//! checkpoint was written; `sph resume DIR` continues).
+
+pub mod checkpoint;
+pub mod cli;
+pub mod config;
+pub mod heart;
+pub mod output;
+pub mod render;
+pub mod run;
+pub mod scenes;

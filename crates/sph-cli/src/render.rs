@@ -1,0 +1,138 @@
+//! Frames: picks the renderer (a real GPU through wgpu when there is one,
+//! else the CPU renderer, which is faster than a software GPU) and draws a
+//! frame of particles and walls.
+
+use glam::Vec2;
+use sph_render::image::RgbaImage;
+use sph_render::{
+    Colormap, CpuRenderer, GpuContext, GpuOptions, GpuRenderer, Range, Rect, Scene, Style, Wall,
+};
+
+use crate::config::OutputSection;
+
+/// The renderer chosen for a run.
+pub enum Renderer {
+    /// The rayon CPU renderer.
+    Cpu(CpuRenderer),
+    /// wgpu on the named adapter.
+    Gpu(Box<GpuRenderer>, String),
+}
+
+impl Renderer {
+    /// `"auto"`: a hardware GPU if wgpu finds one, else the CPU renderer;
+    /// `"gpu"`: wgpu on whatever adapter there is (lavapipe included), an
+    /// error if none; `"cpu"`: the CPU renderer.
+    pub fn choose(choice: &str) -> anyhow::Result<Self> {
+        match choice {
+            "cpu" => Ok(Self::Cpu(CpuRenderer::new())),
+            "gpu" => {
+                let context = GpuContext::new()
+                    .map_err(|e| anyhow::anyhow!("`output.renderer` = \"gpu\": {e}"))?;
+                let name = context.adapter_description();
+                Ok(Self::Gpu(Box::new(GpuRenderer::new(&context)), name))
+            }
+            // Hardware GPUs are behind the primary backends (Vulkan, Metal,
+            // DX12); probing GL as well only finds llvmpipe and talks on stderr.
+            _ => match GpuContext::with_options(&GpuOptions {
+                backends: Some(sph_render::wgpu::Backends::PRIMARY),
+                ..GpuOptions::default()
+            }) {
+                Ok(context)
+                    if context.adapter.get_info().device_type
+                        != sph_render::wgpu::DeviceType::Cpu =>
+                {
+                    let name = context.adapter_description();
+                    Ok(Self::Gpu(Box::new(GpuRenderer::new(&context)), name))
+                }
+                _ => Ok(Self::Cpu(CpuRenderer::new())),
+            },
+        }
+    }
+
+    /// A short description for the summary.
+    pub fn describe(&self) -> String {
+        match self {
+            Self::Cpu(_) => "cpu".into(),
+            Self::Gpu(_, name) => format!("gpu ({name})"),
+        }
+    }
+
+    /// Draws one frame.
+    pub fn draw(&mut self, frame: &Frame<'_>, output: &OutputSection) -> anyhow::Result<RgbaImage> {
+        let walls: Vec<Wall<'_>> = frame
+            .walls
+            .iter()
+            .enumerate()
+            .map(|(k, (points, closed))| {
+                let wall = if *closed {
+                    Wall::polygon(points)
+                } else {
+                    Wall::polyline(points)
+                };
+                match frame.wall_scalars.get(k) {
+                    Some(Some(scalars)) if scalars.len() == points.len() => {
+                        wall.with_scalars(scalars)
+                    }
+                    _ => wall,
+                }
+            })
+            .collect();
+        let mut scene = Scene::new(frame.world, frame.positions)
+            .with_walls(&walls)
+            .with_time(frame.time);
+        if let Some(scalars) = frame.scalars {
+            scene = scene.with_scalars(scalars);
+        }
+        let mut style = if output.mode == "surface" {
+            Style::surface(frame.spacing)
+        } else {
+            Style::points(0.5 * frame.spacing)
+        };
+        style.colormap = colormap(&output.colormap);
+        style.range = frame.range;
+        // Membrane potentials of the FitzHugh–Nagumo cable span about −2..2.
+        style.wall_range = Range::Fixed {
+            min: -2.0,
+            max: 2.0,
+        };
+        if frame.scalars.is_none() {
+            style.color_bar = None;
+        }
+        let (w, h) = (output.width, output.height);
+        let image = match self {
+            Self::Cpu(r) => r.render(&scene, &style, w, h)?,
+            Self::Gpu(r, _) => r.render(&scene, &style, w, h)?,
+        };
+        Ok(image)
+    }
+}
+
+/// What a frame shows.
+pub struct Frame<'a> {
+    /// The world rectangle to fit into the image.
+    pub world: Rect,
+    /// Particle positions.
+    pub positions: &'a [Vec2],
+    /// Per-particle scalar, if coloured.
+    pub scalars: Option<&'a [f32]>,
+    /// Its colour range.
+    pub range: Range,
+    /// Wall polylines and whether each is closed.
+    pub walls: Vec<(Vec<Vec2>, bool)>,
+    /// A scalar per vertex for walls that are coloured (indexed like `walls`).
+    pub wall_scalars: Vec<Option<Vec<f32>>>,
+    /// Simulated time (s).
+    pub time: f64,
+    /// Particle spacing (m), for the disc size and the surface kernel.
+    pub spacing: f32,
+}
+
+/// The colormap named in the scene file.
+pub fn colormap(name: &str) -> Colormap {
+    match name {
+        "plasma" => Colormap::Plasma,
+        "coolwarm" => Colormap::Coolwarm,
+        "grey" => Colormap::Grayscale,
+        _ => Colormap::Viridis,
+    }
+}

@@ -1,0 +1,339 @@
+//! The built-in scenes (each a commented TOML file in `scenes/`, compiled in)
+//! and the step from a checked [`SceneFile`] to a solver [`Scene`].
+
+use glam::Vec2;
+use sph_solver::scene::{self, Container, DamBreak};
+use sph_solver::{
+    EquationOfState, FluidParameters, Integrator, PressureForce, PressureKernel, Scene, TimeStep,
+};
+
+use crate::config::{SceneFile, SceneKind, input_error};
+
+/// A built-in scene: its name, one line about it and its scene file.
+pub struct BuiltIn {
+    /// The name `sph run NAME` accepts.
+    pub name: &'static str,
+    /// One line for `sph scenes`.
+    pub summary: &'static str,
+    /// The commented TOML (the same text as `scenes/NAME.toml`).
+    pub toml: &'static str,
+}
+
+/// Every built-in scene; the first is the default of `sph run`.
+pub const BUILT_IN: &[BuiltIn] = &[
+    BuiltIn {
+        name: "dam_break",
+        summary: "a 1 × 2 m water column collapses in a 4 m tank (Martin & Moyce 1952); about a minute",
+        toml: include_str!("../../../scenes/dam_break.toml"),
+    },
+    BuiltIn {
+        name: "hydrostatic_tank",
+        summary: "still water settles in a box: pressure against ρ0 g (H − y)",
+        toml: include_str!("../../../scenes/hydrostatic_tank.toml"),
+    },
+    BuiltIn {
+        name: "drop_into_pool",
+        summary: "a round drop falls into a pool and splashes",
+        toml: include_str!("../../../scenes/drop_into_pool.toml"),
+    },
+    BuiltIn {
+        name: "sloshing",
+        summary: "water in a round (or polygonal) container shaken sideways",
+        toml: include_str!("../../../scenes/sloshing.toml"),
+    },
+    BuiltIn {
+        name: "piston",
+        summary: "a piston pushes into a water block and raises a wave",
+        toml: include_str!("../../../scenes/piston.toml"),
+    },
+    BuiltIn {
+        name: "poiseuille",
+        summary: "start-up of body-force-driven flow between plates (Morris et al. 1997), periodic",
+        toml: include_str!("../../../scenes/poiseuille.toml"),
+    },
+    BuiltIn {
+        name: "couette",
+        summary: "start-up of flow under a sliding lid (Morris et al. 1997), periodic",
+        toml: include_str!("../../../scenes/couette.toml"),
+    },
+    BuiltIn {
+        name: "taylor_green",
+        summary: "the decaying Taylor–Green vortex at Re = 100 in the periodic unit square",
+        toml: include_str!("../../../scenes/taylor_green.toml"),
+    },
+    BuiltIn {
+        name: "heart",
+        summary: "a FitzHugh–Nagumo-paced left ventricle pumping SPH blood (HEART.md)",
+        toml: include_str!("../../../scenes/heart.toml"),
+    },
+];
+
+/// The built-in scene called `name`.
+pub fn built_in(name: &str) -> Option<&'static BuiltIn> {
+    BUILT_IN.iter().find(|b| b.name == name)
+}
+
+/// The particle spacing the scene kind uses when `fluid.dx` is absent (m).
+pub fn default_spacing(kind: &SceneKind) -> f32 {
+    match kind {
+        SceneKind::DamBreak(_) => 0.02,
+        SceneKind::HydrostaticTank(_) => 0.02,
+        SceneKind::DropIntoPool(_) => 0.01,
+        SceneKind::Sloshing(_) => 0.01,
+        SceneKind::Piston(_) => 0.01,
+        SceneKind::Poiseuille(p) => p.width / 20.0,
+        SceneKind::Couette(c) => c.width / 20.0,
+        SceneKind::TaylorGreen(_) => 1.0 / 50.0,
+        SceneKind::Heart(_) => 1e-3,
+    }
+}
+
+/// Fluid particles the scene will start with, estimated from its geometry
+/// before anything is allocated (for the memory check).
+pub fn estimated_particles(file: &SceneFile) -> f64 {
+    let dx = f64::from(file.fluid.dx.unwrap_or_else(|| default_spacing(&file.kind)));
+    let area = match &file.kind {
+        SceneKind::DamBreak(s) => f64::from(s.column_width * s.column_height),
+        SceneKind::HydrostaticTank(s) => f64::from(s.width * s.depth),
+        SceneKind::DropIntoPool(s) => {
+            f64::from(s.width * s.depth) + std::f64::consts::PI * f64::from(s.radius).powi(2)
+        }
+        SceneKind::Sloshing(s) => 4.0 * f64::from(s.radius * s.radius * s.fill),
+        SceneKind::Piston(s) => f64::from(s.water_length * s.height),
+        SceneKind::Poiseuille(s) => f64::from(s.width * s.width),
+        SceneKind::Couette(s) => f64::from(s.width * s.width),
+        SceneKind::TaylorGreen(_) => 1.0,
+        // The ventricle: about 40 cm² of blood at end-diastole.
+        SceneKind::Heart(_) => 40e-4,
+    };
+    area / (dx * dx)
+}
+
+/// Peak memory per fluid particle (bytes): measured 193–209 B (BENCHMARKS.md)
+/// plus the frame data the runner holds.
+const BYTES_PER_PARTICLE: f64 = 260.0;
+
+/// Refuses a scene that would need more memory than the machine has free.
+pub fn check_memory(file: &SceneFile) -> anyhow::Result<()> {
+    let particles = estimated_particles(file);
+    let needed = particles * BYTES_PER_PARTICLE;
+    let available = available_memory().unwrap_or(f64::INFINITY);
+    if needed > 0.8 * available || particles > 1.0e9 {
+        let dx = file.fluid.dx.unwrap_or_else(|| default_spacing(&file.kind));
+        return Err(input_error(format!(
+            "`fluid.dx` = {dx} m gives about {particles:.3e} particles, which need about {:.1} GiB; this machine has {:.1} GiB available. Choose a larger `fluid.dx`.",
+            needed / 1024f64.powi(3),
+            available / 1024f64.powi(3)
+        )));
+    }
+    Ok(())
+}
+
+/// `MemAvailable` from /proc/meminfo (bytes), where there is one.
+fn available_memory() -> Option<f64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024.0)
+}
+
+/// Builds the solver scene of a (non-heart) scene file: the builder of its
+/// kind at its `fluid.dx`, then every given `[fluid]` and `[boundary]` field.
+pub fn build(file: &SceneFile) -> anyhow::Result<Scene> {
+    let dx = file.fluid.dx.unwrap_or_else(|| default_spacing(&file.kind));
+    let mut scene = match &file.kind {
+        SceneKind::DamBreak(s) => DamBreak {
+            column_width: s.column_width,
+            column_height: s.column_height,
+            tank_width: s.tank_width,
+            tank_height: s.tank_height,
+            particle_spacing: dx,
+            ..DamBreak::default()
+        }
+        .build(),
+        SceneKind::HydrostaticTank(s) => scene::hydrostatic_tank(s.width, s.depth, dx),
+        SceneKind::DropIntoPool(s) => {
+            scene::drop_into_pool(s.width, s.depth, s.radius, s.height, dx)
+        }
+        SceneKind::Sloshing(s) => {
+            let container = if s.container == "polygon" {
+                Container::Polygon {
+                    sides: s.sides,
+                    radius: s.radius,
+                }
+            } else {
+                Container::Circle { radius: s.radius }
+            };
+            scene::sloshing(container, s.fill, s.amplitude, s.frequency, dx)
+        }
+        SceneKind::Piston(s) => {
+            scene::piston(s.length, s.height, s.water_length, s.speed, s.stroke, dx)
+        }
+        SceneKind::Poiseuille(s) => scene::channel(s.width, dx, s.body_force, 0.0),
+        SceneKind::Couette(s) => scene::channel(s.width, dx, 0.0, s.lid_speed),
+        SceneKind::TaylorGreen(s) => {
+            let n = (1.0 / dx).round().max(4.0) as usize;
+            scene::taylor_green(s.reynolds, n)
+        }
+        SceneKind::Heart(_) => {
+            return Err(input_error(
+                "the heart scene is run by its own driver, not as a plain solver scene",
+            ));
+        }
+    };
+    if scene.positions.is_empty() {
+        return Err(input_error(format!(
+            "the scene has no fluid particles: its water region is smaller than `fluid.dx` = {dx} m"
+        )));
+    }
+    if file.fluid.preset.as_deref() == Some("paper") {
+        // The paper's model choices; the scene keeps its own c0, μ, g and step.
+        let paper = FluidParameters::paper(dx);
+        let fluid = &mut scene.fluid;
+        fluid.equation_of_state = paper.equation_of_state;
+        fluid.pressure_force = paper.pressure_force;
+        fluid.pressure_kernel = paper.pressure_kernel;
+        fluid.clamp_negative_pressure = paper.clamp_negative_pressure;
+        fluid.max_density_ratio = paper.max_density_ratio;
+    }
+    apply_fluid(&mut scene.fluid, file);
+    let b = &file.boundary;
+    for wall in &mut scene.walls {
+        if let Some(e) = b.restitution {
+            wall.restitution = e;
+        }
+        if let Some(f) = b.friction {
+            wall.friction = f;
+        }
+        if let Some(n) = b.no_slip {
+            wall.no_slip = n;
+        }
+    }
+    Ok(scene)
+}
+
+/// Every given `[fluid]` field onto `fluid` (the strings were checked).
+fn apply_fluid(fluid: &mut FluidParameters, file: &SceneFile) {
+    let f = &file.fluid;
+    let set = |target: &mut f32, value: Option<f32>| {
+        if let Some(v) = value {
+            *target = v;
+        }
+    };
+    set(&mut fluid.support_ratio, f.support_ratio);
+    set(&mut fluid.rest_density, f.rest_density);
+    set(&mut fluid.sound_speed, f.sound_speed);
+    set(&mut fluid.dynamic_viscosity, f.dynamic_viscosity);
+    set(&mut fluid.artificial_viscosity, f.artificial_viscosity);
+    set(&mut fluid.xsph, f.xsph);
+    set(&mut fluid.max_density_ratio, f.max_density_ratio);
+    if let Some([x, y]) = f.gravity {
+        fluid.gravity = Vec2::new(x, y);
+    }
+    if let Some(clamp) = f.clamp_negative_pressure {
+        fluid.clamp_negative_pressure = clamp;
+    }
+    match f.equation_of_state.as_deref() {
+        Some("linear") => fluid.equation_of_state = EquationOfState::Linear,
+        Some("tait") => fluid.equation_of_state = EquationOfState::Tait { gamma: 7.0 },
+        _ => {}
+    }
+    if let (Some(gamma), EquationOfState::Tait { .. }) = (f.gamma, fluid.equation_of_state) {
+        fluid.equation_of_state = EquationOfState::Tait { gamma };
+    }
+    match f.pressure_force.as_deref() {
+        Some("symmetric") => fluid.pressure_force = PressureForce::Symmetric,
+        Some("muller2003") => fluid.pressure_force = PressureForce::Muller2003,
+        _ => {}
+    }
+    match f.pressure_kernel.as_deref() {
+        Some("density") => fluid.pressure_kernel = PressureKernel::Density,
+        Some("spiky") => fluid.pressure_kernel = PressureKernel::Spiky,
+        _ => {}
+    }
+    match f.integrator.as_deref() {
+        Some("symplectic_euler") => fluid.integrator = Integrator::SymplecticEuler,
+        Some("velocity_verlet") => fluid.integrator = Integrator::VelocityVerlet,
+        _ => {}
+    }
+    let t = &f.time_step;
+    if let Some(dt) = t.fixed {
+        fluid.time_step = TimeStep::Fixed(dt);
+    } else if let TimeStep::Adaptive {
+        courant,
+        force,
+        viscous,
+        max,
+    } = fluid.time_step
+    {
+        fluid.time_step = TimeStep::Adaptive {
+            courant: t.courant.unwrap_or(courant),
+            force: t.force.unwrap_or(force),
+            viscous: t.viscous.unwrap_or(viscous),
+            max: t.max.unwrap_or(max),
+        };
+    }
+}
+
+/// The solver's messages name `fluid.particle_spacing` and
+/// `fluid.equation_of_state.gamma`; the scene file calls them `fluid.dx` and `fluid.gamma`.
+pub fn file_names(message: &str) -> String {
+    message
+        .replace("fluid.particle_spacing", "fluid.dx")
+        .replace("fluid.equation_of_state.gamma", "fluid.gamma")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::load;
+
+    #[test]
+    fn every_built_in_scene_file_loads_and_builds() {
+        for b in BUILT_IN {
+            let file =
+                load(b.toml, b.name, &[]).unwrap_or_else(|e| panic!("scenes/{}.toml: {e}", b.name));
+            assert_eq!(file.kind.name(), b.name);
+            if b.name != "heart" {
+                // A coarse version, so that the test stays fast.
+                let coarse = load(b.toml, b.name, &[]).expect("valid");
+                let scene = build(&coarse).expect("builds");
+                assert!(!scene.positions.is_empty(), "{}", b.name);
+                let estimate = estimated_particles(&coarse);
+                let actual = scene.positions.len() as f64;
+                assert!(
+                    (0.5..2.0).contains(&(actual / estimate)),
+                    "{}: estimate {estimate} vs {actual}",
+                    b.name
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn fluid_fields_override_the_builder() {
+        let file = load(
+            "[scene]\nkind = \"dam_break\"\n[fluid]\ndx = 0.1\nsound_speed = 55.0\nequation_of_state = \"linear\"\n[fluid.time_step]\nfixed = 1e-4\n[boundary]\nrestitution = 0.9\n",
+            "t",
+            &[],
+        )
+        .expect("valid");
+        let scene = build(&file).expect("builds");
+        assert_eq!(scene.fluid.sound_speed, 55.0);
+        assert_eq!(scene.fluid.equation_of_state, EquationOfState::Linear);
+        assert_eq!(scene.fluid.time_step, TimeStep::Fixed(1e-4));
+        assert!(scene.walls.iter().all(|w| w.restitution == 0.9));
+    }
+
+    #[test]
+    fn a_scene_too_large_for_memory_is_refused() {
+        let file = load(
+            "[scene]\nkind = \"dam_break\"\n[fluid]\ndx = 1e-6\n",
+            "t",
+            &[],
+        )
+        .expect("valid");
+        let e = check_memory(&file).expect_err("too big").to_string();
+        assert!(e.contains("fluid.dx") && e.contains("GiB"), "{e}");
+    }
+}
