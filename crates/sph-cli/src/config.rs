@@ -575,8 +575,8 @@ fn section<T: DeserializeOwned>(
             .strip_prefix("unknown field `")
             .and_then(|rest| rest.split('`').next())
         {
-            Some(field) => format!("{path}.{field}"),
-            None => path,
+            Some(field) if !path.ends_with(&format!(".{field}")) => format!("{path}.{field}"),
+            _ => path,
         };
         context.error(&path, message)
     })
