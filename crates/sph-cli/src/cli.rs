@@ -306,6 +306,12 @@ fn finish(outcome: Outcome, out: &Path) -> anyhow::Result<ExitCode> {
                 ("pv_loop.png", "pressure-volume loop"),
                 ("wiggers.png", "Wiggers diagram"),
                 ("activation.png", "activation map"),
+                ("snapshot_speed.png", "flow at peak ejection: speed"),
+                ("snapshot_vorticity.png", "flow at peak ejection: vorticity"),
+                (
+                    "snapshot_pressure.png",
+                    "flow at peak ejection: pressure (mmHg)",
+                ),
                 ("summary.json", "summary"),
                 ("checkpoint.bin", "checkpoint (`sph resume`)"),
             ] {

@@ -400,7 +400,7 @@ pub struct OutputSection {
     pub height: u32,
     /// `"points"` (discs coloured by `color_by`) or `"surface"` (the liquid look).
     pub mode: String,
-    /// The particle colour: `"speed"`, `"density"`, `"pressure"` or `"none"`.
+    /// The particle colour: `"speed"`, `"density"`, `"pressure"`, `"vorticity"` or `"none"`.
     pub color_by: String,
     /// `"viridis"`, `"plasma"`, `"coolwarm"` or `"grey"`.
     pub colormap: String,
@@ -829,7 +829,7 @@ fn check(file: &SceneFile) -> anyhow::Result<()> {
     one_of(
         "output.color_by",
         &out.color_by,
-        &["speed", "density", "pressure", "none"],
+        &["speed", "density", "pressure", "vorticity", "none"],
     )?;
     one_of(
         "output.colormap",

@@ -10,8 +10,9 @@ use sph_heart::{HeartParameters, HeartSimulation, SphParameters};
 use sph_render::{Range, Rect};
 use sph_solver::{Solver, StepStats};
 
-use crate::config::{FluidSection, HeartScene, SceneFile, input_error};
+use crate::config::{FluidSection, HeartScene, OutputSection, SceneFile, input_error};
 use crate::output::{self, Panel};
+use crate::render::{Frame, Renderer};
 use crate::run::Simulation;
 
 /// Pa per mmHg.
@@ -21,6 +22,19 @@ const PA_PER_MMHG: f64 = 133.322;
 pub struct Heart {
     simulation: HeartSimulation,
     beats: usize,
+    /// The flow at the largest aortic outflow so far (peak ejection).
+    peak: Option<FlowSnapshot>,
+}
+
+/// Particle fields at one instant, for the flow snapshots.
+struct FlowSnapshot {
+    time: f64,
+    aortic_flow: f64,
+    positions: Vec<Vec2>,
+    speed: Vec<f32>,
+    vorticity: Vec<f32>,
+    pressure_mmhg: Vec<f32>,
+    walls: Vec<(Vec<Vec2>, bool)>,
 }
 
 impl Heart {
@@ -37,7 +51,80 @@ impl Heart {
         Ok(Self {
             simulation,
             beats: scene.beats,
+            peak: None,
         })
+    }
+}
+
+impl Heart {
+    fn capture(&self, aortic_flow: f64) -> FlowSnapshot {
+        let solver = self.simulation.solver();
+        let particles = solver.particles();
+        FlowSnapshot {
+            time: solver.time(),
+            aortic_flow,
+            positions: particles.positions().to_vec(),
+            speed: particles.velocities().iter().map(|v| v.length()).collect(),
+            vorticity: solver.vorticity(),
+            pressure_mmhg: self
+                .simulation
+                .reported_pressures()
+                .iter()
+                .map(|p| (p / PA_PER_MMHG) as f32)
+                .collect(),
+            walls: solver
+                .boundaries()
+                .walls()
+                .iter()
+                .map(|w| (w.vertices().to_vec(), w.is_closed()))
+                .collect(),
+        }
+    }
+
+    /// `snapshot_{speed,vorticity,pressure}.png` at peak ejection.
+    fn write_snapshots(&self, dir: &Path) -> anyhow::Result<Vec<String>> {
+        let Some(peak) = &self.peak else {
+            return Ok(Vec::new());
+        };
+        let mut renderer = Renderer::Cpu(sph_render::CpuRenderer::new());
+        let mut written = Vec::new();
+        for (name, scalars, range, colormap) in [
+            (
+                "speed",
+                &peak.speed,
+                Range::Fixed { min: 0.0, max: 0.5 },
+                "viridis",
+            ),
+            ("vorticity", &peak.vorticity, Range::Symmetric, "coolwarm"),
+            ("pressure", &peak.pressure_mmhg, Range::Auto, "plasma"),
+        ] {
+            let frame = Frame {
+                world: self.world(),
+                positions: &peak.positions,
+                scalars: Some(scalars),
+                range,
+                walls: peak.walls.clone(),
+                wall_scalars: Vec::new(),
+                time: peak.time,
+                spacing: self.solver().parameters().particle_spacing,
+            };
+            let style = OutputSection {
+                width: 600,
+                height: 800,
+                colormap: colormap.into(),
+                ..OutputSection::default()
+            };
+            let image = renderer.draw(&frame, &style)?;
+            let mut png = Vec::new();
+            image.write_to(
+                &mut std::io::Cursor::new(&mut png),
+                sph_render::image::ImageFormat::Png,
+            )?;
+            let file = format!("snapshot_{name}.png");
+            output::atomic_write(&dir.join(&file), &png)?;
+            written.push(file);
+        }
+        Ok(written)
     }
 }
 
@@ -61,7 +148,16 @@ impl Simulation for Heart {
     }
 
     fn step(&mut self) -> anyhow::Result<StepStats> {
-        Ok(self.simulation.step()?)
+        let stats = self.simulation.step()?;
+        let aortic_flow = self.simulation.model().last_flows().1;
+        if self
+            .peak
+            .as_ref()
+            .is_none_or(|p| aortic_flow > p.aortic_flow)
+        {
+            self.peak = Some(self.capture(aortic_flow));
+        }
+        Ok(stats)
     }
 
     fn finished(&self, _end_time: f64) -> bool {
@@ -91,7 +187,7 @@ impl Simulation for Heart {
 
     fn range(&self, field: &str) -> Range {
         match field {
-            "speed" => Range::Fixed { min: 0.0, max: 1.0 },
+            "speed" => Range::Fixed { min: 0.0, max: 0.5 },
             _ => Range::Auto,
         }
     }
@@ -217,13 +313,14 @@ impl Simulation for Heart {
             260,
         )?;
         let model = s.model();
-        let mut written = vec![
+        let mut written = self.write_snapshots(dir)?;
+        written.extend([
             "timeseries.csv".to_string(),
             "beats.csv".into(),
             "activation.csv".into(),
             "pv_loop.png".into(),
             "wiggers.png".into(),
-        ];
+        ]);
         if let Some(beat) = model.beats().last() {
             let geometry = model.geometry();
             let arc = |k: usize| geometry.node_arc(k) * 100.0;

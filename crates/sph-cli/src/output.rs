@@ -51,12 +51,15 @@ pub struct ParticleFrame<'a> {
     pub densities: &'a [f32],
     /// Pressures (Pa).
     pub pressures: &'a [f32],
+    /// Vorticity (1/s); written to VTK when it has one value per particle.
+    pub vorticity: &'a [f32],
     /// Stable ids.
     pub ids: &'a [u32],
 }
 
 /// One frame as VTK XML PolyData (ASCII): points with vertex cells, and
-/// point data `velocity` (3 components), `density`, `pressure`, `speed`, `id`.
+/// point data `velocity` (3 components), `density`, `pressure`, `speed`,
+/// `vorticity` (when given) and `id`.
 pub fn vtp(frame: &ParticleFrame<'_>, time: f64) -> String {
     let n = frame.positions.len();
     let mut s = String::with_capacity(n * 120 + 1024);
@@ -96,6 +99,13 @@ pub fn vtp(frame: &ParticleFrame<'_>, time: f64) -> String {
             let _ = write!(s, "{} ", v.length());
         }
     });
+    if frame.vorticity.len() == n {
+        array(&mut s, "Float32", "vorticity", 1, |s| {
+            for w in frame.vorticity {
+                let _ = write!(s, "{w} ");
+            }
+        });
+    }
     array(&mut s, "UInt32", "id", 1, |s| {
         for id in frame.ids {
             let _ = write!(s, "{id} ");

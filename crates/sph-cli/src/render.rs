@@ -31,6 +31,7 @@ impl Renderer {
                 let name = context.adapter_description();
                 Ok(Self::Gpu(Box::new(GpuRenderer::new(&context)), name))
             }
+            _ if !gpu_device_present() => Ok(Self::Cpu(CpuRenderer::new())),
             // Hardware GPUs are behind the primary backends (Vulkan, Metal,
             // DX12); probing GL as well only finds llvmpipe and talks on stderr.
             _ => match GpuContext::with_options(&GpuOptions {
@@ -105,6 +106,21 @@ impl Renderer {
         };
         Ok(image)
     }
+}
+
+/// Whether the machine shows a GPU device node (Linux: /dev/dri/renderD*,
+/// /dev/nvidia0). Where it shows none, `auto` does not probe wgpu at all:
+/// the probe would find at best a software rasteriser.
+fn gpu_device_present() -> bool {
+    if !cfg!(target_os = "linux") {
+        return true;
+    }
+    let render_node = std::fs::read_dir("/dev/dri").is_ok_and(|entries| {
+        entries
+            .flatten()
+            .any(|e| e.file_name().to_string_lossy().starts_with("renderD"))
+    });
+    render_node || std::path::Path::new("/dev/nvidia0").exists()
 }
 
 /// What a frame shows.

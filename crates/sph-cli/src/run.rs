@@ -115,6 +115,7 @@ impl Simulation for Plain {
                 min: 0.97 * self.rest_density,
                 max: 1.03 * self.rest_density,
             },
+            "vorticity" => Range::Symmetric,
             _ => Range::Auto,
         }
     }
@@ -203,6 +204,9 @@ const OUTPUT_FILES: &[&str] = &[
     "pv_loop.png",
     "wiggers.png",
     "activation.png",
+    "snapshot_speed.png",
+    "snapshot_vorticity.png",
+    "snapshot_pressure.png",
 ];
 
 /// How a run ended.
@@ -445,6 +449,7 @@ fn write_frame(
             "speed" => Some(particles.velocities().iter().map(|v| v.length()).collect()),
             "density" => Some(particles.densities().to_vec()),
             "pressure" => Some(particles.pressures().to_vec()),
+            "vorticity" => Some(solver.vorticity()),
             _ => None,
         };
         let walls = solver
@@ -473,11 +478,17 @@ fn write_frame(
         output::atomic_write(&dir.join(&name), &png)?;
         files.push(name);
     }
+    let vorticity = if out.particles == "vtk" {
+        solver.vorticity()
+    } else {
+        Vec::new()
+    };
     let data = ParticleFrame {
         positions: particles.positions(),
         velocities: particles.velocities(),
         densities: particles.densities(),
         pressures: particles.pressures(),
+        vorticity: &vorticity,
         ids: particles.ids(),
     };
     match out.particles.as_str() {
@@ -748,7 +759,11 @@ fn summary(
             "mean": if p.dt_count > 0 { p.dt_sum / p.dt_count as f64 } else { 0.0 },
         },
         "escaped": escaped(sim),
-        "mass_drift": if p.initial_mass > 0.0 { (mass - p.initial_mass) / p.initial_mass } else { 0.0 },
+        // Relative to the initial mass plus what the openings added and removed.
+        "mass_drift": if p.initial_mass > 0.0 {
+            let exchanged = f64::from(solver.particle_mass()) * (counters.created as f64 - counters.removed as f64);
+            (mass - p.initial_mass - exchanged) / p.initial_mass
+        } else { 0.0 },
         "frames": state.frames.len(),
         "renderer": renderer.map_or("none".to_string(), Renderer::describe),
         "threads": rayon::current_num_threads(),

@@ -125,6 +125,7 @@ fn vtk_files_parse_and_hold_every_particle() {
             ("velocity", 3),
             ("density", 1),
             ("pressure", 1),
+            ("vorticity", 1),
         ] {
             let array = doc
                 .descendants()

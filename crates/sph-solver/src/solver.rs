@@ -17,6 +17,7 @@ use crate::params::{
 use crate::scene::Scene;
 use crate::state::{Particles, StepStats};
 
+mod fields;
 mod snapshot;
 pub use snapshot::{InflowSnapshot, SolverSnapshot, WallSnapshot};
 
