@@ -38,6 +38,14 @@ enum Command {
         #[arg(long)]
         threads: Option<usize>,
     },
+    /// Show a scene live in a window: [space] pause, [s] step, [r] reset, [c] colour field, [m] surface, drag to push.
+    View {
+        /// A TOML file or a built-in scene name (default: dam_break).
+        scene: Option<String>,
+        /// Override a field by its dotted path, e.g. `fluid.dx=0.01`.
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
+    },
     /// List the built-in scenes.
     Scenes,
     /// Check a scene file (and overrides) without running it.
@@ -108,6 +116,16 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
             quiet,
             threads,
         } => resume_command(&dir, end_time, quiet, threads),
+        Command::View { scene, set } => {
+            let scene = scene.unwrap_or_else(|| "dam_break".into());
+            let (text, source) = read_scene(&scene)?;
+            let file = config::load(&text, &source, &set)?;
+            scenes::check_memory(&file)?;
+            set_threads(file.run.threads)?;
+            let for_build = file.clone();
+            crate::view::view(file, move || simulation(&for_build))?;
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Scenes => {
             println!("Built-in scenes (`sph run NAME`; the files are in scenes/):");
             for b in scenes::BUILT_IN {

@@ -261,19 +261,28 @@ impl Simulation for Heart {
                     ],
                 },
                 Panel {
-                    title: "LV volume: 0-D model and SPH chamber area".into(),
+                    title: "LV volume (0-D model)".into(),
                     x_label: "t (s)".into(),
-                    y_label: "mL, cm2".into(),
+                    y_label: "mL".into(),
+                    series: vec![(
+                        "volume".into(),
+                        samples.iter().map(|x| (t(x), ml(x.volume))).collect(),
+                    )],
+                },
+                Panel {
+                    title: "Cavity area: prescribed wall against SPH blood".into(),
+                    x_label: "t (s)".into(),
+                    y_label: "cm2".into(),
                     series: vec![
                         (
-                            "volume (mL)".into(),
-                            samples.iter().map(|x| (t(x), ml(x.volume))).collect(),
+                            "wall (area-length rule)".into(),
+                            samples.iter().map(|x| (t(x), x.area * 1e4)).collect(),
                         ),
                         (
-                            "SPH area x 3 (cm2)".into(),
+                            "SPH blood (particles x dx^2 - fill offset)".into(),
                             samples
                                 .iter()
-                                .map(|x| (t(x), 3.0 * x.sph_area * 1e4))
+                                .map(|x| (t(x), (x.sph_area - s.fill_offset()) * 1e4))
                                 .collect(),
                         ),
                     ],
@@ -310,7 +319,7 @@ impl Simulation for Heart {
                 },
             ],
             900,
-            260,
+            220,
         )?;
         let model = s.model();
         let mut written = self.write_snapshots(dir)?;

@@ -3,7 +3,7 @@
 //! The `sph` runner as a library: scene files ([`config`]), the built-in
 //! scenes ([`scenes`]), the run loop ([`run`]), output writers ([`output`]),
 //! checkpoints ([`checkpoint`]), frames ([`render`]), the heart scene
-//! ([`heart`]) and the command line ([`cli`]). The binary `sph` is
+//! ([`heart`]), the live viewer ([`view`]) and the command line ([`cli`]). The binary `sph` is
 //! [`cli::main`].
 //!
 //! `sph` runs 2D SPH scenes from TOML files and writes PNG frames, an
@@ -23,3 +23,4 @@ pub mod output;
 pub mod render;
 pub mod run;
 pub mod scenes;
+pub mod view;

@@ -45,6 +45,9 @@ pub trait Simulation {
     fn wall_scalars(&self) -> Vec<Option<Vec<f32>>> {
         Vec::new()
     }
+    /// Pushes the liquid near `center` (the viewer's drag); scenes that
+    /// drive their own particles may ignore it.
+    fn push(&mut self, _center: Vec2, _radius: f32, _delta_v: Vec2) {}
     /// Whether a checkpoint can capture the whole state.
     fn resumable(&self) -> bool {
         true
@@ -97,6 +100,9 @@ impl Simulation for Plain {
     }
     fn step(&mut self) -> anyhow::Result<StepStats> {
         Ok(self.solver.step()?)
+    }
+    fn push(&mut self, center: Vec2, radius: f32, delta_v: Vec2) {
+        self.solver.push_particles(center, radius, delta_v);
     }
     fn world(&self) -> Rect {
         let margin = Vec2::splat(self.solver.parameters().particle_spacing);

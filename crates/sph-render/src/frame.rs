@@ -497,3 +497,76 @@ mod tests {
         assert_eq!(edge_coverage(2.0, 2.6), 0.0);
     }
 }
+
+/// Where a frame puts the world: the letterbox fit that every renderer uses,
+/// for mapping pointer positions back into the world (a viewer).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Camera {
+    world_min: Vec2,
+    world_max: Vec2,
+    offset: Vec2,
+    scale: f32,
+}
+
+impl Camera {
+    /// The camera of `scene` drawn with `style` into `width × height` pixels
+    /// (the colour-bar panel, if any, is taken off the right first).
+    ///
+    /// # Errors
+    /// As for [`CpuRenderer::render`](crate::CpuRenderer::render).
+    pub fn new(
+        scene: &crate::Scene<'_>,
+        style: &crate::Style,
+        width: u32,
+        height: u32,
+    ) -> Result<Self, crate::RenderError> {
+        let frame = Frame::prepare(scene, style, width, height, MAX_SIDE)?;
+        Ok(Self {
+            world_min: frame.world_min,
+            world_max: frame.world_max,
+            offset: frame.offset,
+            scale: frame.scale,
+        })
+    }
+
+    /// Pixels per world unit.
+    pub fn scale(&self) -> f32 {
+        self.scale
+    }
+
+    /// The pixel (x right, y down) of world point `p`.
+    pub fn to_pixel(&self, p: Vec2) -> Vec2 {
+        Vec2::new(
+            self.offset.x + (p.x - self.world_min.x) * self.scale,
+            self.offset.y + (self.world_max.y - p.y) * self.scale,
+        )
+    }
+
+    /// The world point under pixel `q` (the inverse of [`Camera::to_pixel`]).
+    pub fn to_world(&self, q: Vec2) -> Vec2 {
+        Vec2::new(
+            self.world_min.x + (q.x - self.offset.x) / self.scale,
+            self.world_max.y - (q.y - self.offset.y) / self.scale,
+        )
+    }
+}
+
+#[cfg(test)]
+mod camera_tests {
+    use super::*;
+    use crate::{Rect, Scene, Style};
+
+    #[test]
+    fn camera_round_trips_and_matches_the_letterbox() {
+        let positions = [Vec2::new(0.5, 0.5)];
+        let scene = Scene::new(Rect::new(Vec2::ZERO, Vec2::new(2.0, 1.0)), &positions);
+        let mut style = Style::points(0.01);
+        style.color_bar = None;
+        let camera = Camera::new(&scene, &style, 400, 400).expect("valid");
+        // 2 × 1 world into 400 × 400: 200 px per unit, centred vertically.
+        assert_eq!(camera.scale(), 200.0);
+        assert_eq!(camera.to_pixel(Vec2::new(0.0, 1.0)), Vec2::new(0.0, 100.0));
+        let p = Vec2::new(1.3, 0.2);
+        assert!((camera.to_world(camera.to_pixel(p)) - p).length() < 1e-5);
+    }
+}

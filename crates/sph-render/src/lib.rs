@@ -71,6 +71,7 @@ mod scene;
 pub use colormap::{Colormap, LUT_SIZE, Range, lookup};
 pub use cpu::CpuRenderer;
 pub use error::RenderError;
+pub use frame::Camera;
 pub use gpu::{GpuContext, GpuOptions, GpuRenderer};
 pub use image;
 pub use scene::{Color, ColorBarSource, Mode, Rect, Scene, Style, SurfaceStyle, Wall};

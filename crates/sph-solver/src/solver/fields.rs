@@ -44,10 +44,58 @@ impl Solver {
     }
 }
 
+impl Solver {
+    /// Adds `delta_v · (1 − r/radius)²` to the velocity of every particle
+    /// within `radius` of `center` (an interactive push, e.g. a mouse drag).
+    /// Returns how many particles were pushed. Non-finite input does nothing.
+    pub fn push_particles(&mut self, center: Vec2, radius: f32, delta_v: Vec2) -> usize {
+        if !(center.is_finite() && delta_v.is_finite() && radius.is_finite() && radius > 0.0) {
+            return 0;
+        }
+        let positions = &self.particles.positions;
+        self.particles
+            .velocities
+            .par_iter_mut()
+            .zip(positions.par_iter())
+            .map(|(v, x)| {
+                let r = x.distance(center);
+                if r < radius {
+                    let w = 1.0 - r / radius;
+                    *v += delta_v * (w * w);
+                    1
+                } else {
+                    0
+                }
+            })
+            .sum()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use crate::Solver;
-    use crate::scene::taylor_green;
+    use crate::scene::{DamBreak, taylor_green};
+    use glam::Vec2;
+
+    #[test]
+    fn a_push_moves_only_the_particles_near_the_centre() {
+        let scene = DamBreak {
+            particle_spacing: 0.1,
+            ..DamBreak::default()
+        }
+        .build();
+        let mut solver = Solver::new(scene).expect("valid");
+        let pushed = solver.push_particles(Vec2::new(0.5, 1.0), 0.25, Vec2::new(1.0, 0.0));
+        assert!(pushed > 0 && pushed < 30, "{pushed}");
+        let moving = solver
+            .particles()
+            .velocities()
+            .iter()
+            .filter(|v| v.x > 0.0)
+            .count();
+        assert!(moving <= pushed);
+        assert_eq!(solver.push_particles(Vec2::NAN, 0.25, Vec2::X), 0);
+    }
 
     #[test]
     fn taylor_green_vorticity_matches_the_analytic_field() {
