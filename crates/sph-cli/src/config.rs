@@ -571,6 +571,11 @@ fn section<T: DeserializeOwned>(
         };
         // An unknown field is reported at its parent; name the field itself.
         let message = e.inner().to_string();
+        // toml appends "in `key`"; the path already says where.
+        let message = match message.rsplit_once("\nin `") {
+            Some((head, _)) => head.trim_end().to_string(),
+            None => message.trim_end().to_string(),
+        };
         let path = match message
             .strip_prefix("unknown field `")
             .and_then(|rest| rest.split('`').next())
