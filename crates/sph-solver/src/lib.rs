@@ -40,12 +40,13 @@ pub mod scene;
 mod solver;
 mod state;
 
+pub use boundary::WallModel;
 pub use error::SolverError;
 pub use glam::Vec2;
 pub use openings::{Counters, Inflow, Outflow};
 pub use params::{
-    EquationOfState, FluidParameters, Integrator, PressureForce, PressureKernel, TimeStep,
-    TimeStepLimit,
+    DensityKernel, EquationOfState, FluidParameters, Integrator, PressureForce, PressureKernel,
+    TimeStep, TimeStepLimit,
 };
 pub use scene::{Domain, Scene};
 pub use solver::{PhaseTimes, Solver};

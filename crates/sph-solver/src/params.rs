@@ -6,8 +6,9 @@
 //! pressures are in Pa.
 
 use glam::Vec2;
-use sph_kernels::{Kernel, Poly6};
+use sph_kernels::{Kernel, Poly6, WendlandC2};
 
+use crate::boundary::WallModel;
 use crate::error::{SolverError, invalid};
 
 /// Equation of state `p(ρ)` (PHYSICS.md §3).
@@ -55,6 +56,23 @@ pub enum PressureKernel {
     /// does not vanish at r → 0, but mixed with poly6 densities it is not
     /// conservative (see above). The paper's choice.
     Spiky,
+}
+
+/// The kernel of the density sum (and, with [`PressureKernel::Density`], of
+/// the pressure gradient).
+///
+/// Poly6's gradient vanishes at r → 0 and peaks at r = h/√5 = 0.447 h, so a
+/// compressed lattice at h/dx = 2.5 (neighbours at 0.4 h, inside the peak)
+/// is unstable and collapses into clumps (measured: four particles on one
+/// spot in a settled tank), and at h/dx = 2 tension does the same (the
+/// Taylor–Green vortex). Wendland C2 peaks at h/4 and has a positive Fourier
+/// transform (Dehnen & Aly 2012): no pairing at any h/dx used here.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DensityKernel {
+    /// Müller's poly6 `4/(π h⁸)(h² − r²)³` (the paper's density kernel).
+    Poly6,
+    /// Wendland C2 `7/(π h²)(1 − q)⁴(1 + 4q)`, q = r/h.
+    WendlandC2,
 }
 
 /// Time integrator (PHYSICS.md §6).
@@ -168,6 +186,17 @@ pub struct FluidParameters {
     pub time_step: TimeStep,
     /// Largest density ratio ρ/ρ0 before a step fails (blow-up detection).
     pub max_density_ratio: f32,
+    /// How walls take part in density, pressure and viscosity.
+    pub wall_model: WallModel,
+    /// The density kernel.
+    pub density_kernel: DensityKernel,
+    /// Background pressure p_b (Pa) of the transport-velocity formulation
+    /// (Adami, Hu & Adams 2013); 0 = off (the default). Particles are moved
+    /// with `ũ = v + dt δa`, `δa_i = −p_b Σ_j m_j (1/ρ_i² + 1/ρ_j²) ∇W_ij`,
+    /// which keeps them evenly spread (no clumping, no tensile instability)
+    /// without entering the momentum equation. For flows without a free
+    /// surface (it pulls a free surface apart); ~ρ0 c0² is typical.
+    pub transport_pressure: f32,
 }
 
 impl FluidParameters {
@@ -193,6 +222,9 @@ impl FluidParameters {
             integrator: Integrator::SymplecticEuler,
             time_step: TimeStep::adaptive(1e-2),
             max_density_ratio: 1.5,
+            wall_model: WallModel::Dummy,
+            density_kernel: DensityKernel::WendlandC2,
+            transport_pressure: 0.0,
         }
     }
 
@@ -206,6 +238,7 @@ impl FluidParameters {
             equation_of_state: EquationOfState::Linear,
             pressure_kernel: PressureKernel::Spiky,
             pressure_force: PressureForce::Muller2003,
+            density_kernel: DensityKernel::Poly6,
             clamp_negative_pressure: false,
             // The paper's force gives only about ½∇p, so its effective sound
             // speed is c0/√2: a stiffer K keeps the same compressibility.
@@ -231,12 +264,17 @@ impl FluidParameters {
     pub fn particle_mass(&self) -> f32 {
         let dx = f64::from(self.particle_spacing);
         let h = f64::from(self.support_radius());
-        let kernel = Kernel::<Poly6, f64, 2>::new(h);
+        let poly6 = Kernel::<Poly6, f64, 2>::new(h);
+        let wendland = Kernel::<WendlandC2, f64, 2>::new(h);
         let reach = (h / dx).ceil() as i64 + 1;
         let mut sum = 0.0;
         for i in -reach..=reach {
             for j in -reach..=reach {
-                sum += kernel.value_from_squared(((i * i + j * j) as f64) * dx * dx);
+                let r2 = ((i * i + j * j) as f64) * dx * dx;
+                sum += match self.density_kernel {
+                    DensityKernel::Poly6 => poly6.value_from_squared(r2),
+                    DensityKernel::WendlandC2 => wendland.value_from_squared(r2),
+                };
             }
         }
         (f64::from(self.rest_density) / sum) as f32
@@ -307,12 +345,26 @@ impl FluidParameters {
             1.0,
         )?;
         within("fluid.xsph", self.xsph, 0.0, 0.5)?;
+        if !(self.transport_pressure.is_finite() && self.transport_pressure >= 0.0) {
+            return Err(invalid(
+                "fluid.transport_pressure",
+                self.transport_pressure,
+                "a finite number ≥ 0",
+            ));
+        }
         within(
             "fluid.max_density_ratio",
             self.max_density_ratio,
             1.01,
             10.0,
         )?;
+        if self.wall_model == WallModel::Akinci && self.density_kernel != DensityKernel::Poly6 {
+            return Err(invalid(
+                "fluid.wall_model",
+                "Akinci",
+                "only with density_kernel = Poly6 (its wall calibration is poly6's)",
+            ));
+        }
         match self.time_step {
             TimeStep::Adaptive {
                 courant,
@@ -349,6 +401,20 @@ impl FluidParameters {
             }
         }
         Ok(warnings)
+    }
+
+    /// Density from pressure, the inverse of the equation of state without
+    /// the clamp (kg/m³): for the wall's dummy particles.
+    #[inline]
+    pub fn density_from_pressure(&self, pressure: f32) -> f32 {
+        let c2 = self.sound_speed * self.sound_speed;
+        match self.equation_of_state {
+            EquationOfState::Linear => self.rest_density + pressure / c2,
+            EquationOfState::Tait { gamma } => {
+                let b = self.rest_density * c2 / gamma;
+                self.rest_density * (pressure / b + 1.0).max(1e-3).powf(1.0 / gamma)
+            }
+        }
     }
 
     /// Pressure from density by the equation of state, clamped at 0 if

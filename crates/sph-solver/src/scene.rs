@@ -194,7 +194,7 @@ pub fn hydrostatic_tank(width: f32, depth: f32, particle_spacing: f32) -> Scene 
     // rearranging (max speed 1e-3–1e-2 m/s after 10 s); with h/dx = 2.5 a
     // 0.5 m tank is below 2e-4 m/s from 7 s on.
     fluid.artificial_viscosity = 0.1;
-    fluid.support_ratio = 2.5;
+    fluid.support_ratio = 3.0;
     let (min, max) = (Vec2::ZERO, Vec2::new(width, 1.5 * depth));
     let mut scene = Scene::empty(
         "hydrostatic_tank",
@@ -423,6 +423,8 @@ pub fn taylor_green(reynolds: f32, n: usize) -> Scene {
     fluid.clamp_negative_pressure = false;
     fluid.dynamic_viscosity = fluid.rest_density / reynolds;
     fluid.sound_speed = sound_speed_for(1.0);
+    fluid.support_ratio = 2.5;
+    fluid.transport_pressure = fluid.rest_density * fluid.sound_speed * fluid.sound_speed;
     let domain = Domain {
         min: Vec2::ZERO,
         max: Vec2::ONE,

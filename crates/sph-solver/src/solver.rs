@@ -5,14 +5,15 @@ use std::time::{Duration, Instant};
 
 use glam::Vec2;
 use rayon::prelude::*;
-use sph_kernels::{Kernel, Poly6, Spiky, Viscosity};
+use sph_kernels::{Kernel, Poly6, Spiky, Viscosity, WendlandC2};
 use sph_spatial::{CellOrder, Grid, GridConfig, NeighborLists, OutOfBounds, Periodic, permute};
 
-use crate::boundary::{Boundaries, FluidSide};
+use crate::boundary::{Boundaries, FluidSide, WallModel};
 use crate::error::SolverError;
 use crate::openings::{Counters, Inflow, Outflow};
 use crate::params::{
-    FluidParameters, Integrator, PressureForce, PressureKernel, TimeStep, TimeStepLimit,
+    DensityKernel, FluidParameters, Integrator, PressureForce, PressureKernel, TimeStep,
+    TimeStepLimit,
 };
 use crate::scene::Scene;
 use crate::state::{Particles, StepStats};
@@ -44,6 +45,9 @@ pub struct PhaseTimes {
 #[derive(Clone, Copy, Debug)]
 struct Kernels {
     density: Kernel<Poly6, f32, 2>,
+    wendland: Kernel<WendlandC2, f32, 2>,
+    /// The density kernel is Wendland C2 (else poly6).
+    use_wendland: bool,
     pressure: Kernel<Spiky, f32, 2>,
     viscosity: Kernel<Viscosity, f32, 2>,
 }
@@ -78,6 +82,8 @@ pub struct Solver {
     scratch_vec2: Vec<Vec2>,
     scratch_u32: Vec<u32>,
     drift: Vec<Vec2>,
+    /// Transport-velocity shift acceleration (Adami et al. 2013), when on.
+    shift: Vec<Vec2>,
     neighbors: NeighborLists,
     near_wall: Vec<bool>,
     contact: Vec<bool>,
@@ -136,6 +142,7 @@ impl Solver {
             p.particle_mass(),
             p.rest_density,
             grid_config,
+            p.wall_model,
         )?;
         check_placement(&scene, &boundaries)?;
 
@@ -162,6 +169,8 @@ impl Solver {
             viscosity_calibration: p.viscosity_calibration(),
             kernels: Kernels {
                 density: Kernel::new(h),
+                wendland: Kernel::new(h),
+                use_wendland: p.density_kernel == DensityKernel::WendlandC2,
                 pressure: Kernel::new(h),
                 viscosity: Kernel::new(h),
             },
@@ -188,6 +197,7 @@ impl Solver {
             scratch_vec2: Vec::new(),
             scratch_u32: Vec::new(),
             drift: Vec::new(),
+            shift: Vec::new(),
             neighbors: NeighborLists::new(),
             near_wall: Vec::new(),
             contact: Vec::new(),
@@ -389,6 +399,7 @@ impl Solver {
             self.kernels.density,
             self.mass,
         );
+        let (wendland, use_wendland) = (self.kernels.wendland, self.kernels.use_wendland);
         let positions = &self.particles.positions;
         let rest_density = p.rest_density;
         let periodic = self.periodic.x || self.periodic.y;
@@ -402,20 +413,45 @@ impl Solver {
             .for_each(|(i, ((density, pressure), near_wall))| {
                 let xi = positions[i];
                 let mut fluid = 0.0;
-                for &j in lists.neighbors(i) {
-                    let r = separation(grid, periodic, xi, positions[j as usize]);
-                    fluid += kernel.value_from_squared(r.length_squared());
-                }
                 let mut wall = 0.0;
                 let mut near = false;
-                boundaries.for_each_near(xi, |_, _, r, volume, _, _| {
-                    near = true;
-                    wall += volume * kernel.value(r);
-                });
+                if use_wendland {
+                    for &j in lists.neighbors(i) {
+                        let r = separation(grid, periodic, xi, positions[j as usize]);
+                        fluid += wendland.value_from_squared(r.length_squared());
+                    }
+                    boundaries.for_each_near(xi, |_, _, r, volume, _, _| {
+                        near = true;
+                        wall += volume * wendland.value(r);
+                    });
+                } else {
+                    for &j in lists.neighbors(i) {
+                        let r = separation(grid, periodic, xi, positions[j as usize]);
+                        fluid += kernel.value_from_squared(r.length_squared());
+                    }
+                    boundaries.for_each_near(xi, |_, _, r, volume, _, _| {
+                        near = true;
+                        wall += volume * kernel.value(r);
+                    });
+                }
                 *near_wall = near;
                 *density = mass * fluid + rest_density * wall;
                 *pressure = p.pressure(*density);
             });
+        if self.boundaries.model() == WallModel::Dummy {
+            let (grid, particles) = (&self.grid, &self.particles);
+            let h = p.support_radius();
+            self.boundaries.extrapolate(
+                |x, f| grid.for_each_neighbor_of_point(&particles.positions, x, h, f),
+                &particles.velocities,
+                &particles.densities,
+                &particles.pressures,
+                p.gravity + self.body_force,
+                p.clamp_negative_pressure,
+                |pressure| p.density_from_pressure(pressure),
+                rest_density,
+            );
+        }
         let densities = &self.particles.densities;
         let max_ratio = p.max_density_ratio;
         let worst = densities
@@ -453,6 +489,8 @@ impl Solver {
         let p = self.parameters;
         let Kernels {
             density: poly6,
+            wendland,
+            use_wendland,
             pressure: spiky,
             viscosity,
         } = self.kernels;
@@ -476,6 +514,12 @@ impl Solver {
         let body = p.gravity + self.body_force;
         let mu = p.dynamic_viscosity * self.viscosity_calibration;
         let wall_viscous_scale = self.boundaries.viscous_scale();
+        let dummy = self.boundaries.model() == WallModel::Dummy;
+        let (wall_pressures, wall_densities, ghosts) = (
+            &self.boundaries.pressures,
+            &self.boundaries.densities,
+            &self.boundaries.ghost_velocities,
+        );
         let rho0 = p.rest_density;
         let alpha = p.artificial_viscosity;
         let xsph = p.xsph;
@@ -484,21 +528,28 @@ impl Solver {
         let pressure_gradient = |d: f32| {
             if spiky_gradient {
                 spiky.gradient_factor(d)
+            } else if use_wendland {
+                wendland.gradient_factor(d)
             } else {
                 poly6.gradient_factor(d)
             }
         };
-        // The XSPH correction is stored only when it is on (8 bytes a particle).
-        let xsph_on = xsph > 0.0;
+        // The XSPH correction and the transport-velocity shift are stored
+        // only when one of them is on (16 bytes a particle).
+        let background = p.transport_pressure;
+        let tvf = background > 0.0;
+        let xsph_on = xsph > 0.0 || tvf;
         if xsph_on {
             self.drift.resize(positions.len(), Vec2::ZERO);
+            self.shift.resize(positions.len(), Vec2::ZERO);
         } else {
             self.drift = Vec::new();
+            self.shift = Vec::new();
         }
         let mut accelerations = std::mem::take(&mut self.scratch_vec2);
         accelerations.resize(positions.len(), Vec2::ZERO);
         // Acceleration and XSPH drift correction of particle i.
-        let force = |i: usize| -> (Vec2, Vec2) {
+        let force = |i: usize| -> (Vec2, Vec2, Vec2) {
             let (xi, vi, rho_i, p_i) = (positions[i], velocities[i], densities[i], pressures[i]);
             let inv_rho_i = 1.0 / rho_i;
             let p_term_i = p_i * inv_rho_i * inv_rho_i;
@@ -506,6 +557,8 @@ impl Solver {
             let mut viscous_sum = Vec2::ZERO;
             let mut artificial_sum = Vec2::ZERO;
             let mut smoothing_sum = Vec2::ZERO;
+            let mut shift_sum = Vec2::ZERO;
+            let inv_rho_i2 = inv_rho_i * inv_rho_i;
             for &j in lists.neighbors(i) {
                 let j = j as usize;
                 if j == i {
@@ -529,6 +582,9 @@ impl Solver {
                         artificial_sum += (2.0 * mu_ij / (rho_i + rho_j)) * gradient;
                     }
                 }
+                if tvf {
+                    shift_sum += (inv_rho_i2 + inv_rho_j * inv_rho_j) * gradient;
+                }
                 if xsph > 0.0 {
                     smoothing_sum += (2.0 * poly6.value(d) / (rho_i + rho_j)) * (vj - vi);
                 }
@@ -536,13 +592,42 @@ impl Solver {
             let mut wall_pressure = Vec2::ZERO;
             let mut wall_viscous = Vec2::ZERO;
             let mut wall_artificial = Vec2::ZERO;
+            let mut wall_shift = Vec2::ZERO;
             let walls_near = if near_wall[i] { Some(boundaries) } else { None };
             walls_near.into_iter().for_each(|b| {
-                b.for_each_near(xi, |_, r, d, volume, vb, no_slip| {
+                b.for_each_near(xi, |w, r, d, volume, vb, no_slip| {
                     if d <= 0.0 {
                         return;
                     }
                     let gradient = pressure_gradient(d) * r;
+                    if dummy {
+                        // Adami et al. (2012): dummy particles of mass ρ0 V_w
+                        // with the extrapolated p_w, ρ_w in the fluid's own
+                        // pressure form, the ghost velocity in the viscosity.
+                        let m_w = rho0 * volume;
+                        let (p_w, rho_w) = (wall_pressures[w], wall_densities[w]);
+                        let inv_rho_w = 1.0 / rho_w;
+                        let factor = if symmetric {
+                            p_term_i + p_w * inv_rho_w * inv_rho_w
+                        } else {
+                            0.5 * (p_i + p_w) * inv_rho_w * inv_rho_i
+                        };
+                        wall_pressure += (m_w * factor) * gradient;
+                        if tvf {
+                            wall_shift += (m_w * (inv_rho_i2 + inv_rho_w * inv_rho_w)) * gradient;
+                        }
+                        wall_viscous +=
+                            (m_w * inv_rho_w * viscosity.laplacian(d)) * (ghosts[w] - vi);
+                        if alpha > 0.0 {
+                            let approach = (vi - vb).dot(r);
+                            if approach < 0.0 {
+                                let mu_ib =
+                                    smoothing * approach / (d * d + 0.01 * smoothing * smoothing);
+                                wall_artificial += (m_w * 2.0 * mu_ib / (rho_i + rho_w)) * gradient;
+                            }
+                        }
+                        return;
+                    }
                     // Akinci et al. (2012): a_i = −ρ0 ψ_b (p_i/ρ_i²) ∇W_ib, the
                     // gradient of the wall's share of the density times p/ρ²,
                     // so walls are conservative. The symmetric form with a
@@ -568,15 +653,16 @@ impl Solver {
             (
                 body + pressure_acceleration + viscous_acceleration + artificial,
                 (xsph * mass) * smoothing_sum,
+                -background * (mass * shift_sum + wall_shift),
             )
         };
         if xsph_on {
             accelerations
                 .par_iter_mut()
-                .zip(self.drift.par_iter_mut())
+                .zip(self.drift.par_iter_mut().zip(self.shift.par_iter_mut()))
                 .enumerate()
-                .for_each(|(i, (a, d))| {
-                    (*a, *d) = force(i);
+                .for_each(|(i, (a, (d, s)))| {
+                    (*a, *d, *s) = force(i);
                 });
         } else {
             accelerations
@@ -651,7 +737,8 @@ impl Solver {
         } else {
             dt
         };
-        let xsph = p.xsph > 0.0;
+        let xsph = p.xsph > 0.0 || p.transport_pressure > 0.0;
+        let shift = &self.shift;
         let boundaries = &self.boundaries;
         let particles = &mut self.particles;
         let n = particles.positions.len();
@@ -672,7 +759,13 @@ impl Solver {
             .map(|(i, (((x, v), a), contact))| {
                 *v += kick * *a;
                 let previous = *x;
-                let drift_velocity = if xsph { *v + drift[i] } else { *v };
+                // Advected with the transport velocity ũ = v + dt δa (Adami
+                // et al. 2013) and the XSPH correction, when on.
+                let drift_velocity = if xsph {
+                    *v + drift[i] + dt * shift[i]
+                } else {
+                    *v
+                };
                 *x += dt * drift_velocity;
                 // A particle with no wall particle within h at the start of the
                 // step cannot reach a wall in it (it moves less than h/2).

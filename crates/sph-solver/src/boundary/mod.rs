@@ -36,12 +36,28 @@ use sph_spatial::{Grid, GridConfig, OutOfBounds};
 
 use crate::error::SolverError;
 
-/// Where a wall particle sits: wall, edge and parameter along the edge.
+/// Where a wall particle sits: wall, edge, parameter along the edge (outside
+/// [0, 1] for the corner particles of a dummy layer), and offset along the
+/// edge's normal ([`Wall::edge_normal`]; negative: on the solid side).
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Anchor {
     wall: u32,
     edge: u32,
     along: f32,
+    offset: f32,
+}
+
+/// How walls take part in density, pressure and viscosity.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WallModel {
+    /// Layers of dummy particles filling the solid to the kernel depth, their
+    /// pressure extrapolated from the fluid and their velocity mirrored for
+    /// no-slip (Adami, Hu & Adams 2012). The default.
+    Dummy,
+    /// A single sheet of particles at dx/2 with calibrated Akinci (2012)
+    /// volumes, the conservative force `−ρ0 ψ_b (p_i/ρ_i²) ∇W_ib` and a
+    /// calibrated viscous term (the earlier model; see the module docs).
+    Akinci,
 }
 
 /// The walls of a scene and the particles sampled on them.
@@ -51,10 +67,22 @@ pub struct Boundaries {
     anchors: Vec<Anchor>,
     positions: Vec<Vec2>,
     velocities: Vec<Vec2>,
-    /// Akinci volume ψ_b (m², per metre of depth).
+    /// Akinci volume ψ_b, or a dummy particle's volume (m², per metre of depth).
     volumes: Vec<f32>,
     /// No-slip factor of the wall each particle belongs to.
     no_slip: Vec<f32>,
+    /// The side a particle serves: fluid `x` interacts with wall particle `b`
+    /// only if `(x − x_b)·n_b > d_b`. Open walls carry dummy layers on both
+    /// sides, each serving the fluid on the other; elsewhere `(0, −1)`.
+    sides: Vec<(Vec2, f32)>,
+    /// Wall acceleration at each particle (m/s²; prescribed motions only).
+    accelerations: Vec<Vec2>,
+    /// Dummy-particle pressure (Pa), density (kg/m³) and ghost velocity (m/s),
+    /// extrapolated from the fluid every evaluation ([`WallModel::Dummy`]).
+    pub(crate) pressures: Vec<f32>,
+    pub(crate) densities: Vec<f32>,
+    pub(crate) ghost_velocities: Vec<Vec2>,
+    model: WallModel,
     grid: Grid,
     kernel: Kernel<Poly6, f32, 2>,
     contact_distance: f32,
@@ -74,13 +102,27 @@ impl Boundaries {
         particle_mass: f32,
         rest_density: f32,
         grid_config: GridConfig,
+        model: WallModel,
     ) -> Result<Self, SolverError> {
         for (k, wall) in walls.iter().enumerate() {
             wall.validate(k)?;
         }
         let spacing = 0.5 * particle_spacing;
         let mut anchors = Vec::new();
+        let mut sizes = Vec::new();
+        if model == WallModel::Dummy {
+            dummy_layers(
+                &walls,
+                particle_spacing,
+                support_radius,
+                &mut anchors,
+                &mut sizes,
+            );
+        }
         for (w, wall) in walls.iter().enumerate() {
+            if model == WallModel::Dummy {
+                break;
+            }
             for e in 0..wall.edge_count() {
                 let (a, b) = wall.edge(e);
                 let count = (a.distance(b) / spacing).ceil().max(1.0) as usize;
@@ -89,6 +131,7 @@ impl Boundaries {
                         wall: w as u32,
                         edge: e as u32,
                         along: k as f32 / count as f32,
+                        offset: 0.0,
                     });
                 }
             }
@@ -98,6 +141,7 @@ impl Boundaries {
                     wall: w as u32,
                     edge: last as u32,
                     along: 1.0,
+                    offset: 0.0,
                 });
             }
         }
@@ -105,31 +149,73 @@ impl Boundaries {
         // starts: drop the particles at or beyond the upper end, which would
         // double the ones at the lower end.
         let (min, max, periodic) = (grid_config.min, grid_config.max, grid_config.periodic);
-        anchors.retain(|anchor| {
-            let (a, b) = walls[anchor.wall as usize].edge(anchor.edge as usize);
-            let x = a.lerp(b, anchor.along);
-            let wraps_x = periodic.x && (x.x >= max.x - 1e-6 * (max.x - min.x));
-            let wraps_y = periodic.y && (x.y >= max.y - 1e-6 * (max.y - min.y));
-            !(wraps_x || wraps_y)
+        if sizes.len() != anchors.len() {
+            sizes = vec![0.0; anchors.len()];
+        }
+        let keep: Vec<bool> = anchors
+            .iter()
+            .map(|anchor| {
+                let x = anchor_position(&walls[anchor.wall as usize], anchor);
+                let wraps_x = periodic.x && (x.x >= max.x - 1e-6 * (max.x - min.x));
+                let wraps_y = periodic.y && (x.y >= max.y - 1e-6 * (max.y - min.y));
+                !(wraps_x || wraps_y)
+            })
+            .collect();
+        let mut k = 0;
+        anchors.retain(|_| {
+            k += 1;
+            keep[k - 1]
+        });
+        let mut k = 0;
+        sizes.retain(|_| {
+            k += 1;
+            keep[k - 1]
         });
         let count = anchors.len();
-        let volume_scale = flat_wall_calibration(
-            particle_spacing,
-            support_radius,
-            particle_mass,
-            rest_density,
-        );
+        let volume_scale = match model {
+            WallModel::Akinci => flat_wall_calibration(
+                particle_spacing,
+                support_radius,
+                particle_mass,
+                rest_density,
+            ),
+            WallModel::Dummy => 1.0,
+        };
         let no_slip = anchors
             .iter()
             .map(|a| walls[a.wall as usize].no_slip)
+            .collect();
+        // A dummy particle stands for the solid area size × dx at the fluid's
+        // particle volume m/ρ0, so a full lattice of them continues the fluid's.
+        let fluid_volume = particle_mass / rest_density;
+        let volumes = sizes
+            .iter()
+            .map(|s| fluid_volume * s / particle_spacing)
+            .collect();
+        let sides = anchors
+            .iter()
+            .map(|a| {
+                let wall = &walls[a.wall as usize];
+                if model == WallModel::Dummy && wall.side() == FluidSide::Both {
+                    (Vec2::ZERO, a.offset.abs())
+                } else {
+                    (Vec2::ZERO, -1.0)
+                }
+            })
             .collect();
         let mut boundaries = Self {
             walls,
             anchors,
             positions: vec![Vec2::ZERO; count],
             velocities: vec![Vec2::ZERO; count],
-            volumes: vec![0.0; count],
+            volumes,
             no_slip,
+            sides,
+            accelerations: vec![Vec2::ZERO; count],
+            pressures: vec![0.0; count],
+            densities: vec![rest_density; count],
+            ghost_velocities: vec![Vec2::ZERO; count],
+            model,
             grid: Grid::new(GridConfig {
                 out_of_bounds: OutOfBounds::Clamp,
                 ..grid_config
@@ -137,22 +223,26 @@ impl Boundaries {
             kernel: Kernel::new(support_radius),
             contact_distance: 0.25 * particle_spacing,
             volume_scale,
-            viscous_scale: flat_wall_viscous_calibration(
-                particle_spacing,
-                support_radius,
-                particle_mass,
-                rest_density,
-                volume_scale,
-            ),
+            viscous_scale: match model {
+                WallModel::Akinci => flat_wall_viscous_calibration(
+                    particle_spacing,
+                    support_radius,
+                    particle_mass,
+                    rest_density,
+                    volume_scale,
+                ),
+                WallModel::Dummy => 1.0,
+            },
         };
-        boundaries.update()?;
+        boundaries.update(0.0)?;
         Ok(boundaries)
     }
 
     /// Recomputes wall-particle positions, velocities, the grid and volumes
     /// from the walls' current vertices.
-    fn update(&mut self) -> Result<(), SolverError> {
+    fn update(&mut self, t: f32) -> Result<(), SolverError> {
         let walls = &self.walls;
+        let dummy = self.model == WallModel::Dummy;
         self.anchors
             .par_iter()
             .zip(
@@ -160,13 +250,26 @@ impl Boundaries {
                     .par_iter_mut()
                     .zip(self.velocities.par_iter_mut()),
             )
-            .for_each(|(anchor, (x, v))| {
+            .zip(
+                self.sides
+                    .par_iter_mut()
+                    .zip(self.accelerations.par_iter_mut()),
+            )
+            .for_each(|((anchor, (x, v)), (side, acceleration))| {
                 let wall = &walls[anchor.wall as usize];
-                let (a, b) = wall.edge(anchor.edge as usize);
-                *x = a.lerp(b, anchor.along);
-                *v = wall.velocity_at(anchor.edge as usize, anchor.along);
+                let e = anchor.edge as usize;
+                *x = anchor_position(wall, anchor);
+                *v = wall.velocity_at(e, anchor.along.clamp(0.0, 1.0));
+                *acceleration = wall.motion.acceleration_at(t);
+                if side.1 >= 0.0 {
+                    // Serves the side opposite its offset.
+                    side.0 = -anchor.offset.signum() * wall.edge_normal(e);
+                }
             });
         self.grid.rebuild(&self.positions)?;
+        if dummy {
+            return Ok(());
+        }
         let (grid, positions, kernel, scale) =
             (&self.grid, &self.positions, &self.kernel, self.volume_scale);
         let h = kernel.support_radius();
@@ -188,7 +291,7 @@ impl Boundaries {
         for wall in &mut self.walls {
             moved |= wall.advance(t, dt);
         }
-        if moved { self.update() } else { Ok(()) }
+        if moved { self.update(t) } else { Ok(()) }
     }
 
     /// Sets a caller-driven wall's vertex positions and velocities.
@@ -205,7 +308,7 @@ impl Boundaries {
             ))
         })?;
         target.set_state(positions, velocities)?;
-        self.update()
+        self.update(0.0)
     }
 
     /// The walls.
@@ -260,14 +363,106 @@ impl Boundaries {
         let h = self.kernel.support_radius();
         self.grid
             .for_each_neighbor_of_point(&self.positions, point, h, |b, r, d| {
-                f(
-                    b,
-                    r,
-                    d,
-                    self.volumes[b],
-                    self.velocities[b],
-                    self.no_slip[b],
-                );
+                let (normal, depth) = self.sides[b];
+                if r.dot(normal) > depth {
+                    f(
+                        b,
+                        r,
+                        d,
+                        self.volumes[b],
+                        self.velocities[b],
+                        self.no_slip[b],
+                    );
+                }
+            });
+    }
+
+    /// The wall model.
+    pub fn model(&self) -> WallModel {
+        self.model
+    }
+
+    /// Dummy-particle pressures (Pa), as extrapolated for the last step
+    /// (zero for the Akinci model).
+    pub fn pressures(&self) -> &[f32] {
+        &self.pressures
+    }
+
+    /// Fills the dummy particles' pressure, density and ghost velocity from
+    /// the fluid (Adami, Hu & Adams 2012):
+    /// `p_w = (Σ_f p_f W_wf + (g − a_w)·Σ_f φ_f ρ_f r_wf W_wf) / Σ_f W_wf`
+    /// (φ_f ∈ [0, 1] below),
+    /// `ρ_w` by the inverse equation of state, and for no-slip
+    /// `u_w = v_w + s (v_w − ũ)` with `ũ = Σ_f v_f W_wf / Σ_f W_wf` and `s`
+    /// the wall's no-slip factor. `neighbors(x, f)` calls `f(j, x − x_j, |x − x_j|)`
+    /// for every fluid particle within h of `x`.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn extrapolate<N: Fn(Vec2, &mut dyn FnMut(usize, Vec2, f32)) + Sync>(
+        &mut self,
+        neighbors: N,
+        fluid_velocities: &[Vec2],
+        fluid_densities: &[f32],
+        fluid_pressures: &[f32],
+        body: Vec2,
+        clamp: bool,
+        density_of: impl Fn(f32) -> f32 + Sync,
+        rest_density: f32,
+    ) {
+        if self.model != WallModel::Dummy {
+            return;
+        }
+        let (positions, velocities, accelerations, sides, no_slip, kernel) = (
+            &self.positions,
+            &self.velocities,
+            &self.accelerations,
+            &self.sides,
+            &self.no_slip,
+            &self.kernel,
+        );
+        let h = kernel.support_radius();
+        self.pressures
+            .par_iter_mut()
+            .zip(self.densities.par_iter_mut())
+            .zip(self.ghost_velocities.par_iter_mut())
+            .enumerate()
+            .for_each(|(b, ((pressure, density), ghost))| {
+                let (normal, depth) = sides[b];
+                let load = body - accelerations[b];
+                // A fluid particle carries the head ρ (g − a_w)·r to the wall
+                // only in so far as it is pressed into the liquid: by the
+                // weight p_f/(ρ_f |g − a_w| h) ∈ [0, 1]. A lone drop or spray
+                // particle (p = 0) then meets a wall at its own pressure, and
+                // bounces by the restitution law alone.
+                let head_scale = 1.0 / (load.length() * h).max(f32::MIN_POSITIVE);
+                let mut weight = 0.0;
+                let mut pressure_sum = 0.0;
+                let mut velocity = Vec2::ZERO;
+                neighbors(positions[b], &mut |j, r, d| {
+                    // r = x_b − x_j; the fluid must be on the side b serves.
+                    if -r.dot(normal) > depth {
+                        let w = kernel.value(d);
+                        let (p_j, rho_j) = (fluid_pressures[j], fluid_densities[j]);
+                        let pressed = (p_j * head_scale / rho_j).clamp(0.0, 1.0);
+                        weight += w;
+                        pressure_sum += (p_j + pressed * rho_j * load.dot(r)) * w;
+                        velocity += w * fluid_velocities[j];
+                    }
+                });
+                let vb = velocities[b];
+                if weight > 0.0 {
+                    let inv = 1.0 / weight;
+                    let mut p = pressure_sum * inv;
+                    if clamp {
+                        p = p.max(0.0);
+                    }
+                    *pressure = p;
+                    *density = density_of(p);
+                    *ghost = vb + no_slip[b] * (vb - velocity * inv);
+                } else {
+                    *pressure = 0.0;
+                    *density = rest_density;
+                    *ghost = vb;
+                }
             });
     }
 
@@ -346,6 +541,93 @@ impl Boundaries {
             }
         }
         touched
+    }
+}
+
+/// A wall particle's position from its anchor on the wall's current vertices.
+#[inline]
+fn anchor_position(wall: &Wall, anchor: &Anchor) -> Vec2 {
+    let e = anchor.edge as usize;
+    let (a, b) = wall.edge(e);
+    let x = a + anchor.along * (b - a);
+    if anchor.offset == 0.0 {
+        x
+    } else {
+        x + anchor.offset * wall.edge_normal(e)
+    }
+}
+
+/// Lays the dummy layers of every wall: `ceil(h/dx)` lines at depths
+/// `(k + ½) dx` on the solid side (both sides of an open wall), each the
+/// edge offset by that depth and extended or trimmed to meet its neighbours'
+/// offsets (a mitre), sampled at spacing ≈ dx. A box corner is then filled
+/// by a square lattice continuing the fluid's. Pushes the anchors and each
+/// particle's size along its line (m) into `sizes`.
+fn dummy_layers(walls: &[Wall], dx: f32, h: f32, anchors: &mut Vec<Anchor>, sizes: &mut Vec<f32>) {
+    let layers = ((h / dx) - 1e-3).ceil().max(1.0) as usize;
+    for (w, wall) in walls.iter().enumerate() {
+        let edges = wall.edge_count();
+        let n_vertices = wall.vertices().len();
+        let closed = wall.is_closed();
+        let signs: &[f32] = if wall.side() == FluidSide::Both {
+            &[-1.0, 1.0]
+        } else {
+            &[-1.0]
+        };
+        // Mitre extension of the offset line of `e` past its end vertex
+        // (towards edge `e + 1`) for an offset `o` along the edge normals.
+        let extension = |e: usize, o: f32| -> f32 {
+            if !closed && e + 1 >= edges {
+                return 0.0;
+            }
+            let next = (e + 1) % n_vertices;
+            let (a, b) = wall.edge(e);
+            let (_, c) = wall.edge(next);
+            let (t, u) = ((b - a).normalize(), (c - b).normalize());
+            let cross = t.perp_dot(u);
+            if cross.abs() < 1e-4 {
+                return 0.0;
+            }
+            let (n, m) = (wall.edge_normal(e), wall.edge_normal(next));
+            let s = o * (m - n).perp_dot(u) / cross;
+            s.clamp(-0.5 * a.distance(b), 2.0 * o.abs())
+        };
+        for &sign in signs {
+            for k in 0..layers {
+                let offset = sign * (k as f32 + 0.5) * dx;
+                for e in 0..edges {
+                    let (a, b) = wall.edge(e);
+                    let length = a.distance(b);
+                    let start = if closed || e > 0 {
+                        extension((e + edges - 1) % edges, offset)
+                    } else {
+                        0.0
+                    };
+                    let end = extension(e, offset);
+                    let line = length + start + end;
+                    if line < 0.25 * dx {
+                        continue;
+                    }
+                    let count = (line / dx).round().max(1.0) as usize;
+                    let size = line / count as f32;
+                    let last = if !closed && e + 1 == edges {
+                        count
+                    } else {
+                        count - 1
+                    };
+                    for i in 0..=last {
+                        let along = (-start + size * i as f32) / length;
+                        anchors.push(Anchor {
+                            wall: w as u32,
+                            edge: e as u32,
+                            along,
+                            offset,
+                        });
+                        sizes.push(size);
+                    }
+                }
+            }
+        }
     }
 }
 
@@ -459,6 +741,7 @@ mod tests {
             let fluid = crate::FluidParameters {
                 rest_density: 1.0,
                 support_ratio: ratio,
+                density_kernel: crate::DensityKernel::Poly6,
                 ..crate::FluidParameters::water(1.0)
             };
             let mass = fluid.particle_mass();

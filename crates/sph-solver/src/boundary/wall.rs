@@ -83,6 +83,25 @@ impl WallMotion {
     }
 }
 
+impl WallMotion {
+    /// Acceleration at time `t` of a prescribed motion (m/s²): the harmonic
+    /// oscillation's `−(2π f)² A sin(2π f t)`; zero otherwise (the jumps of a
+    /// translation's start and stop are impulses, and a caller-driven wall's
+    /// acceleration is not known).
+    pub fn acceleration_at(&self, t: f32) -> Vec2 {
+        match *self {
+            Self::Oscillate {
+                amplitude,
+                frequency,
+            } => {
+                let w = TAU * frequency;
+                -w * w * (w * t).sin() * amplitude
+            }
+            _ => Vec2::ZERO,
+        }
+    }
+}
+
 /// The distance from a point to a wall, with the side it is on.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WallDistance {
