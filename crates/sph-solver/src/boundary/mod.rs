@@ -71,10 +71,15 @@ pub struct Boundaries {
     volumes: Vec<f32>,
     /// No-slip factor of the wall each particle belongs to.
     no_slip: Vec<f32>,
-    /// The side a particle serves: fluid `x` interacts with wall particle `b`
-    /// only if `(x − x_b)·n_b > d_b`. Open walls carry dummy layers on both
-    /// sides, each serving the fluid on the other; elsewhere `(0, −1)`.
-    sides: Vec<(Vec2, f32)>,
+    /// The region a particle serves: fluid at `x` interacts with wall
+    /// particle `b` only if `(x − x_b)·n > c` for each of its three `(n, c)`.
+    /// Open walls carry dummy layers on both sides, each serving the fluid on
+    /// the other: the first test is the side of the particle's own edge, the
+    /// others the sides of the neighbouring edges where the served fluid sits
+    /// in a wedge (the layer is mitred outward there), so that fluid beyond
+    /// the wedge (behind another part of the wall) does not count the layer.
+    /// Closed walls and the Akinci model: `(0, −1)` (always true).
+    sides: Vec<[(Vec2, f32); 3]>,
     /// Wall acceleration at each particle (m/s²; prescribed motions only).
     accelerations: Vec<Vec2>,
     /// Dummy-particle pressure (Pa), density (kg/m³) and ghost velocity (m/s),
@@ -197,9 +202,13 @@ impl Boundaries {
             .map(|a| {
                 let wall = &walls[a.wall as usize];
                 if model == WallModel::Dummy && wall.side() == FluidSide::Both {
-                    (Vec2::ZERO, a.offset.abs())
+                    [
+                        (Vec2::ZERO, a.offset.abs()),
+                        (Vec2::ZERO, -1.0),
+                        (Vec2::ZERO, -1.0),
+                    ]
                 } else {
-                    (Vec2::ZERO, -1.0)
+                    [(Vec2::ZERO, -1.0); 3]
                 }
             })
             .collect();
@@ -261,9 +270,25 @@ impl Boundaries {
                 *x = anchor_position(wall, anchor);
                 *v = wall.velocity_at(e, anchor.along.clamp(0.0, 1.0));
                 *acceleration = wall.motion.acceleration_at(t);
-                if side.1 >= 0.0 {
+                if side[0].1 >= 0.0 {
                     // Serves the side opposite its offset.
-                    side.0 = -anchor.offset.signum() * wall.edge_normal(e);
+                    let sign = -anchor.offset.signum();
+                    side[0].0 = sign * wall.edge_normal(e);
+                    let edges = wall.edge_count();
+                    let ends = [
+                        (e > 0).then(|| (e - 1, wall.edge(e).0)),
+                        (e + 1 < edges).then(|| (e + 1, wall.edge(e).1)),
+                    ];
+                    for (k, end) in ends.into_iter().enumerate() {
+                        side[k + 1] = (Vec2::ZERO, -1.0);
+                        if let Some((other, vertex)) = end {
+                            let before = e.min(other);
+                            if mitre_extension(wall, before, anchor.offset) > 0.0 {
+                                let normal = sign * wall.edge_normal(other);
+                                side[k + 1] = (normal, (vertex - *x).dot(normal));
+                            }
+                        }
+                    }
                 }
             });
         self.grid.rebuild(&self.positions)?;
@@ -363,8 +388,8 @@ impl Boundaries {
         let h = self.kernel.support_radius();
         self.grid
             .for_each_neighbor_of_point(&self.positions, point, h, |b, r, d| {
-                let (normal, depth) = self.sides[b];
-                if r.dot(normal) > depth {
+                let [a, b1, c] = self.sides[b];
+                if r.dot(a.0) > a.1 && r.dot(b1.0) > b1.1 && r.dot(c.0) > c.1 {
                     f(
                         b,
                         r,
@@ -426,7 +451,7 @@ impl Boundaries {
             .zip(self.ghost_velocities.par_iter_mut())
             .enumerate()
             .for_each(|(b, ((pressure, density), ghost))| {
-                let (normal, depth) = sides[b];
+                let [side_a, side_b, side_c] = sides[b];
                 let load = body - accelerations[b];
                 // A fluid particle carries the head ρ (g − a_w)·r to the wall
                 // only in so far as it is pressed into the liquid: by the
@@ -439,7 +464,11 @@ impl Boundaries {
                 let mut velocity = Vec2::ZERO;
                 neighbors(positions[b], &mut |j, r, d| {
                     // r = x_b − x_j; the fluid must be on the side b serves.
-                    if -r.dot(normal) > depth {
+                    let r_f = -r;
+                    if r_f.dot(side_a.0) > side_a.1
+                        && r_f.dot(side_b.0) > side_b.1
+                        && r_f.dot(side_c.0) > side_c.1
+                    {
                         let w = kernel.value(d);
                         let (p_j, rho_j) = (fluid_pressures[j], fluid_densities[j]);
                         let pressed = (p_j * head_scale / rho_j).clamp(0.0, 1.0);
@@ -557,6 +586,28 @@ fn anchor_position(wall: &Wall, anchor: &Anchor) -> Vec2 {
     }
 }
 
+/// Mitre extension (m) of the offset line of edge `e` past its end vertex,
+/// towards edge `e + 1`, for an offset `o` along the edge normals: positive
+/// where the offset lines diverge (the outer side of the turn), negative
+/// where they cross; 0 at the end of an open wall or with no turn.
+fn mitre_extension(wall: &Wall, e: usize, o: f32) -> f32 {
+    let edges = wall.edge_count();
+    if !wall.is_closed() && e + 1 >= edges {
+        return 0.0;
+    }
+    let next = (e + 1) % wall.vertices().len();
+    let (a, b) = wall.edge(e);
+    let (_, c) = wall.edge(next);
+    let (t, u) = ((b - a).normalize(), (c - b).normalize());
+    let cross = t.perp_dot(u);
+    if cross.abs() < 1e-4 {
+        return 0.0;
+    }
+    let (n, m) = (wall.edge_normal(e), wall.edge_normal(next));
+    let s = o * (m - n).perp_dot(u) / cross;
+    s.clamp(-0.5 * a.distance(b), 2.0 * o.abs())
+}
+
 /// Lays the dummy layers of every wall: `ceil(h/dx)` lines at depths
 /// `(k + ½) dx` on the solid side (both sides of an open wall), each the
 /// edge offset by that depth and extended or trimmed to meet its neighbours'
@@ -567,31 +618,13 @@ fn dummy_layers(walls: &[Wall], dx: f32, h: f32, anchors: &mut Vec<Anchor>, size
     let layers = ((h / dx) - 1e-3).ceil().max(1.0) as usize;
     for (w, wall) in walls.iter().enumerate() {
         let edges = wall.edge_count();
-        let n_vertices = wall.vertices().len();
         let closed = wall.is_closed();
         let signs: &[f32] = if wall.side() == FluidSide::Both {
             &[-1.0, 1.0]
         } else {
             &[-1.0]
         };
-        // Mitre extension of the offset line of `e` past its end vertex
-        // (towards edge `e + 1`) for an offset `o` along the edge normals.
-        let extension = |e: usize, o: f32| -> f32 {
-            if !closed && e + 1 >= edges {
-                return 0.0;
-            }
-            let next = (e + 1) % n_vertices;
-            let (a, b) = wall.edge(e);
-            let (_, c) = wall.edge(next);
-            let (t, u) = ((b - a).normalize(), (c - b).normalize());
-            let cross = t.perp_dot(u);
-            if cross.abs() < 1e-4 {
-                return 0.0;
-            }
-            let (n, m) = (wall.edge_normal(e), wall.edge_normal(next));
-            let s = o * (m - n).perp_dot(u) / cross;
-            s.clamp(-0.5 * a.distance(b), 2.0 * o.abs())
-        };
+        let extension = |e: usize, o: f32| mitre_extension(wall, e, o);
         for &sign in signs {
             for k in 0..layers {
                 let offset = sign * (k as f32 + 0.5) * dx;
