@@ -1,15 +1,18 @@
 //! A weakly compressible 2D SPH liquid after Müller, Charypar & Gross (2003),
 //! with the corrections of `PHYSICS.md` and particle walls that never leak.
 //!
-//! - Density by poly6 (self included), pressure by a linear or Tait equation
-//!   of state, pressure force in the symmetric (momentum-conserving) form or
-//!   the paper's form, with the poly6 gradient (energy-conserving, default) or
-//!   the paper's spiky gradient ([`PressureKernel`]), viscosity by the 2D
-//!   viscosity-kernel Laplacian `40/(π h⁵)(h − r)` (lattice-calibrated),
-//!   gravity and body forces.
-//! - Walls ([`boundary`]) sampled with Akinci (2012) particles that add
-//!   density and push back, plus a collision layer with Newton's law of
-//!   restitution; walls may move and deform.
+//! - Density by Wendland C2 (default) or poly6 ([`DensityKernel`]; self
+//!   included), pressure by a linear or Tait equation of state, pressure force
+//!   in the symmetric (momentum-conserving) form or the paper's form, with the
+//!   density kernel's gradient (energy-conserving, default) or the paper's
+//!   spiky gradient ([`PressureKernel`]), viscosity by the 2D viscosity-kernel
+//!   Laplacian `40/(π h⁵)(h − r)` (lattice-calibrated), gravity and body
+//!   forces; optionally the transport velocity of Adami et al. (2013) for
+//!   flows without a free surface.
+//! - Walls ([`boundary`]) sampled with layers of dummy particles (Adami et al.
+//!   2012; default) or a calibrated Akinci (2012) sheet ([`WallModel`]), plus
+//!   a collision layer with Newton's law of restitution; walls may move and
+//!   deform.
 //! - Openings ([`Outflow`], [`Inflow`]) are the only way the particle count
 //!   changes; periodic axes for channel flows.
 //! - An adaptive time step that reports which limit bound it.

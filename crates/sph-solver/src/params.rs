@@ -44,11 +44,11 @@ pub enum PressureForce {
 /// end with 3.64× their kinetic energy with spiky and 1.0002× with the poly6
 /// gradient; a 0.5 m tank left to settle (α = 0.05) still stirs at up to
 /// 0.30 m/s after 6 s with spiky and is down to 1.3e-3 m/s with poly6.
-/// The corrected default is therefore the density kernel's own gradient; the
-/// `paper` preset keeps spiky.
+/// (Those figures were taken with poly6 densities.) The corrected default is
+/// therefore the density kernel's own gradient; the `paper` preset keeps spiky.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PressureKernel {
-    /// The gradient of the density kernel (poly6): the force is the exact
+    /// The gradient of the density kernel ([`DensityKernel`]): the force is the exact
     /// gradient of the SPH internal energy, so pressure forces conserve energy.
     /// The default.
     Density,
@@ -201,8 +201,9 @@ pub struct FluidParameters {
 
 impl FluidParameters {
     /// Water at spacing `dx` with the corrected default model: ρ0 = 1000 kg/m³,
-    /// μ = 1e-3 Pa·s, h/dx = 2, Tait EOS (γ = 7), symmetric pressure force
-    /// with the poly6 gradient ([`PressureKernel::Density`]),
+    /// μ = 1e-3 Pa·s, h/dx = 2, Tait EOS (γ = 7), Wendland C2 densities,
+    /// symmetric pressure force with the density kernel's gradient
+    /// ([`PressureKernel::Density`]), dummy-particle walls ([`WallModel::Dummy`]),
     /// negative pressure clamped, symplectic Euler, adaptive step, c0 = 20 m/s
     /// (10 × √(2gH) for a 1 m column; scenes set their own).
     pub fn water(particle_spacing: f32) -> Self {
@@ -229,7 +230,7 @@ impl FluidParameters {
     }
 
     /// The source paper's model as written (PHYSICS.md §3, "paper" preset):
-    /// linear EOS, the `muller2003` pressure force with the spiky gradient,
+    /// poly6 densities, linear EOS, the `muller2003` pressure force with the spiky gradient,
     /// Müller viscosity, no
     /// clamping, restitution walls; only the errata that would break it are
     /// corrected (Eq. 10's stray factor r, Eq. 22's 3D constant, the viscosity sign).

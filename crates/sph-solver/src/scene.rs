@@ -423,7 +423,7 @@ pub fn taylor_green(reynolds: f32, n: usize) -> Scene {
     fluid.clamp_negative_pressure = false;
     fluid.dynamic_viscosity = fluid.rest_density / reynolds;
     fluid.sound_speed = sound_speed_for(1.0);
-    fluid.support_ratio = 2.5;
+    fluid.support_ratio = 3.0;
     fluid.transport_pressure = fluid.rest_density * fluid.sound_speed * fluid.sound_speed;
     let domain = Domain {
         min: Vec2::ZERO,
@@ -440,6 +440,15 @@ pub fn taylor_green(reynolds: f32, n: usize) -> Scene {
             Vec2::new(-a.cos() * b.sin(), a.sin() * b.cos())
         },
     );
+    // The vortex's pressure p = −ρ0 U²/4 (cos 4πx + cos 4πy) from the start:
+    // densities follow positions (summation), so the lattice is displaced by
+    // ξ with −∇·ξ = p/(ρ0 c0²), ξ = U²/(16π c0²) (sin 4πx, sin 4πy). Without it
+    // the unbalanced start sends sound waves through the box that stay in the
+    // peak speed.
+    let amplitude = 1.0 / (8.0 * TAU * fluid.sound_speed * fluid.sound_speed);
+    for x in &mut scene.positions {
+        *x += amplitude * Vec2::new((2.0 * TAU * x.x).sin(), (2.0 * TAU * x.y).sin());
+    }
     scene.expected_speed = 1.0;
     scene
 }

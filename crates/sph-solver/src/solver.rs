@@ -276,7 +276,8 @@ impl Solver {
         positions: &[Vec2],
         velocities: &[Vec2],
     ) -> Result<(), SolverError> {
-        self.boundaries.set_wall_state(wall, positions, velocities)
+        self.boundaries
+            .set_wall_state(wall, positions, velocities, self.time)
     }
 
     /// Advances until `time ≥ end_time`, returning the last step's stats

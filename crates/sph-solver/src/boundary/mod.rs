@@ -1,24 +1,41 @@
 //! Boundaries (PHYSICS.md §5): walls sampled with particles that take part in
-//! density, pressure and viscosity (Akinci et al. 2012), and the collision
-//! safety net with Newton's law of restitution.
+//! density, pressure and viscosity, and the collision safety net with
+//! Newton's law of restitution.
 //!
 //! Two layers, both always on:
-//! 1. **Wall particles** at spacing `dx/2` along every wall, with volume
-//!    `ψ_b = γ/Σ_b' W_bb'` (Akinci et al. 2012, times a calibration γ). They
-//!    add `ρ0 ψ_b W_ib` to a fluid particle's density, push back with
-//!    Akinci's `a_i = −ρ0 ψ_b (p_i/ρ_i²) ∇W_ib` (the gradient of the wall's
-//!    share of the density: conservative; the mirrored symmetric form would
-//!    double it and pump energy in) and carry the wall velocity into the
-//!    viscosity sum (no-slip, scaled by [`Wall::no_slip`] and by the
-//!    calibration of [`flat_wall_viscous_calibration`]).
-//!
-//!    Why γ: a single sheet of particles with Akinci's `1/Σ W_bb'` volumes
-//!    counts as a region of full density *at the sheet*, so the first fluid
-//!    row of a lattice (dx/2 from the wall) sits at 1.59 ρ0 for h/dx = 2 (and
-//!    a corner particle at 1.73 ρ0): the fluid starts with a large spurious
-//!    pressure. γ is chosen once, numerically, so that the first row next to
-//!    a flat wall is exactly at ρ0 (γ ≈ 0.26 at h/dx = 2); the second row then
-//!    sits at 1.015 ρ0 and a box corner at 0.91 ρ0 ([`flat_wall_calibration`]).
+//! 1. **Wall particles**, by [`WallModel`]:
+//!    - [`WallModel::Dummy`] (the default; Adami, Hu & Adams 2012): `ceil(h/dx)`
+//!      layers of particles at depths `(k + ½) dx` on the solid side of every
+//!      wall, at spacing ≈ dx, each layer the edge offset by its depth and
+//!      mitred to its neighbours, so a box corner is filled by a lattice that
+//!      continues the fluid's. A particle has the fluid's volume m/ρ0 (scaled by
+//!      its spacing along the layer), so it adds `m W_ib` to a fluid density
+//!      exactly as the missing fluid row would. Every evaluation its pressure
+//!      is extrapolated from the fluid around it,
+//!      `p_w = Σ_f (p_f + φ_f ρ_f (g − a_w)·r_wf) W_wf / Σ_f W_wf`, its density
+//!      follows from the inverse equation of state, and its velocity in the
+//!      viscosity is the no-slip ghost `v_w + s (v_w − ũ)` (ũ the Shepard
+//!      average of the fluid velocity, s = [`Wall::no_slip`]); the fluid sees it
+//!      through its ordinary pressure and viscosity forms. φ_f =
+//!      clamp(p_f/(ρ_f |g − a_w| h), 0, 1) is our addition: a fluid particle
+//!      carries the hydrostatic head to the wall only in so far as it is pressed
+//!      into the liquid, so a lone drop (p = 0) meets a wall at its own pressure
+//!      and rebounds by the restitution law alone.
+//!      An open wall ([`FluidSide::Both`]) has layers on both sides, each
+//!      serving only the fluid on the other side of its edge and, where the
+//!      layer is mitred outward, inside the wedge of the neighbouring edge.
+//!    - [`WallModel::Akinci`] (the earlier model, poly6 only): one sheet at
+//!      spacing `dx/2` along every wall, with volume `ψ_b = γ/Σ_b' W_bb'`
+//!      (Akinci et al. 2012, times a calibration γ). They add `ρ0 ψ_b W_ib` to
+//!      a fluid particle's density, push back with Akinci's
+//!      `a_i = −ρ0 ψ_b (p_i/ρ_i²) ∇W_ib` (conservative) and carry the wall
+//!      velocity into the viscosity sum (scaled by [`Wall::no_slip`] and by
+//!      [`flat_wall_viscous_calibration`]). γ makes the first fluid row next to
+//!      a flat wall sit exactly at ρ0 ([`flat_wall_calibration`]; a single sheet
+//!      with `1/Σ W_bb'` volumes puts it at 1.59 ρ0 for h/dx = 2). The sheet
+//!      pushes back about 5× weaker than the fluid rows it stands for, so the
+//!      near-wall layer is squeezed (hydrostatic error 16–30 % of ρ0gH, see
+//!      `docs/validation.md`).
 //! 2. **Collision**: after the position update a fluid particle closer than
 //!    `r_c = dx/4` to a wall (signed distance, so one that crossed it too) is
 //!    put back at `r_c` along the wall normal, and its velocity relative to
@@ -269,7 +286,7 @@ impl Boundaries {
                 let e = anchor.edge as usize;
                 *x = anchor_position(wall, anchor);
                 *v = wall.velocity_at(e, anchor.along.clamp(0.0, 1.0));
-                *acceleration = wall.motion.acceleration_at(t);
+                *acceleration = wall.acceleration_at(e, anchor.along.clamp(0.0, 1.0), t);
                 if side[0].1 >= 0.0 {
                     // Serves the side opposite its offset.
                     let sign = -anchor.offset.signum();
@@ -325,6 +342,7 @@ impl Boundaries {
         wall: usize,
         positions: &[Vec2],
         velocities: &[Vec2],
+        time: f64,
     ) -> Result<(), SolverError> {
         let count = self.walls.len();
         let target = self.walls.get_mut(wall).ok_or_else(|| {
@@ -332,8 +350,8 @@ impl Boundaries {
                 "wall index {wall} out of range (the scene has {count} walls)"
             ))
         })?;
-        target.set_state(positions, velocities)?;
-        self.update(0.0)
+        target.set_state(positions, velocities, time)?;
+        self.update(time as f32)
     }
 
     /// The walls.
@@ -356,18 +374,20 @@ impl Boundaries {
         &self.velocities
     }
 
-    /// Wall-particle Akinci volumes ψ_b (m² per metre of depth).
+    /// Wall-particle volumes (m² per metre of depth): Akinci's ψ_b, or a dummy
+    /// particle's share of the solid (the fluid's m/ρ0 times its spacing/dx).
     pub fn volumes(&self) -> &[f32] {
         &self.volumes
     }
 
-    /// The calibration factor γ of the wall volumes (see the module docs).
+    /// The calibration factor γ of the Akinci wall volumes (see the module
+    /// docs); 1 for dummy walls.
     pub fn volume_scale(&self) -> f32 {
         self.volume_scale
     }
 
-    /// The calibration factor of the wall term of the viscosity force (see
-    /// [`flat_wall_viscous_calibration`]).
+    /// The calibration factor of the Akinci wall term of the viscosity force
+    /// (see [`flat_wall_viscous_calibration`]); 1 for dummy walls.
     pub fn viscous_scale(&self) -> f32 {
         self.viscous_scale
     }
@@ -638,7 +658,7 @@ fn dummy_layers(walls: &[Wall], dx: f32, h: f32, anchors: &mut Vec<Anchor>, size
                     };
                     let end = extension(e, offset);
                     let line = length + start + end;
-                    if line < 0.25 * dx {
+                    if line <= 1e-6 * dx {
                         continue;
                     }
                     let count = (line / dx).round().max(1.0) as usize;

@@ -127,6 +127,11 @@ pub struct WallDistance {
 pub struct Wall {
     vertices: Vec<Vec2>,
     velocities: Vec<Vec2>,
+    /// Vertex accelerations of a caller-driven wall, by finite difference of
+    /// the velocities of successive [`Wall::set_state`] calls.
+    accelerations: Vec<Vec2>,
+    /// Time of the last [`Wall::set_state`] (s).
+    state_time: Option<f64>,
     rest: Vec<Vec2>,
     closed: bool,
     side: FluidSide,
@@ -148,6 +153,8 @@ impl Wall {
     fn new(vertices: Vec<Vec2>, closed: bool, side: FluidSide) -> Self {
         let mut wall = Self {
             velocities: vec![Vec2::ZERO; vertices.len()],
+            accelerations: vec![Vec2::ZERO; vertices.len()],
+            state_time: None,
             rest: vertices.clone(),
             vertices,
             closed,
@@ -271,6 +278,20 @@ impl Wall {
         self.velocities[e].lerp(self.velocities[(e + 1) % n], along)
     }
 
+    /// Acceleration of the wall material at parameter `along` of edge `e` at
+    /// time `t`: the prescribed motion's, or for a caller-driven wall the
+    /// finite difference of the vertex velocities of its last two states.
+    #[inline]
+    pub fn acceleration_at(&self, e: usize, along: f32, t: f32) -> Vec2 {
+        match self.motion {
+            WallMotion::Kinematic => {
+                let n = self.vertices.len();
+                self.accelerations[e].lerp(self.accelerations[(e + 1) % n], along)
+            }
+            motion => motion.acceleration_at(t),
+        }
+    }
+
     /// Checks the wall's fields; `index` names it in messages.
     pub(crate) fn validate(&self, index: usize) -> Result<(), SolverError> {
         let needed = if self.closed { 3 } else { 2 };
@@ -347,6 +368,7 @@ impl Wall {
         &mut self,
         positions: &[Vec2],
         velocities: &[Vec2],
+        time: f64,
     ) -> Result<(), SolverError> {
         if positions.len() != self.vertices.len() || velocities.len() != self.vertices.len() {
             return Err(SolverError::InvalidScene(format!(
@@ -365,6 +387,20 @@ impl Wall {
                 "wall state entry {k} is not finite"
             )));
         }
+        let elapsed = self.state_time.map_or(0.0, |t| time - t);
+        for ((a, new), old) in self
+            .accelerations
+            .iter_mut()
+            .zip(velocities)
+            .zip(&self.velocities)
+        {
+            *a = if elapsed > 0.0 {
+                (*new - *old) / elapsed as f32
+            } else {
+                Vec2::ZERO
+            };
+        }
+        self.state_time = Some(time);
         self.vertices.copy_from_slice(positions);
         self.velocities.copy_from_slice(velocities);
         self.counter_clockwise = self.twice_signed_area() > 0.0;
