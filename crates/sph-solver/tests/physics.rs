@@ -5,8 +5,8 @@
 use sph_solver::boundary::{FluidSide, Wall};
 use sph_solver::scene::{self, Container, DamBreak};
 use sph_solver::{
-    Domain, FluidParameters, Inflow, Integrator, Outflow, Periodic, Scene, Solver, SolverError,
-    TimeStep, Vec2,
+    DensityKernel, Domain, FluidParameters, Inflow, Integrator, Outflow, Periodic, Scene, Solver,
+    SolverError, TimeStep, Vec2, WallModel,
 };
 
 fn run(solver: &mut Solver, end_time: f64) {
@@ -393,6 +393,16 @@ fn invalid_parameters_are_rejected_with_messages() {
             "particle 3 has a non-finite velocity",
         ),
         (
+            "Akinci walls with Wendland densities",
+            |s| s.fluid.wall_model = WallModel::Akinci,
+            "`fluid.wall_model` = Akinci: allowed only with density_kernel = Poly6",
+        ),
+        (
+            "negative transport pressure",
+            |s| s.fluid.transport_pressure = -1.0,
+            "`fluid.transport_pressure` = -1",
+        ),
+        (
             "mismatched arrays",
             |s| {
                 s.velocities.pop();
@@ -458,4 +468,63 @@ fn a_too_large_fixed_step_is_reported() {
         .filter(|w| w.contains("fluid.time_step.fixed"))
         .collect();
     assert_eq!(said.len(), 1, "{:?}", solver.warnings());
+}
+
+/// Dummy walls continue the fluid lattice: a box of still water starts at rest
+/// density everywhere, first rows and corners included (reference ρ0, 1e-4;
+/// the Akinci sheet left a box corner at 0.91 ρ0), for h/dx = 2, 2.5 and 3.
+#[test]
+fn a_lattice_in_a_dummy_walled_box_starts_at_rest_density() {
+    for ratio in [2.0, 2.5, 3.0] {
+        let mut scene = scene::hydrostatic_tank(0.5, 0.3, 0.025);
+        scene.fluid.support_ratio = ratio;
+        let mut solver = Solver::new(scene).unwrap();
+        // The first step's densities are those of the initial lattice.
+        solver.step().unwrap();
+        let rho0 = solver.parameters().rest_density;
+        let worst = solver
+            .particles()
+            .densities()
+            .iter()
+            .zip(solver.particles().positions())
+            .filter(|(_, x)| x.y < 0.3 - 2.0 * ratio * 0.025) // away from the free surface
+            .map(|(d, _)| (d / rho0 - 1.0).abs())
+            .fold(0.0f32, f32::max);
+        assert!(worst < 1e-4, "h/dx = {ratio}: density off by {worst} of ρ0");
+    }
+}
+
+/// The inverse equation of state undoes the equation of state (Tait and
+/// linear), as the dummy walls need: relative error 1e-5.
+#[test]
+fn density_from_pressure_inverts_the_equation_of_state() {
+    for eos in [
+        sph_solver::EquationOfState::Tait { gamma: 7.0 },
+        sph_solver::EquationOfState::Linear,
+    ] {
+        let fluid = FluidParameters {
+            equation_of_state: eos,
+            ..FluidParameters::water(0.01)
+        };
+        for ratio in [1.0f32, 1.001, 1.01, 1.05] {
+            let rho = ratio * fluid.rest_density;
+            let back = fluid.density_from_pressure(fluid.pressure(rho));
+            assert!(
+                ((back - rho) / rho).abs() < 1e-5,
+                "{eos:?}: {rho} -> {back}"
+            );
+        }
+    }
+}
+
+/// The earlier Akinci sheet stays selectable (with poly6) and keeps a tank in.
+#[test]
+fn the_akinci_wall_model_still_runs() {
+    let mut scene = scene::hydrostatic_tank(0.3, 0.2, 0.025);
+    scene.fluid.wall_model = WallModel::Akinci;
+    scene.fluid.density_kernel = DensityKernel::Poly6;
+    let mut solver = Solver::new(scene).unwrap();
+    run(&mut solver, 0.5);
+    assert_eq!(outside_container(&solver), 0);
+    assert!(solver.boundaries().volume_scale() < 1.0);
 }
