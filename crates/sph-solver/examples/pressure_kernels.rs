@@ -1,5 +1,6 @@
-//! Why the default pressure force uses the poly6 gradient: energy with the
-//! paper's poly6/spiky pair against the energy-consistent poly6/poly6 pair.
+//! Why the default pressure force uses the density kernel's own gradient:
+//! energy with the paper's poly6/spiky pair against the energy-consistent
+//! poly6/poly6 pair, and the same with Wendland C2 densities (the default).
 //!
 //! 1. Two water blocks (1 m × 1 m each, dx = 0.05 m) meet at ±5 m/s with no
 //!    gravity and no viscosity: kinetic energy after 0.5 s over before.
@@ -8,10 +9,16 @@
 //!
 //! Run: `cargo run --release -p sph-solver --example pressure_kernels`
 
-use sph_solver::{Domain, FluidParameters, PressureKernel, Scene, Solver, Vec2, scene};
+use sph_solver::{
+    DensityKernel, Domain, FluidParameters, PressureKernel, Scene, Solver, Vec2, scene,
+};
 
-fn collision(kernel: PressureKernel) -> Result<f64, sph_solver::SolverError> {
+fn collision(
+    density: DensityKernel,
+    kernel: PressureKernel,
+) -> Result<f64, sph_solver::SolverError> {
     let mut fluid = FluidParameters::water(0.05);
+    fluid.density_kernel = density;
     fluid.sound_speed = 62.6;
     fluid.gravity = Vec2::ZERO;
     fluid.dynamic_viscosity = 0.0;
@@ -39,8 +46,12 @@ fn collision(kernel: PressureKernel) -> Result<f64, sph_solver::SolverError> {
     Ok(solver.energies().0 / before)
 }
 
-fn settling(kernel: PressureKernel) -> Result<(f32, f32), sph_solver::SolverError> {
+fn settling(
+    density: DensityKernel,
+    kernel: PressureKernel,
+) -> Result<(f32, f32), sph_solver::SolverError> {
     let mut scene = scene::hydrostatic_tank(0.5, 0.5, 0.025);
+    scene.fluid.density_kernel = density;
     scene.fluid.pressure_kernel = kernel;
     scene.fluid.artificial_viscosity = 0.05;
     scene.fluid.support_ratio = 2.0;
@@ -55,16 +66,29 @@ fn settling(kernel: PressureKernel) -> Result<(f32, f32), sph_solver::SolverErro
 
 fn main() -> Result<(), sph_solver::SolverError> {
     println!(
-        "{:<10} {:>22} {:>22} {:>22}",
-        "gradient", "collision KE after/before", "tank max speed (m/s)", "tank mean speed (m/s)"
+        "{:<18} {:>26} {:>22} {:>22}",
+        "density/gradient",
+        "collision KE after/before",
+        "tank max speed (m/s)",
+        "tank mean speed (m/s)"
     );
-    for (name, kernel) in [
-        ("poly6", PressureKernel::Density),
-        ("spiky", PressureKernel::Spiky),
+    for (name, density, kernel) in [
+        ("poly6/poly6", DensityKernel::Poly6, PressureKernel::Density),
+        ("poly6/spiky", DensityKernel::Poly6, PressureKernel::Spiky),
+        (
+            "wendland/wendland",
+            DensityKernel::WendlandC2,
+            PressureKernel::Density,
+        ),
+        (
+            "wendland/spiky",
+            DensityKernel::WendlandC2,
+            PressureKernel::Spiky,
+        ),
     ] {
-        let ratio = collision(kernel)?;
-        let (max, mean) = settling(kernel)?;
-        println!("{name:<10} {ratio:>22.4} {max:>22.2e} {mean:>22.2e}");
+        let ratio = collision(density, kernel)?;
+        let (max, mean) = settling(density, kernel)?;
+        println!("{name:<18} {ratio:>26.4} {max:>22.2e} {mean:>22.2e}");
     }
     Ok(())
 }

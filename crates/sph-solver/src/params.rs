@@ -44,8 +44,14 @@ pub enum PressureForce {
 /// end with 3.64× their kinetic energy with spiky and 1.0002× with the poly6
 /// gradient; a 0.5 m tank left to settle (α = 0.05) still stirs at up to
 /// 0.30 m/s after 6 s with spiky and is down to 1.3e-3 m/s with poly6.
-/// (Those figures were taken with poly6 densities.) The corrected default is
-/// therefore the density kernel's own gradient; the `paper` preset keeps spiky.
+/// (Those figures were taken with poly6 densities and the Akinci wall.) With
+/// the dummy walls the same example gives: poly6/poly6 1.0001 and 3.8e-2 m/s,
+/// poly6/spiky 3.63 and 0.57 m/s, Wendland/Wendland 1.0002 and 2.4e-2 m/s,
+/// Wendland/spiky 1.0165 and 2.9e-3 m/s (at h/dx = 2 a square lattice is
+/// metastable with either density kernel: the tank rearranges in bursts that set
+/// the whole column bouncing; the hydrostatic scene uses h/dx = 3). The
+/// corrected default is the density kernel's own gradient, the only
+/// conservative choice; the `paper` preset keeps spiky.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PressureKernel {
     /// The gradient of the density kernel ([`DensityKernel`]): the force is the exact
