@@ -194,7 +194,7 @@ pub fn hydrostatic_tank(width: f32, depth: f32, particle_spacing: f32) -> Scene 
     // rearranging (max speed 1e-3–1e-2 m/s after 10 s); with h/dx = 2.5 a
     // 0.5 m tank is below 2e-4 m/s from 7 s on.
     fluid.artificial_viscosity = 0.1;
-    fluid.support_ratio = 2.5;
+    fluid.support_ratio = 3.0;
     let (min, max) = (Vec2::ZERO, Vec2::new(width, 1.5 * depth));
     let mut scene = Scene::empty(
         "hydrostatic_tank",
@@ -423,6 +423,8 @@ pub fn taylor_green(reynolds: f32, n: usize) -> Scene {
     fluid.clamp_negative_pressure = false;
     fluid.dynamic_viscosity = fluid.rest_density / reynolds;
     fluid.sound_speed = sound_speed_for(1.0);
+    fluid.support_ratio = 3.0;
+    fluid.transport_pressure = fluid.rest_density * fluid.sound_speed * fluid.sound_speed;
     let domain = Domain {
         min: Vec2::ZERO,
         max: Vec2::ONE,
@@ -438,6 +440,15 @@ pub fn taylor_green(reynolds: f32, n: usize) -> Scene {
             Vec2::new(-a.cos() * b.sin(), a.sin() * b.cos())
         },
     );
+    // The vortex's pressure p = −ρ0 U²/4 (cos 4πx + cos 4πy) from the start:
+    // densities follow positions (summation), so the lattice is displaced by
+    // ξ with −∇·ξ = p/(ρ0 c0²), ξ = U²/(16π c0²) (sin 4πx, sin 4πy). Without it
+    // the unbalanced start sends sound waves through the box that stay in the
+    // peak speed.
+    let amplitude = 1.0 / (8.0 * TAU * fluid.sound_speed * fluid.sound_speed);
+    for x in &mut scene.positions {
+        *x += amplitude * Vec2::new((2.0 * TAU * x.x).sin(), (2.0 * TAU * x.y).sin());
+    }
     scene.expected_speed = 1.0;
     scene
 }

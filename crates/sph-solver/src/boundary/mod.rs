@@ -1,24 +1,41 @@
 //! Boundaries (PHYSICS.md §5): walls sampled with particles that take part in
-//! density, pressure and viscosity (Akinci et al. 2012), and the collision
-//! safety net with Newton's law of restitution.
+//! density, pressure and viscosity, and the collision safety net with
+//! Newton's law of restitution.
 //!
 //! Two layers, both always on:
-//! 1. **Wall particles** at spacing `dx/2` along every wall, with volume
-//!    `ψ_b = γ/Σ_b' W_bb'` (Akinci et al. 2012, times a calibration γ). They
-//!    add `ρ0 ψ_b W_ib` to a fluid particle's density, push back with
-//!    Akinci's `a_i = −ρ0 ψ_b (p_i/ρ_i²) ∇W_ib` (the gradient of the wall's
-//!    share of the density: conservative; the mirrored symmetric form would
-//!    double it and pump energy in) and carry the wall velocity into the
-//!    viscosity sum (no-slip, scaled by [`Wall::no_slip`] and by the
-//!    calibration of [`flat_wall_viscous_calibration`]).
-//!
-//!    Why γ: a single sheet of particles with Akinci's `1/Σ W_bb'` volumes
-//!    counts as a region of full density *at the sheet*, so the first fluid
-//!    row of a lattice (dx/2 from the wall) sits at 1.59 ρ0 for h/dx = 2 (and
-//!    a corner particle at 1.73 ρ0): the fluid starts with a large spurious
-//!    pressure. γ is chosen once, numerically, so that the first row next to
-//!    a flat wall is exactly at ρ0 (γ ≈ 0.26 at h/dx = 2); the second row then
-//!    sits at 1.015 ρ0 and a box corner at 0.91 ρ0 ([`flat_wall_calibration`]).
+//! 1. **Wall particles**, by [`WallModel`]:
+//!    - [`WallModel::Dummy`] (the default; Adami, Hu & Adams 2012): `ceil(h/dx)`
+//!      layers of particles at depths `(k + ½) dx` on the solid side of every
+//!      wall, at spacing ≈ dx, each layer the edge offset by its depth and
+//!      mitred to its neighbours, so a box corner is filled by a lattice that
+//!      continues the fluid's. A particle has the fluid's volume m/ρ0 (scaled by
+//!      its spacing along the layer), so it adds `m W_ib` to a fluid density
+//!      exactly as the missing fluid row would. Every evaluation its pressure
+//!      is extrapolated from the fluid around it,
+//!      `p_w = Σ_f (p_f + φ_f ρ_f (g − a_w)·r_wf) W_wf / Σ_f W_wf`, its density
+//!      follows from the inverse equation of state, and its velocity in the
+//!      viscosity is the no-slip ghost `v_w + s (v_w − ũ)` (ũ the Shepard
+//!      average of the fluid velocity, s = [`Wall::no_slip`]); the fluid sees it
+//!      through its ordinary pressure and viscosity forms. φ_f =
+//!      clamp(p_f/(ρ_f |g − a_w| h), 0, 1) is our addition: a fluid particle
+//!      carries the hydrostatic head to the wall only in so far as it is pressed
+//!      into the liquid, so a lone drop (p = 0) meets a wall at its own pressure
+//!      and rebounds by the restitution law alone.
+//!      An open wall ([`FluidSide::Both`]) has layers on both sides, each
+//!      serving only the fluid on the other side of its edge and, where the
+//!      layer is mitred outward, inside the wedge of the neighbouring edge.
+//!    - [`WallModel::Akinci`] (the earlier model, poly6 only): one sheet at
+//!      spacing `dx/2` along every wall, with volume `ψ_b = γ/Σ_b' W_bb'`
+//!      (Akinci et al. 2012, times a calibration γ). They add `ρ0 ψ_b W_ib` to
+//!      a fluid particle's density, push back with Akinci's
+//!      `a_i = −ρ0 ψ_b (p_i/ρ_i²) ∇W_ib` (conservative) and carry the wall
+//!      velocity into the viscosity sum (scaled by [`Wall::no_slip`] and by
+//!      [`flat_wall_viscous_calibration`]). γ makes the first fluid row next to
+//!      a flat wall sit exactly at ρ0 ([`flat_wall_calibration`]; a single sheet
+//!      with `1/Σ W_bb'` volumes puts it at 1.59 ρ0 for h/dx = 2). The sheet
+//!      pushes back about 5× weaker than the fluid rows it stands for, so the
+//!      near-wall layer is squeezed (hydrostatic error 16–30 % of ρ0gH, see
+//!      `docs/validation.md`).
 //! 2. **Collision**: after the position update a fluid particle closer than
 //!    `r_c = dx/4` to a wall (signed distance, so one that crossed it too) is
 //!    put back at `r_c` along the wall normal, and its velocity relative to
@@ -36,12 +53,28 @@ use sph_spatial::{Grid, GridConfig, OutOfBounds};
 
 use crate::error::SolverError;
 
-/// Where a wall particle sits: wall, edge and parameter along the edge.
+/// Where a wall particle sits: wall, edge, parameter along the edge (outside
+/// [0, 1] for the corner particles of a dummy layer), and offset along the
+/// edge's normal ([`Wall::edge_normal`]; negative: on the solid side).
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Anchor {
     wall: u32,
     edge: u32,
     along: f32,
+    offset: f32,
+}
+
+/// How walls take part in density, pressure and viscosity.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WallModel {
+    /// Layers of dummy particles filling the solid to the kernel depth, their
+    /// pressure extrapolated from the fluid and their velocity mirrored for
+    /// no-slip (Adami, Hu & Adams 2012). The default.
+    Dummy,
+    /// A single sheet of particles at dx/2 with calibrated Akinci (2012)
+    /// volumes, the conservative force `−ρ0 ψ_b (p_i/ρ_i²) ∇W_ib` and a
+    /// calibrated viscous term (the earlier model; see the module docs).
+    Akinci,
 }
 
 /// The walls of a scene and the particles sampled on them.
@@ -51,10 +84,27 @@ pub struct Boundaries {
     anchors: Vec<Anchor>,
     positions: Vec<Vec2>,
     velocities: Vec<Vec2>,
-    /// Akinci volume ψ_b (m², per metre of depth).
+    /// Akinci volume ψ_b, or a dummy particle's volume (m², per metre of depth).
     volumes: Vec<f32>,
     /// No-slip factor of the wall each particle belongs to.
     no_slip: Vec<f32>,
+    /// The region a particle serves: fluid at `x` interacts with wall
+    /// particle `b` only if `(x − x_b)·n > c` for each of its three `(n, c)`.
+    /// Open walls carry dummy layers on both sides, each serving the fluid on
+    /// the other: the first test is the side of the particle's own edge, the
+    /// others the sides of the neighbouring edges where the served fluid sits
+    /// in a wedge (the layer is mitred outward there), so that fluid beyond
+    /// the wedge (behind another part of the wall) does not count the layer.
+    /// Closed walls and the Akinci model: `(0, −1)` (always true).
+    sides: Vec<[(Vec2, f32); 3]>,
+    /// Wall acceleration at each particle (m/s²; prescribed motions only).
+    accelerations: Vec<Vec2>,
+    /// Dummy-particle pressure (Pa), density (kg/m³) and ghost velocity (m/s),
+    /// extrapolated from the fluid every evaluation ([`WallModel::Dummy`]).
+    pub(crate) pressures: Vec<f32>,
+    pub(crate) densities: Vec<f32>,
+    pub(crate) ghost_velocities: Vec<Vec2>,
+    model: WallModel,
     grid: Grid,
     kernel: Kernel<Poly6, f32, 2>,
     contact_distance: f32,
@@ -74,13 +124,27 @@ impl Boundaries {
         particle_mass: f32,
         rest_density: f32,
         grid_config: GridConfig,
+        model: WallModel,
     ) -> Result<Self, SolverError> {
         for (k, wall) in walls.iter().enumerate() {
             wall.validate(k)?;
         }
         let spacing = 0.5 * particle_spacing;
         let mut anchors = Vec::new();
+        let mut sizes = Vec::new();
+        if model == WallModel::Dummy {
+            dummy_layers(
+                &walls,
+                particle_spacing,
+                support_radius,
+                &mut anchors,
+                &mut sizes,
+            );
+        }
         for (w, wall) in walls.iter().enumerate() {
+            if model == WallModel::Dummy {
+                break;
+            }
             for e in 0..wall.edge_count() {
                 let (a, b) = wall.edge(e);
                 let count = (a.distance(b) / spacing).ceil().max(1.0) as usize;
@@ -89,6 +153,7 @@ impl Boundaries {
                         wall: w as u32,
                         edge: e as u32,
                         along: k as f32 / count as f32,
+                        offset: 0.0,
                     });
                 }
             }
@@ -98,6 +163,7 @@ impl Boundaries {
                     wall: w as u32,
                     edge: last as u32,
                     along: 1.0,
+                    offset: 0.0,
                 });
             }
         }
@@ -105,31 +171,77 @@ impl Boundaries {
         // starts: drop the particles at or beyond the upper end, which would
         // double the ones at the lower end.
         let (min, max, periodic) = (grid_config.min, grid_config.max, grid_config.periodic);
-        anchors.retain(|anchor| {
-            let (a, b) = walls[anchor.wall as usize].edge(anchor.edge as usize);
-            let x = a.lerp(b, anchor.along);
-            let wraps_x = periodic.x && (x.x >= max.x - 1e-6 * (max.x - min.x));
-            let wraps_y = periodic.y && (x.y >= max.y - 1e-6 * (max.y - min.y));
-            !(wraps_x || wraps_y)
+        if sizes.len() != anchors.len() {
+            sizes = vec![0.0; anchors.len()];
+        }
+        let keep: Vec<bool> = anchors
+            .iter()
+            .map(|anchor| {
+                let x = anchor_position(&walls[anchor.wall as usize], anchor);
+                let wraps_x = periodic.x && (x.x >= max.x - 1e-6 * (max.x - min.x));
+                let wraps_y = periodic.y && (x.y >= max.y - 1e-6 * (max.y - min.y));
+                !(wraps_x || wraps_y)
+            })
+            .collect();
+        let mut k = 0;
+        anchors.retain(|_| {
+            k += 1;
+            keep[k - 1]
+        });
+        let mut k = 0;
+        sizes.retain(|_| {
+            k += 1;
+            keep[k - 1]
         });
         let count = anchors.len();
-        let volume_scale = flat_wall_calibration(
-            particle_spacing,
-            support_radius,
-            particle_mass,
-            rest_density,
-        );
+        let volume_scale = match model {
+            WallModel::Akinci => flat_wall_calibration(
+                particle_spacing,
+                support_radius,
+                particle_mass,
+                rest_density,
+            ),
+            WallModel::Dummy => 1.0,
+        };
         let no_slip = anchors
             .iter()
             .map(|a| walls[a.wall as usize].no_slip)
+            .collect();
+        // A dummy particle stands for the solid area size × dx at the fluid's
+        // particle volume m/ρ0, so a full lattice of them continues the fluid's.
+        let fluid_volume = particle_mass / rest_density;
+        let volumes = sizes
+            .iter()
+            .map(|s| fluid_volume * s / particle_spacing)
+            .collect();
+        let sides = anchors
+            .iter()
+            .map(|a| {
+                let wall = &walls[a.wall as usize];
+                if model == WallModel::Dummy && wall.side() == FluidSide::Both {
+                    [
+                        (Vec2::ZERO, a.offset.abs()),
+                        (Vec2::ZERO, -1.0),
+                        (Vec2::ZERO, -1.0),
+                    ]
+                } else {
+                    [(Vec2::ZERO, -1.0); 3]
+                }
+            })
             .collect();
         let mut boundaries = Self {
             walls,
             anchors,
             positions: vec![Vec2::ZERO; count],
             velocities: vec![Vec2::ZERO; count],
-            volumes: vec![0.0; count],
+            volumes,
             no_slip,
+            sides,
+            accelerations: vec![Vec2::ZERO; count],
+            pressures: vec![0.0; count],
+            densities: vec![rest_density; count],
+            ghost_velocities: vec![Vec2::ZERO; count],
+            model,
             grid: Grid::new(GridConfig {
                 out_of_bounds: OutOfBounds::Clamp,
                 ..grid_config
@@ -137,22 +249,26 @@ impl Boundaries {
             kernel: Kernel::new(support_radius),
             contact_distance: 0.25 * particle_spacing,
             volume_scale,
-            viscous_scale: flat_wall_viscous_calibration(
-                particle_spacing,
-                support_radius,
-                particle_mass,
-                rest_density,
-                volume_scale,
-            ),
+            viscous_scale: match model {
+                WallModel::Akinci => flat_wall_viscous_calibration(
+                    particle_spacing,
+                    support_radius,
+                    particle_mass,
+                    rest_density,
+                    volume_scale,
+                ),
+                WallModel::Dummy => 1.0,
+            },
         };
-        boundaries.update()?;
+        boundaries.update(0.0)?;
         Ok(boundaries)
     }
 
     /// Recomputes wall-particle positions, velocities, the grid and volumes
     /// from the walls' current vertices.
-    fn update(&mut self) -> Result<(), SolverError> {
+    fn update(&mut self, t: f32) -> Result<(), SolverError> {
         let walls = &self.walls;
+        let dummy = self.model == WallModel::Dummy;
         self.anchors
             .par_iter()
             .zip(
@@ -160,13 +276,42 @@ impl Boundaries {
                     .par_iter_mut()
                     .zip(self.velocities.par_iter_mut()),
             )
-            .for_each(|(anchor, (x, v))| {
+            .zip(
+                self.sides
+                    .par_iter_mut()
+                    .zip(self.accelerations.par_iter_mut()),
+            )
+            .for_each(|((anchor, (x, v)), (side, acceleration))| {
                 let wall = &walls[anchor.wall as usize];
-                let (a, b) = wall.edge(anchor.edge as usize);
-                *x = a.lerp(b, anchor.along);
-                *v = wall.velocity_at(anchor.edge as usize, anchor.along);
+                let e = anchor.edge as usize;
+                *x = anchor_position(wall, anchor);
+                *v = wall.velocity_at(e, anchor.along.clamp(0.0, 1.0));
+                *acceleration = wall.acceleration_at(e, anchor.along.clamp(0.0, 1.0), t);
+                if side[0].1 >= 0.0 {
+                    // Serves the side opposite its offset.
+                    let sign = -anchor.offset.signum();
+                    side[0].0 = sign * wall.edge_normal(e);
+                    let edges = wall.edge_count();
+                    let ends = [
+                        (e > 0).then(|| (e - 1, wall.edge(e).0)),
+                        (e + 1 < edges).then(|| (e + 1, wall.edge(e).1)),
+                    ];
+                    for (k, end) in ends.into_iter().enumerate() {
+                        side[k + 1] = (Vec2::ZERO, -1.0);
+                        if let Some((other, vertex)) = end {
+                            let before = e.min(other);
+                            if mitre_extension(wall, before, anchor.offset) > 0.0 {
+                                let normal = sign * wall.edge_normal(other);
+                                side[k + 1] = (normal, (vertex - *x).dot(normal));
+                            }
+                        }
+                    }
+                }
             });
         self.grid.rebuild(&self.positions)?;
+        if dummy {
+            return Ok(());
+        }
         let (grid, positions, kernel, scale) =
             (&self.grid, &self.positions, &self.kernel, self.volume_scale);
         let h = kernel.support_radius();
@@ -188,7 +333,7 @@ impl Boundaries {
         for wall in &mut self.walls {
             moved |= wall.advance(t, dt);
         }
-        if moved { self.update() } else { Ok(()) }
+        if moved { self.update(t) } else { Ok(()) }
     }
 
     /// Sets a caller-driven wall's vertex positions and velocities.
@@ -197,6 +342,7 @@ impl Boundaries {
         wall: usize,
         positions: &[Vec2],
         velocities: &[Vec2],
+        time: f64,
     ) -> Result<(), SolverError> {
         let count = self.walls.len();
         let target = self.walls.get_mut(wall).ok_or_else(|| {
@@ -204,8 +350,8 @@ impl Boundaries {
                 "wall index {wall} out of range (the scene has {count} walls)"
             ))
         })?;
-        target.set_state(positions, velocities)?;
-        self.update()
+        target.set_state(positions, velocities, time)?;
+        self.update(time as f32)
     }
 
     /// The walls.
@@ -228,18 +374,20 @@ impl Boundaries {
         &self.velocities
     }
 
-    /// Wall-particle Akinci volumes ψ_b (m² per metre of depth).
+    /// Wall-particle volumes (m² per metre of depth): Akinci's ψ_b, or a dummy
+    /// particle's share of the solid (the fluid's m/ρ0 times its spacing/dx).
     pub fn volumes(&self) -> &[f32] {
         &self.volumes
     }
 
-    /// The calibration factor γ of the wall volumes (see the module docs).
+    /// The calibration factor γ of the Akinci wall volumes (see the module
+    /// docs); 1 for dummy walls.
     pub fn volume_scale(&self) -> f32 {
         self.volume_scale
     }
 
-    /// The calibration factor of the wall term of the viscosity force (see
-    /// [`flat_wall_viscous_calibration`]).
+    /// The calibration factor of the Akinci wall term of the viscosity force
+    /// (see [`flat_wall_viscous_calibration`]); 1 for dummy walls.
     pub fn viscous_scale(&self) -> f32 {
         self.viscous_scale
     }
@@ -260,14 +408,110 @@ impl Boundaries {
         let h = self.kernel.support_radius();
         self.grid
             .for_each_neighbor_of_point(&self.positions, point, h, |b, r, d| {
-                f(
-                    b,
-                    r,
-                    d,
-                    self.volumes[b],
-                    self.velocities[b],
-                    self.no_slip[b],
-                );
+                let [a, b1, c] = self.sides[b];
+                if r.dot(a.0) > a.1 && r.dot(b1.0) > b1.1 && r.dot(c.0) > c.1 {
+                    f(
+                        b,
+                        r,
+                        d,
+                        self.volumes[b],
+                        self.velocities[b],
+                        self.no_slip[b],
+                    );
+                }
+            });
+    }
+
+    /// The wall model.
+    pub fn model(&self) -> WallModel {
+        self.model
+    }
+
+    /// Dummy-particle pressures (Pa), as extrapolated for the last step
+    /// (zero for the Akinci model).
+    pub fn pressures(&self) -> &[f32] {
+        &self.pressures
+    }
+
+    /// Fills the dummy particles' pressure, density and ghost velocity from
+    /// the fluid (Adami, Hu & Adams 2012):
+    /// `p_w = (Σ_f p_f W_wf + (g − a_w)·Σ_f φ_f ρ_f r_wf W_wf) / Σ_f W_wf`
+    /// (φ_f ∈ [0, 1] below),
+    /// `ρ_w` by the inverse equation of state, and for no-slip
+    /// `u_w = v_w + s (v_w − ũ)` with `ũ = Σ_f v_f W_wf / Σ_f W_wf` and `s`
+    /// the wall's no-slip factor. `neighbors(x, f)` calls `f(j, x − x_j, |x − x_j|)`
+    /// for every fluid particle within h of `x`.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn extrapolate<N: Fn(Vec2, &mut dyn FnMut(usize, Vec2, f32)) + Sync>(
+        &mut self,
+        neighbors: N,
+        fluid_velocities: &[Vec2],
+        fluid_densities: &[f32],
+        fluid_pressures: &[f32],
+        body: Vec2,
+        clamp: bool,
+        density_of: impl Fn(f32) -> f32 + Sync,
+        rest_density: f32,
+    ) {
+        if self.model != WallModel::Dummy {
+            return;
+        }
+        let (positions, velocities, accelerations, sides, no_slip, kernel) = (
+            &self.positions,
+            &self.velocities,
+            &self.accelerations,
+            &self.sides,
+            &self.no_slip,
+            &self.kernel,
+        );
+        let h = kernel.support_radius();
+        self.pressures
+            .par_iter_mut()
+            .zip(self.densities.par_iter_mut())
+            .zip(self.ghost_velocities.par_iter_mut())
+            .enumerate()
+            .for_each(|(b, ((pressure, density), ghost))| {
+                let [side_a, side_b, side_c] = sides[b];
+                let load = body - accelerations[b];
+                // A fluid particle carries the head ρ (g − a_w)·r to the wall
+                // only in so far as it is pressed into the liquid: by the
+                // weight p_f/(ρ_f |g − a_w| h) ∈ [0, 1]. A lone drop or spray
+                // particle (p = 0) then meets a wall at its own pressure, and
+                // bounces by the restitution law alone.
+                let head_scale = 1.0 / (load.length() * h).max(f32::MIN_POSITIVE);
+                let mut weight = 0.0;
+                let mut pressure_sum = 0.0;
+                let mut velocity = Vec2::ZERO;
+                neighbors(positions[b], &mut |j, r, d| {
+                    // r = x_b − x_j; the fluid must be on the side b serves.
+                    let r_f = -r;
+                    if r_f.dot(side_a.0) > side_a.1
+                        && r_f.dot(side_b.0) > side_b.1
+                        && r_f.dot(side_c.0) > side_c.1
+                    {
+                        let w = kernel.value(d);
+                        let (p_j, rho_j) = (fluid_pressures[j], fluid_densities[j]);
+                        let pressed = (p_j * head_scale / rho_j).clamp(0.0, 1.0);
+                        weight += w;
+                        pressure_sum += (p_j + pressed * rho_j * load.dot(r)) * w;
+                        velocity += w * fluid_velocities[j];
+                    }
+                });
+                let vb = velocities[b];
+                if weight > 0.0 {
+                    let inv = 1.0 / weight;
+                    let mut p = pressure_sum * inv;
+                    if clamp {
+                        p = p.max(0.0);
+                    }
+                    *pressure = p;
+                    *density = density_of(p);
+                    *ghost = vb + no_slip[b] * (vb - velocity * inv);
+                } else {
+                    *pressure = 0.0;
+                    *density = rest_density;
+                    *ghost = vb;
+                }
             });
     }
 
@@ -346,6 +590,97 @@ impl Boundaries {
             }
         }
         touched
+    }
+}
+
+/// A wall particle's position from its anchor on the wall's current vertices.
+#[inline]
+fn anchor_position(wall: &Wall, anchor: &Anchor) -> Vec2 {
+    let e = anchor.edge as usize;
+    let (a, b) = wall.edge(e);
+    let x = a + anchor.along * (b - a);
+    if anchor.offset == 0.0 {
+        x
+    } else {
+        x + anchor.offset * wall.edge_normal(e)
+    }
+}
+
+/// Mitre extension (m) of the offset line of edge `e` past its end vertex,
+/// towards edge `e + 1`, for an offset `o` along the edge normals: positive
+/// where the offset lines diverge (the outer side of the turn), negative
+/// where they cross; 0 at the end of an open wall or with no turn.
+fn mitre_extension(wall: &Wall, e: usize, o: f32) -> f32 {
+    let edges = wall.edge_count();
+    if !wall.is_closed() && e + 1 >= edges {
+        return 0.0;
+    }
+    let next = (e + 1) % wall.vertices().len();
+    let (a, b) = wall.edge(e);
+    let (_, c) = wall.edge(next);
+    let (t, u) = ((b - a).normalize(), (c - b).normalize());
+    let cross = t.perp_dot(u);
+    if cross.abs() < 1e-4 {
+        return 0.0;
+    }
+    let (n, m) = (wall.edge_normal(e), wall.edge_normal(next));
+    let s = o * (m - n).perp_dot(u) / cross;
+    s.clamp(-0.5 * a.distance(b), 2.0 * o.abs())
+}
+
+/// Lays the dummy layers of every wall: `ceil(h/dx)` lines at depths
+/// `(k + ½) dx` on the solid side (both sides of an open wall), each the
+/// edge offset by that depth and extended or trimmed to meet its neighbours'
+/// offsets (a mitre), sampled at spacing ≈ dx. A box corner is then filled
+/// by a square lattice continuing the fluid's. Pushes the anchors and each
+/// particle's size along its line (m) into `sizes`.
+fn dummy_layers(walls: &[Wall], dx: f32, h: f32, anchors: &mut Vec<Anchor>, sizes: &mut Vec<f32>) {
+    let layers = ((h / dx) - 1e-3).ceil().max(1.0) as usize;
+    for (w, wall) in walls.iter().enumerate() {
+        let edges = wall.edge_count();
+        let closed = wall.is_closed();
+        let signs: &[f32] = if wall.side() == FluidSide::Both {
+            &[-1.0, 1.0]
+        } else {
+            &[-1.0]
+        };
+        let extension = |e: usize, o: f32| mitre_extension(wall, e, o);
+        for &sign in signs {
+            for k in 0..layers {
+                let offset = sign * (k as f32 + 0.5) * dx;
+                for e in 0..edges {
+                    let (a, b) = wall.edge(e);
+                    let length = a.distance(b);
+                    let start = if closed || e > 0 {
+                        extension((e + edges - 1) % edges, offset)
+                    } else {
+                        0.0
+                    };
+                    let end = extension(e, offset);
+                    let line = length + start + end;
+                    if line <= 1e-6 * dx {
+                        continue;
+                    }
+                    let count = (line / dx).round().max(1.0) as usize;
+                    let size = line / count as f32;
+                    let last = if !closed && e + 1 == edges {
+                        count
+                    } else {
+                        count - 1
+                    };
+                    for i in 0..=last {
+                        let along = (-start + size * i as f32) / length;
+                        anchors.push(Anchor {
+                            wall: w as u32,
+                            edge: e as u32,
+                            along,
+                            offset,
+                        });
+                        sizes.push(size);
+                    }
+                }
+            }
+        }
     }
 }
 
@@ -459,6 +794,7 @@ mod tests {
             let fluid = crate::FluidParameters {
                 rest_density: 1.0,
                 support_ratio: ratio,
+                density_kernel: crate::DensityKernel::Poly6,
                 ..crate::FluidParameters::water(1.0)
             };
             let mass = fluid.particle_mass();
