@@ -1,4 +1,4 @@
-//! `validate [--quick] [--out DIR] [--case NAME]`: runs every validation case (or one), prints the
+//! `validate [--quick] [--out DIR] [--case NAME] [--skip NAME,…]`: runs every validation case (or one), prints the
 //! table, writes CSVs, plots and `results.md` under DIR (default
 //! `target/validation`), and exits non-zero when a metric fails.
 
@@ -10,6 +10,7 @@ use sph_tests::validation::{Settings, markdown, run_all, table, write_atomic};
 fn main() -> ExitCode {
     let mut quick = false;
     let mut only: Option<String> = None;
+    let mut skip: Vec<String> = Vec::new();
     let mut out = PathBuf::from("target/validation");
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
@@ -26,13 +27,22 @@ fn main() -> ExitCode {
                 Some(name) => only = Some(name),
                 None => {
                     eprintln!(
-                        "validate: --case needs a name (hydrostatic, dam_break, poiseuille, couette, taylor_green)"
+                        "validate: --case needs a name (hydrostatic, dam_break, poiseuille, couette, taylor_green, heart, heart_sph)"
                     );
                     return ExitCode::from(2);
                 }
             },
+            "--skip" => match args.next() {
+                Some(names) => skip.extend(names.split(',').map(String::from)),
+                None => {
+                    eprintln!("validate: --skip needs a case name (or several, comma-separated)");
+                    return ExitCode::from(2);
+                }
+            },
             "-h" | "--help" => {
-                println!("usage: validate [--quick] [--out DIR] [--case NAME]");
+                println!(
+                    "usage: validate [--quick] [--out DIR] [--case NAME] [--skip NAME[,NAME…]]"
+                );
                 return ExitCode::SUCCESS;
             }
             other => {
@@ -54,6 +64,7 @@ fn main() -> ExitCode {
         quick,
         out: out.clone(),
         only,
+        skip,
     };
     let start = std::time::Instant::now();
     let rows = run_all(&settings);

@@ -15,15 +15,15 @@ use sph_heart::validation::{Check, validation_checks};
 use super::{Row, Settings, Tolerance, write_atomic};
 
 /// Beats of the 0-D + cable model (quick / full).
-const BEATS: (usize, usize) = (8, 20);
+const BEATS: (usize, usize) = (12, 20);
 /// SPH run: spacing (m), start after the SA upstroke (s), duration (s);
 /// quick: 2 mm through ejection; full: 1 mm over one whole beat.
 const SPH_QUICK: (f64, f64, f64) = (2e-3, 0.15, 0.25);
 const SPH_FULL: (f64, f64, f64) = (1e-3, 0.0, 0.8);
 
-fn row(check: &Check) -> Row {
+fn row(case: &str, check: &Check) -> Row {
     Row {
-        case: "heart".into(),
+        case: case.into(),
         metric: format!("{} [ref {}]", check.name, check.reference),
         value: check.value,
         reference: f64::NAN,
@@ -32,19 +32,27 @@ fn row(check: &Check) -> Row {
     }
 }
 
-/// Runs the heart checks; errors become failed rows (they are in the checks).
+/// The FitzHugh–Nagumo numbers and the multi-beat 0-D + cable checks.
 pub fn run(settings: &Settings) -> Result<Vec<Row>, sph_solver::SolverError> {
     let beats = if settings.quick { BEATS.0 } else { BEATS.1 };
-    let (dx, offset, duration) = if settings.quick {
-        SPH_QUICK
-    } else {
-        SPH_FULL
-    };
-    let mut checks = validation_checks(beats);
-    checks.extend(sph_checks(dx, offset, duration));
-    let dir = settings.case_dir("heart");
+    Ok(report(settings, "heart", &validation_checks(beats)))
+}
+
+/// The SPH blood checks: leaks, bookkeeping, area tracking, density error.
+pub fn run_sph(settings: &Settings) -> Result<Vec<Row>, sph_solver::SolverError> {
+    let (dx, offset, duration) = if settings.quick { SPH_QUICK } else { SPH_FULL };
+    Ok(report(
+        settings,
+        "heart_sph",
+        &sph_checks(dx, offset, duration),
+    ))
+}
+
+/// Writes `checks` as `<case>/checks.csv` and returns them as rows.
+fn report(settings: &Settings, case: &str, checks: &[Check]) -> Vec<Row> {
+    let dir = settings.case_dir(case);
     let mut csv = String::from("check,value,reference,passed\n");
-    for c in &checks {
+    for c in checks {
         let _ = writeln!(
             csv,
             "\"{}\",{},\"{}\",{}",
@@ -54,8 +62,8 @@ pub fn run(settings: &Settings) -> Result<Vec<Row>, sph_solver::SolverError> {
             c.passed
         );
     }
-    if let Err(e) = write_atomic(&dir.join("heart_checks.csv"), &csv) {
-        eprintln!("warning: cannot write heart_checks.csv: {e}");
+    if let Err(e) = write_atomic(&dir.join("checks.csv"), &csv) {
+        eprintln!("warning: cannot write {case}/checks.csv: {e}");
     }
-    Ok(checks.iter().map(row).collect())
+    checks.iter().map(|c| row(case, c)).collect()
 }

@@ -7,6 +7,7 @@
 
 mod channel;
 mod dam_break;
+mod heart;
 mod hydrostatic;
 pub mod plot;
 mod taylor_green;
@@ -26,6 +27,8 @@ pub struct Settings {
     pub out: PathBuf,
     /// Run only the case of this name.
     pub only: Option<String>,
+    /// Leave out the cases of these names.
+    pub skip: Vec<String>,
 }
 
 impl Settings {
@@ -54,6 +57,8 @@ pub enum Tolerance {
     Exact,
     /// Reported for information, not judged.
     Report,
+    /// Judged by a check whose reference, in words, is in the metric name.
+    Check,
 }
 
 /// One line of the validation table.
@@ -83,7 +88,7 @@ impl Row {
                 Tolerance::Relative(max) => (value - reference).abs() <= max * reference.abs(),
                 Tolerance::Range(lo, hi) => (lo..=hi).contains(&value),
                 Tolerance::Exact => value == reference,
-                Tolerance::Report => true,
+                Tolerance::Report | Tolerance::Check => true,
             };
         Self {
             case: case.into(),
@@ -116,6 +121,7 @@ impl Row {
             Tolerance::Range(lo, hi) => format!("[{lo}, {hi}]"),
             Tolerance::Exact => "exact".into(),
             Tolerance::Report => "report".into(),
+            Tolerance::Check => "see metric".into(),
         }
     }
 }
@@ -165,16 +171,20 @@ type CaseFn = fn(&Settings) -> Result<Vec<Row>, SolverError>;
 
 /// Runs every case (or the one named in `settings.only`).
 pub fn run_all(settings: &Settings) -> Vec<Row> {
-    let cases: [(&str, CaseFn); 5] = [
+    let cases: [(&str, CaseFn); 7] = [
         ("hydrostatic", hydrostatic::run),
         ("dam_break", dam_break::run),
         ("poiseuille", channel::run_poiseuille),
         ("couette", channel::run_couette),
         ("taylor_green", taylor_green::run),
+        ("heart", heart::run),
+        ("heart_sph", heart::run_sph),
     ];
     let mut rows = Vec::new();
     for (name, case) in cases {
-        if settings.only.as_deref().is_some_and(|only| only != name) {
+        if settings.only.as_deref().is_some_and(|only| only != name)
+            || settings.skip.iter().any(|s| s == name)
+        {
             continue;
         }
         let start = std::time::Instant::now();

@@ -1,6 +1,6 @@
 //! `cargo xtask`: the project's automation, with no dependencies so it builds in seconds.
 //!
-//! - `cargo xtask ci`: every check CI runs (fmt, clippy, tests, docs, integrals, benches compile).
+//! - `cargo xtask ci`: every check CI runs (fmt, clippy, tests, docs, integrals, quick validation, benches compile).
 //! - `cargo xtask integrals`: the kernel moment table, then the kernel property tests at 4096 cases.
 
 use std::env;
@@ -16,11 +16,13 @@ usage: cargo xtask <command>
 
 commands:
   ci          run every check CI runs: fmt --check, clippy -D warnings, tests,
-              docs (warnings denied), integrals, benches compile
+              docs (warnings denied), integrals, validate --quick (without
+              heart_sph), benches compile
   integrals   print the kernel moment table (f64 and f32, 2D and 3D), then run
               the kernel property tests with PROPTEST_CASES=4096 (at least)
   validate    run the validation suite (hydrostatic, dam break, Poiseuille,
-              Couette, Taylor-Green) and print the table [--quick] [--out DIR]
+              Couette, Taylor-Green, heart, heart_sph) and print the table
+              [--quick] [--out DIR] [--case NAME] [--skip NAME,...]
   golden      sph-render golden images, GPU and CPU, FLIP-compared with
               tests/golden/*.png [--bless: rewrite them] [--require-gpu]
 ";
@@ -110,6 +112,30 @@ fn ci() -> Result<(), String> {
     step("doc", doc)?;
 
     integrals()?;
+
+    // The quick validation suite, built with the test profile (opt-level 2,
+    // the test build's artifacts). `heart_sph` is left out: its density and
+    // area-tracking targets are not met yet (issue 7); `cargo xtask
+    // validate` runs it.
+    let mut validation = cargo();
+    validation
+        .args([
+            "run",
+            "--quiet",
+            "--profile",
+            "test",
+            "-p",
+            "sph-tests",
+            "--bin",
+            "validate",
+            "--",
+            "--quick",
+            "--skip",
+            "heart_sph",
+            "--out",
+        ])
+        .arg(root().join("target").join("validation-quick"));
+    step("validate --quick", validation)?;
 
     let mut bench = cargo();
     // Built with the test profile: CI only checks that the benches compile,

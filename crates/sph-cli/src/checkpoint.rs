@@ -209,10 +209,15 @@ pub fn encode(checkpoint: &Checkpoint) -> Vec<u8> {
     w.f32s(&s.densities);
     w.f32s(&s.pressures);
     w.u32s(&s.ids);
+    w.vec2s(&s.drift);
+    w.vec2s(&s.shift);
     w.len(s.walls.len());
     for wall in &s.walls {
         w.vec2s(&wall.vertices);
         w.vec2s(&wall.velocities);
+        w.vec2s(&wall.accelerations);
+        w.bool(wall.state_time.is_some());
+        w.f64(wall.state_time.unwrap_or(0.0));
     }
     w.len(s.outflows_open.len());
     for &open in &s.outflows_open {
@@ -303,11 +308,20 @@ fn decode_payload(payload: &[u8]) -> Read<Checkpoint> {
     let densities = r.f32s()?;
     let pressures = r.f32s()?;
     let ids = r.u32s()?;
-    let walls = (0..r.len(16)?)
+    let drift = r.vec2s()?;
+    let shift = r.vec2s()?;
+    let walls = (0..r.len(33)?)
         .map(|_| {
+            let vertices = r.vec2s()?;
+            let velocities = r.vec2s()?;
+            let accelerations = r.vec2s()?;
+            let has_time = r.bool()?;
+            let time = r.f64()?;
             Ok(WallSnapshot {
-                vertices: r.vec2s()?,
-                velocities: r.vec2s()?,
+                vertices,
+                velocities,
+                accelerations,
+                state_time: has_time.then_some(time),
             })
         })
         .collect::<Read<Vec<_>>>()?;
@@ -345,6 +359,8 @@ fn decode_payload(payload: &[u8]) -> Read<Checkpoint> {
             densities,
             pressures,
             ids,
+            drift,
+            shift,
             walls,
             outflows_open,
             inflows,

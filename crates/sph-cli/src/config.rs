@@ -324,8 +324,14 @@ pub struct FluidSection {
     pub clamp_negative_pressure: Option<bool>,
     /// `"symmetric"` or `"muller2003"`.
     pub pressure_force: Option<String>,
-    /// `"density"` (poly6 gradient) or `"spiky"`.
+    /// `"density"` (the density kernel's gradient) or `"spiky"`.
     pub pressure_kernel: Option<String>,
+    /// `"wendland_c2"` (default) or `"poly6"` (the paper's).
+    pub density_kernel: Option<String>,
+    /// `"dummy"` (multi-layer dummy particles, default) or `"akinci"` (one sheet).
+    pub wall_model: Option<String>,
+    /// Background pressure of the transport-velocity correction (Pa; 0 = off).
+    pub transport_pressure: Option<f32>,
     /// Monaghan α.
     pub artificial_viscosity: Option<f32>,
     /// XSPH ε.
@@ -804,6 +810,15 @@ fn check(file: &SceneFile) -> anyhow::Result<()> {
     }
     if let Some(kernel) = &fluid.pressure_kernel {
         one_of("fluid.pressure_kernel", kernel, &["density", "spiky"])?;
+    }
+    if let Some(kernel) = &fluid.density_kernel {
+        one_of("fluid.density_kernel", kernel, &["wendland_c2", "poly6"])?;
+    }
+    if let Some(model) = &fluid.wall_model {
+        one_of("fluid.wall_model", model, &["dummy", "akinci"])?;
+    }
+    if let Some(p) = fluid.transport_pressure {
+        within("fluid.transport_pressure", p.into(), 0.0, 1e12)?;
     }
     if let Some(integrator) = &fluid.integrator {
         one_of(

@@ -2,9 +2,11 @@
 //! and the step from a checked [`SceneFile`] to a solver [`Scene`].
 
 use glam::Vec2;
+use sph_solver::boundary::WallModel;
 use sph_solver::scene::{self, Container, DamBreak};
 use sph_solver::{
-    EquationOfState, FluidParameters, Integrator, PressureForce, PressureKernel, Scene, TimeStep,
+    DensityKernel, EquationOfState, FluidParameters, Integrator, PressureForce, PressureKernel,
+    Scene, TimeStep,
 };
 
 use crate::config::{SceneFile, SceneKind, input_error};
@@ -193,6 +195,7 @@ pub fn build(file: &SceneFile) -> anyhow::Result<Scene> {
         fluid.equation_of_state = paper.equation_of_state;
         fluid.pressure_force = paper.pressure_force;
         fluid.pressure_kernel = paper.pressure_kernel;
+        fluid.density_kernel = paper.density_kernel;
         fluid.clamp_negative_pressure = paper.clamp_negative_pressure;
         fluid.max_density_ratio = paper.max_density_ratio;
     }
@@ -251,6 +254,17 @@ fn apply_fluid(fluid: &mut FluidParameters, file: &SceneFile) {
         Some("spiky") => fluid.pressure_kernel = PressureKernel::Spiky,
         _ => {}
     }
+    match f.density_kernel.as_deref() {
+        Some("wendland_c2") => fluid.density_kernel = DensityKernel::WendlandC2,
+        Some("poly6") => fluid.density_kernel = DensityKernel::Poly6,
+        _ => {}
+    }
+    match f.wall_model.as_deref() {
+        Some("dummy") => fluid.wall_model = WallModel::Dummy,
+        Some("akinci") => fluid.wall_model = WallModel::Akinci,
+        _ => {}
+    }
+    set(&mut fluid.transport_pressure, f.transport_pressure);
     match f.integrator.as_deref() {
         Some("symplectic_euler") => fluid.integrator = Integrator::SymplecticEuler,
         Some("velocity_verlet") => fluid.integrator = Integrator::VelocityVerlet,

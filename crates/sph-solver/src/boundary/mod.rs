@@ -354,6 +354,24 @@ impl Boundaries {
         self.update(time as f32)
     }
 
+    /// Restores every wall's moving state (a checkpoint) and the wall
+    /// particles at time `t`. The caller has checked the shapes.
+    pub(crate) fn restore_walls(
+        &mut self,
+        states: &[crate::WallSnapshot],
+        t: f64,
+    ) -> Result<(), SolverError> {
+        for (wall, state) in self.walls.iter_mut().zip(states) {
+            wall.restore_moving_state(
+                &state.vertices,
+                &state.velocities,
+                &state.accelerations,
+                state.state_time,
+            );
+        }
+        self.update(t as f32)
+    }
+
     /// The walls.
     pub fn walls(&self) -> &[Wall] {
         &self.walls

@@ -407,6 +407,32 @@ impl Wall {
         Ok(())
     }
 
+    /// The moving state a checkpoint needs: vertices, velocities, the
+    /// finite-difference accelerations and the time of the last `set_state`.
+    pub(crate) fn moving_state(&self) -> (Vec<Vec2>, Vec<Vec2>, Vec<Vec2>, Option<f64>) {
+        (
+            self.vertices.clone(),
+            self.velocities.clone(),
+            self.accelerations.clone(),
+            self.state_time,
+        )
+    }
+
+    /// Puts back a state from [`Wall::moving_state`] (lengths checked by the caller).
+    pub(crate) fn restore_moving_state(
+        &mut self,
+        vertices: &[Vec2],
+        velocities: &[Vec2],
+        accelerations: &[Vec2],
+        state_time: Option<f64>,
+    ) {
+        self.vertices.copy_from_slice(vertices);
+        self.velocities.copy_from_slice(velocities);
+        self.accelerations.copy_from_slice(accelerations);
+        self.state_time = state_time;
+        self.counter_clockwise = self.twice_signed_area() > 0.0;
+    }
+
     /// Moves the wall to time `t` by its prescribed motion, or (kinematic)
     /// by its vertex velocities over `dt`. Returns whether anything moved.
     pub(crate) fn advance(&mut self, t: f32, dt: f32) -> bool {

@@ -15,13 +15,17 @@ use crate::error::SolverError;
 use crate::openings::Counters;
 use crate::state::Particles;
 
-/// One wall's moving state: vertex positions and velocities.
+/// One wall's moving state.
 #[derive(Clone, Debug, PartialEq)]
 pub struct WallSnapshot {
     /// Vertex positions (m).
     pub vertices: Vec<Vec2>,
     /// Vertex velocities (m/s).
     pub velocities: Vec<Vec2>,
+    /// Vertex accelerations of a caller-driven wall (m/s²).
+    pub accelerations: Vec<Vec2>,
+    /// Time of the caller's last `set_wall_state` (s), if any.
+    pub state_time: Option<f64>,
 }
 
 /// One inflow's state.
@@ -64,6 +68,11 @@ pub struct SolverSnapshot {
     pub pressures: Vec<f32>,
     /// Stable particle ids.
     pub ids: Vec<u32>,
+    /// The XSPH drift of the last force pass (empty when XSPH is off); the
+    /// Verlet integrator reuses it in the next step.
+    pub drift: Vec<Vec2>,
+    /// The transport-velocity shift of the last force pass (empty when off).
+    pub shift: Vec<Vec2>,
     /// Every wall's vertices, in scene order.
     pub walls: Vec<WallSnapshot>,
     /// Whether each outflow is open, in scene order.
@@ -90,13 +99,20 @@ impl Solver {
             densities: p.densities.clone(),
             pressures: p.pressures.clone(),
             ids: p.ids.clone(),
+            drift: self.drift.clone(),
+            shift: self.shift.clone(),
             walls: self
                 .boundaries
                 .walls()
                 .iter()
-                .map(|w| WallSnapshot {
-                    vertices: w.vertices().to_vec(),
-                    velocities: w.velocities().to_vec(),
+                .map(|w| {
+                    let (vertices, velocities, accelerations, state_time) = w.moving_state();
+                    WallSnapshot {
+                        vertices,
+                        velocities,
+                        accelerations,
+                        state_time,
+                    }
                 })
                 .collect(),
             outflows_open: self.outflows.iter().map(|o| o.open).collect(),
@@ -133,6 +149,8 @@ impl Solver {
         ]
         .iter()
         .any(|&len| len != n)
+            || !(s.drift.is_empty() || s.drift.len() == n)
+            || !(s.shift.is_empty() || s.shift.len() == n)
         {
             return mismatch("particle arrays of different lengths");
         }
@@ -158,15 +176,17 @@ impl Solver {
         }
         if s.walls
             .iter()
-            .flat_map(|w| w.vertices.iter().chain(&w.velocities))
+            .flat_map(|w| {
+                w.vertices
+                    .iter()
+                    .chain(&w.velocities)
+                    .chain(&w.accelerations)
+            })
             .any(|v| !v.is_finite())
         {
             return mismatch("non-finite wall state");
         }
-        for (k, w) in s.walls.iter().enumerate() {
-            self.boundaries
-                .set_wall_state(k, &w.vertices, &w.velocities)?;
-        }
+        self.boundaries.restore_walls(&s.walls, s.time)?;
         self.particles = Particles {
             positions: s.positions.clone(),
             velocities: s.velocities.clone(),
@@ -175,6 +195,8 @@ impl Solver {
             pressures: s.pressures.clone(),
             ids: s.ids.clone(),
         };
+        self.drift = s.drift.clone();
+        self.shift = s.shift.clone();
         self.time = s.time;
         self.steps = s.steps;
         self.next_id = s.next_id;
@@ -197,7 +219,7 @@ impl Solver {
 #[cfg(test)]
 mod tests {
     use crate::Solver;
-    use crate::scene::{Container, DamBreak, piston, sloshing};
+    use crate::scene::{Container, DamBreak, piston, sloshing, taylor_green};
 
     /// Runs `a` for `split` steps, snapshots, restores into a fresh solver `b`
     /// and checks both end bit-identical after `split + rest` steps.
@@ -234,6 +256,14 @@ mod tests {
         resumes_bit_identically(scene, 25, 30);
         let scene = piston(1.0, 0.2, 0.6, 0.5, 0.2, 0.02);
         resumes_bit_identically(scene, 25, 30);
+    }
+
+    #[test]
+    fn verlet_with_xsph_and_transport_velocity_resumes_bit_identically() {
+        let mut scene = taylor_green(100.0, 24);
+        scene.fluid.integrator = crate::Integrator::VelocityVerlet;
+        scene.fluid.xsph = 0.1;
+        resumes_bit_identically(scene, 21, 20);
     }
 
     #[test]
