@@ -33,13 +33,13 @@ fn row(case: &str, check: &Check) -> Row {
 }
 
 /// The FitzHugh–Nagumo numbers and the multi-beat 0-D + cable checks.
-pub fn run(settings: &Settings) -> Result<Vec<Row>, sph_solver::SolverError> {
+pub(super) fn run(settings: &Settings) -> Result<Vec<Row>, sph_solver::SolverError> {
     let beats = if settings.quick { BEATS.0 } else { BEATS.1 };
     Ok(report(settings, "heart", &validation_checks(beats)))
 }
 
 /// The SPH blood checks: leaks, bookkeeping, area tracking, density error.
-pub fn run_sph(settings: &Settings) -> Result<Vec<Row>, sph_solver::SolverError> {
+pub(super) fn run_sph(settings: &Settings) -> Result<Vec<Row>, sph_solver::SolverError> {
     let (dx, offset, duration) = if settings.quick { SPH_QUICK } else { SPH_FULL };
     Ok(report(
         settings,
