@@ -31,6 +31,9 @@ enum Command {
         /// A new end time (s), to extend a finished run.
         #[arg(long)]
         end_time: Option<f64>,
+        /// A new number of beats (heart), to extend a finished run.
+        #[arg(long)]
+        beats: Option<usize>,
         /// No progress display.
         #[arg(long, short)]
         quiet: bool,
@@ -97,7 +100,18 @@ pub fn main() -> ExitCode {
     match dispatch(cli.command) {
         Ok(code) => code,
         Err(error) => {
-            eprintln!("error: {error:#}");
+            // Each cause once: some errors already include their source's text.
+            let mut message = String::new();
+            for cause in error.chain() {
+                let text = cause.to_string();
+                if !message.contains(&text) {
+                    if !message.is_empty() {
+                        message.push_str(": ");
+                    }
+                    message.push_str(&text);
+                }
+            }
+            eprintln!("error: {message}");
             if error.chain().any(|e| e.is::<InputError>()) {
                 ExitCode::from(2)
             } else {
@@ -113,9 +127,10 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
         Command::Resume {
             dir,
             end_time,
+            beats,
             quiet,
             threads,
-        } => resume_command(&dir, end_time, quiet, threads),
+        } => resume_command(&dir, end_time, beats, quiet, threads),
         Command::View { scene, set } => {
             let scene = scene.unwrap_or_else(|| "dam_break".into());
             let (text, source) = read_scene(&scene)?;
@@ -150,7 +165,7 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
 /// The text of a scene argument: a built-in name or a file path.
 fn read_scene(scene: &str) -> anyhow::Result<(String, String)> {
     let path = Path::new(scene);
-    if !path.exists()
+    if !path.is_file()
         && let Some(b) = scenes::built_in(scene)
     {
         return Ok((b.toml.to_string(), format!("{scene} (built-in)")));
@@ -238,6 +253,7 @@ fn effective_text(file: &SceneFile) -> anyhow::Result<String> {
 fn resume_command(
     dir: &Path,
     end_time: Option<f64>,
+    beats: Option<usize>,
     quiet: bool,
     threads: Option<usize>,
 ) -> anyhow::Result<ExitCode> {
@@ -268,18 +284,19 @@ fn resume_command(
     if let Some(t) = end_time {
         overrides.push(format!("run.end_time={t}"));
     }
+    if let Some(n) = beats {
+        overrides.push(format!("heart.beats={n}"));
+    }
     if let Some(n) = threads {
         overrides.push(format!("run.threads={n}"));
     }
     let file = config::load(&text, &scene_path.display().to_string(), &overrides)?;
-    if matches!(file.kind, config::SceneKind::Heart(_)) {
-        return Err(input_error(
-            "the heart scene cannot be resumed from a checkpoint yet (its 0-D and cable state is not checkpointed)",
-        ));
+    if beats.is_some() && !matches!(file.kind, config::SceneKind::Heart(_)) {
+        return Err(input_error("--beats is for the heart scene"));
     }
     set_threads(file.run.threads)?;
-    let mut plain = run::Plain::new(scenes::build(&file)?)?;
-    plain.restore(&checkpoint.snapshot)?;
+    let mut sim = simulation(&file)?;
+    sim.restore(&checkpoint.snapshot)?;
     // An extended end time changes the effective scene: keep the run
     // directory's scene.toml and checkpoint in step.
     let effective = if overrides.is_empty() {
@@ -295,7 +312,7 @@ fn resume_command(
     };
     finish(
         run::drive(
-            &mut plain,
+            sim.as_mut(),
             &file,
             &effective,
             &options,

@@ -160,8 +160,9 @@ impl Simulation for Heart {
         Ok(stats)
     }
 
-    fn finished(&self, _end_time: f64) -> bool {
-        self.simulation.beats().len() >= self.beats
+    /// After `heart.beats` beats, or at `run.end_time` of SPH time if that comes first.
+    fn finished(&self, end_time: f64) -> bool {
+        self.simulation.beats().len() >= self.beats || self.solver().time() >= end_time
     }
 
     fn fraction(&self, _end_time: f64) -> f64 {
@@ -192,8 +193,26 @@ impl Simulation for Heart {
         }
     }
 
-    fn resumable(&self) -> bool {
-        false
+    /// The heart's 0-D model, cable and coupling state are not serialised:
+    /// a fresh simulation replays the steps up to the checkpoint (the run is
+    /// deterministic) and must then hold exactly the checkpoint's SPH state.
+    fn restore(&mut self, snapshot: &sph_solver::SolverSnapshot) -> anyhow::Result<()> {
+        if self.solver().step_count() > snapshot.steps {
+            return Err(input_error("the checkpoint is older than this simulation"));
+        }
+        eprintln!(
+            "resume: replaying {} steps of the heart to the checkpoint (its 0-D and cable state is rebuilt by replay)",
+            snapshot.steps - self.solver().step_count()
+        );
+        while self.solver().step_count() < snapshot.steps {
+            self.step()?;
+        }
+        if self.solver().snapshot() != *snapshot {
+            return Err(anyhow::anyhow!(
+                "replaying the heart did not reproduce the checkpoint's state (a different build or platform?)"
+            ));
+        }
+        Ok(())
     }
 
     fn wall_scalars(&self) -> Vec<Option<Vec<f32>>> {

@@ -52,6 +52,9 @@ pub trait Simulation {
     fn resumable(&self) -> bool {
         true
     }
+    /// Puts the simulation into the state of a checkpoint taken from a run
+    /// of the same scene.
+    fn restore(&mut self, snapshot: &sph_solver::SolverSnapshot) -> anyhow::Result<()>;
     /// Writes scene-specific outputs at the end; returns the file names.
     fn finish(&self, _dir: &Path) -> anyhow::Result<Vec<String>> {
         Ok(Vec::new())
@@ -85,13 +88,6 @@ impl Plain {
             rest_density,
         })
     }
-
-    /// Puts the solver into a checkpoint's state.
-    pub fn restore(&mut self, snapshot: &sph_solver::SolverSnapshot) -> anyhow::Result<()> {
-        self.solver
-            .restore(snapshot)
-            .map_err(|e| input_error(format!("{e}")))
-    }
 }
 
 impl Simulation for Plain {
@@ -103,6 +99,11 @@ impl Simulation for Plain {
     }
     fn push(&mut self, center: Vec2, radius: f32, delta_v: Vec2) {
         self.solver.push_particles(center, radius, delta_v);
+    }
+    fn restore(&mut self, snapshot: &sph_solver::SolverSnapshot) -> anyhow::Result<()> {
+        self.solver
+            .restore(snapshot)
+            .map_err(|e| input_error(format!("{e}")))
     }
     fn world(&self) -> Rect {
         let margin = Vec2::splat(self.solver.parameters().particle_spacing);

@@ -249,6 +249,58 @@ fn ctrl_c_writes_a_checkpoint_and_resume_finishes_the_same_run() {
 }
 
 #[test]
+fn the_heart_resumes_by_replay_and_ends_bit_identical() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let (whole, split) = (tmp.path().join("whole"), tmp.path().join("split"));
+    let heart = |dir: &Path, end: &str| {
+        run(&[
+            "run",
+            "heart",
+            "--out",
+            dir.to_str().unwrap(),
+            "--end-time",
+            end,
+            "--set",
+            "fluid.dx=0.002",
+            "--set",
+            "heart.warmup_beats=1",
+            "--fps",
+            "20",
+            "--renderer",
+            "cpu",
+            "--set",
+            "output.width=64",
+            "--set",
+            "output.height=96",
+            "--quiet",
+        ])
+    };
+    let output = heart(&whole, "0.2");
+    assert!(output.status.success(), "{}", stderr(&output));
+    let output = heart(&split, "0.1");
+    assert!(output.status.success(), "{}", stderr(&output));
+    let output = run(&[
+        "resume",
+        split.to_str().unwrap(),
+        "--end-time",
+        "0.2",
+        "--quiet",
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(stderr(&output).contains("replaying"));
+    let (a, b) = (summary(&whole), summary(&split));
+    assert_eq!(a["state_checksum"], b["state_checksum"]);
+    assert_eq!(a["steps"], b["steps"]);
+    for table in ["diagnostics.csv", "frames.csv", "timeseries.csv"] {
+        assert_eq!(
+            fs::read_to_string(whole.join(table)).unwrap(),
+            fs::read_to_string(split.join(table)).unwrap(),
+            "{table}"
+        );
+    }
+}
+
+#[test]
 fn a_directory_holding_another_run_is_not_overwritten_without_force() {
     let tmp = tempfile::tempdir().expect("temp dir");
     let dir = tmp.path().join("out");

@@ -147,7 +147,9 @@ fn premultiply(c: [f32; 4], coverage: f32) -> [f32; 4] {
 fn draw_rects(frame: &Frame, band: &mut Band<'_>, rects: &[OverlayRect]) {
     for rect in rects {
         let (top, bottom) = band.rows_within(rect.min[1] as usize, rect.max[1] as usize);
-        let (left, right) = (rect.min[0] as usize, (rect.max[0] as usize).min(band.width));
+        // Labels and the colour bar may reach past a very small image: clip.
+        let right = (rect.max[0] as usize).min(band.width);
+        let left = (rect.min[0] as usize).min(right);
         let height = rect.max[1] - rect.min[1];
         for y in top..bottom {
             let color = match rect.lut {
@@ -388,4 +390,27 @@ fn render_frame(frame: &Frame, scene: &Scene<'_>) -> RgbaImage {
         });
     RgbaImage::from_raw(frame.width, frame.height, bytes)
         .expect("the buffer holds exactly width × height RGBA pixels")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Rect, Scene, Style};
+
+    #[test]
+    fn tiny_images_with_labels_and_colour_bar_do_not_panic() {
+        let positions = [Vec2::new(0.5, 0.5), Vec2::new(0.2, 0.7)];
+        let scalars = [0.0, 1.0];
+        let scene = Scene::new(Rect::new(Vec2::ZERO, Vec2::ONE), &positions)
+            .with_scalars(&scalars)
+            .with_time(12.345);
+        for (w, h) in [(1, 1), (16, 16), (64, 96), (96, 64), (7, 300)] {
+            for style in [Style::points(0.05), Style::surface(0.1)] {
+                let image = CpuRenderer::new()
+                    .render(&scene, &style, w, h)
+                    .expect("renders");
+                assert_eq!(image.dimensions(), (w, h));
+            }
+        }
+    }
 }
