@@ -82,12 +82,11 @@ impl Heart {
     }
 
     /// `snapshot_{speed,vorticity,pressure}.png` at peak ejection.
-    fn write_snapshots(&self, dir: &Path) -> anyhow::Result<Vec<String>> {
+    fn write_snapshots(&self, dir: &Path) -> anyhow::Result<()> {
         let Some(peak) = &self.peak else {
-            return Ok(Vec::new());
+            return Ok(());
         };
         let mut renderer = Renderer::Cpu(sph_render::CpuRenderer::new());
-        let mut written = Vec::new();
         for (name, scalars, range, colormap) in [
             (
                 "speed",
@@ -122,9 +121,8 @@ impl Heart {
             )?;
             let file = format!("snapshot_{name}.png");
             output::atomic_write(&dir.join(&file), &png)?;
-            written.push(file);
         }
-        Ok(written)
+        Ok(())
     }
 }
 
@@ -232,7 +230,7 @@ impl Simulation for Heart {
         scalars
     }
 
-    fn finish(&self, dir: &Path) -> anyhow::Result<Vec<String>> {
+    fn finish(&self, dir: &Path) -> anyhow::Result<()> {
         let s = &self.simulation;
         output::atomic_write(&dir.join("timeseries.csv"), s.timeseries_csv().as_bytes())?;
         output::atomic_write(&dir.join("beats.csv"), s.beats_csv().as_bytes())?;
@@ -341,14 +339,7 @@ impl Simulation for Heart {
             220,
         )?;
         let model = s.model();
-        let mut written = self.write_snapshots(dir)?;
-        written.extend([
-            "timeseries.csv".to_string(),
-            "beats.csv".into(),
-            "activation.csv".into(),
-            "pv_loop.png".into(),
-            "wiggers.png".into(),
-        ]);
+        self.write_snapshots(dir)?;
         if let Some(beat) = model.beats().last() {
             let geometry = model.geometry();
             let arc = |k: usize| geometry.node_arc(k) * 100.0;
@@ -380,9 +371,8 @@ impl Simulation for Heart {
                 900,
                 500,
             )?;
-            written.push("activation.png".into());
         }
-        Ok(written)
+        Ok(())
     }
 
     fn summary(&self) -> serde_json::Map<String, serde_json::Value> {

@@ -55,9 +55,9 @@ pub trait Simulation {
     /// Puts the simulation into the state of a checkpoint taken from a run
     /// of the same scene.
     fn restore(&mut self, snapshot: &sph_solver::SolverSnapshot) -> anyhow::Result<()>;
-    /// Writes scene-specific outputs at the end; returns the file names.
-    fn finish(&self, _dir: &Path) -> anyhow::Result<Vec<String>> {
-        Ok(Vec::new())
+    /// Writes scene-specific outputs at the end.
+    fn finish(&self, _dir: &Path) -> anyhow::Result<()> {
+        Ok(())
     }
     /// Scene-specific summary fields.
     fn summary(&self) -> serde_json::Map<String, serde_json::Value> {
@@ -377,11 +377,10 @@ pub fn drive(
     } else {
         write_tables(dir, &state)?;
     }
-    let mut written = sim.finish(dir)?;
+    sim.finish(dir)?;
     diagnostics_plot(dir, &state.diagnostics)?;
-    written.push("diagnostics.png".into());
     if out.animation && out.frames && !state.frames.is_empty() {
-        written.extend(animation(dir, &state, out.fps)?);
+        animation(dir, &state, out.fps)?;
     }
     let summary = summary(sim, file, &state, renderer.as_ref());
     output::atomic_write(
@@ -400,7 +399,6 @@ pub fn drive(
         particle_steps(&state.diagnostics, solver) / p.wall_seconds.max(1e-9),
         escaped(sim)
     );
-    let _ = written;
     Ok(Outcome::Completed(line))
 }
 
@@ -664,7 +662,7 @@ fn diagnostics_plot(dir: &Path, rows: &[DiagnosticsRow]) -> anyhow::Result<()> {
 }
 
 /// animation.gif from the PNG frames (and animation.mp4 through ffmpeg when it is on PATH).
-fn animation(dir: &Path, state: &State, fps: f64) -> anyhow::Result<Vec<String>> {
+fn animation(dir: &Path, state: &State, fps: f64) -> anyhow::Result<()> {
     use sph_render::image::codecs::gif::{GifEncoder, Repeat};
     use sph_render::image::{self, Delay, imageops};
     let pngs: Vec<&String> = state
@@ -673,7 +671,7 @@ fn animation(dir: &Path, state: &State, fps: f64) -> anyhow::Result<Vec<String>>
         .filter_map(|f| f.files.iter().find(|n| n.ends_with(".png")))
         .collect();
     if pngs.is_empty() {
-        return Ok(Vec::new());
+        return Ok(());
     }
     let path = dir.join("animation.gif");
     let temporary = output::temporary_path(&path);
@@ -694,15 +692,13 @@ fn animation(dir: &Path, state: &State, fps: f64) -> anyhow::Result<Vec<String>>
         }
     }
     fs::rename(&temporary, &path)?;
-    let mut written = vec!["animation.gif".to_string()];
-    if mp4(dir, fps).unwrap_or(false) {
-        written.push("animation.mp4".into());
-    }
-    Ok(written)
+    // Without ffmpeg there is no MP4, and that is fine.
+    let _ = mp4(dir, fps);
+    Ok(())
 }
 
 /// Encodes frames/frame_%05d.png into animation.mp4 if ffmpeg runs; Ok(false) if it is not there.
-fn mp4(dir: &Path, fps: f64) -> anyhow::Result<bool> {
+fn mp4(dir: &Path, fps: f64) -> std::io::Result<bool> {
     let temporary = dir.join(".animation.tmp.mp4");
     let status = std::process::Command::new("ffmpeg")
         .args(["-y", "-loglevel", "error", "-framerate"])
