@@ -1,0 +1,57 @@
+//! Where and when the SPH blood's density error peaks during one beat: runs
+//! the coupled heart (5 warm-up beats of the 0-D model, then one beat with
+//! SPH) and prints how many steps exceed 5 % and, for a sample of them, the
+//! time, the error, the worst particle's position and the valve states.
+//!
+//! Run: `cargo run --release -p sph-heart --example heart_density -- [dx_mm] [sound_speed]`
+//! (defaults: 1 mm, the scene's 10 m/s).
+
+use sph_heart::{HeartParameters, HeartSimulation, SphParameters};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut args = std::env::args().skip(1);
+    let dx_mm: f64 = args.next().map_or(Ok(1.0), |a| a.parse())?;
+    let defaults = SphParameters::default();
+    let sound_speed: f64 = args
+        .next()
+        .map_or(Ok(defaults.sound_speed), |a| a.parse())?;
+    let sph = SphParameters {
+        particle_spacing: dx_mm * 1e-3,
+        sound_speed,
+        ..defaults
+    };
+    let rest_density = sph.rest_density as f32;
+    let mut simulation = HeartSimulation::new(HeartParameters::default(), sph)?;
+    let start = simulation.model().time();
+    let (mut steps, mut events) = (0usize, Vec::new());
+    while simulation.model().time() < start + 0.8 {
+        let stats = simulation.step()?;
+        steps += 1;
+        if stats.max_density_error > 0.05 {
+            let particles = simulation.solver().particles();
+            let (k, density) = particles.densities().iter().copied().enumerate().fold(
+                (0, 0.0f32),
+                |best, (k, d)| if d > best.1 { (k, d) } else { best },
+            );
+            events.push((
+                simulation.model().time(),
+                density / rest_density - 1.0,
+                particles.positions()[k],
+                simulation.model().valves_open(),
+            ));
+        }
+    }
+    println!(
+        "dx = {dx_mm} mm, c0 = {sound_speed} m/s: {} of {steps} steps have a density error above 5 %",
+        events.len()
+    );
+    println!("t (s)     error   worst particle (mm)   valves (mitral, aortic) open");
+    for (t, error, x, open) in events.iter().step_by((events.len() / 30).max(1)) {
+        println!(
+            "{t:.4}  {error:.3}   ({:6.1}, {:6.1})      {open:?}",
+            x.x * 1e3,
+            x.y * 1e3
+        );
+    }
+    Ok(())
+}
