@@ -364,6 +364,12 @@ pub fn drive(
     }
     bar.finish();
     state.progress.wall_seconds = wall_before + started.elapsed().as_secs_f64();
+    if sim.resumable() {
+        save_checkpoint(sim, dir, scene_text, &state)?;
+    }
+    // A row for the final state, off the diagnostics schedule: it comes after
+    // the checkpoint, which does not count it, so that a resumed (extended)
+    // run writes exactly the rows an uninterrupted run would.
     if let Some(stats) = &last_stats
         && state
             .diagnostics
@@ -372,11 +378,7 @@ pub fn drive(
     {
         state.diagnostics.push(diagnostics_row(sim, stats));
     }
-    if sim.resumable() {
-        save_checkpoint(sim, dir, scene_text, &state)?;
-    } else {
-        write_tables(dir, &state)?;
-    }
+    write_tables(dir, &state)?;
     sim.finish(dir)?;
     diagnostics_plot(dir, &state.diagnostics)?;
     if out.animation && out.frames && !state.frames.is_empty() {

@@ -167,7 +167,9 @@ fn a_resumed_run_ends_bit_identical_to_an_uninterrupted_one() {
     let split = tmp.path().join("split");
     let output = tiny_run(&whole, "0.15", &["--set", "run.checkpoint_interval=0.04"]);
     assert!(output.status.success(), "{}", stderr(&output));
-    let output = tiny_run(&split, "0.07", &["--set", "run.checkpoint_interval=0.04"]);
+    // 0.0712 s is off the diagnostics schedule (every 5 ms): the split run's
+    // extra final row must not survive the resume.
+    let output = tiny_run(&split, "0.0712", &["--set", "run.checkpoint_interval=0.04"]);
     assert!(output.status.success(), "{}", stderr(&output));
     let output = run(&[
         "resume",
