@@ -294,7 +294,7 @@ pub fn drive(
         f64::INFINITY
     };
     let bar = ProgressDisplay::new(options.quiet);
-    if state.progress.frames == 0 && out.fps > 0.0 && sim.solver().step_count() == 0 {
+    if state.frames.is_empty() && out.fps > 0.0 && sim.solver().step_count() == 0 {
         write_frame(sim, file, dir, renderer.as_mut(), &mut state)?;
         state.progress.next_frame = frame_interval;
     }
@@ -449,7 +449,7 @@ fn write_frame(
     let out = &file.output;
     let solver = sim.solver();
     let particles = solver.particles();
-    let index = state.progress.frames;
+    let index = state.frames.len() as u64;
     let mut files = Vec::new();
     if let Some(renderer) = renderer {
         let scalars: Option<Vec<f32>> = match out.color_by.as_str() {
@@ -519,7 +519,6 @@ fn write_frame(
         time: solver.time(),
         files,
     });
-    state.progress.frames += 1;
     Ok(())
 }
 
