@@ -22,12 +22,17 @@ const SPH_QUICK: (f64, f64, f64) = (2e-3, 0.15, 0.25);
 const SPH_FULL: (f64, f64, f64) = (1e-3, 0.0, 0.8);
 
 fn row(case: &str, check: &Check) -> Row {
+    let reported = check.reference.starts_with(sph_heart::sph::REPORT);
     Row {
         case: case.into(),
         metric: format!("{} [ref {}]", check.name, check.reference),
         value: check.value,
         reference: f64::NAN,
-        tolerance: Tolerance::Check,
+        tolerance: if reported {
+            Tolerance::Report
+        } else {
+            Tolerance::Check
+        },
         pass: check.passed,
     }
 }

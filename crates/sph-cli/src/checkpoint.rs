@@ -15,13 +15,13 @@
 //! Every array is a `u64` length followed by its elements.
 
 use glam::Vec2;
-use sph_solver::{Counters, InflowSnapshot, SolverSnapshot, WallSnapshot};
+use sph_solver::{Counters, Hold, InflowSnapshot, SolverSnapshot, WallSnapshot};
 
 use crate::config::input_error;
 
 const MAGIC: &[u8; 8] = b"SPH2DCKP";
 /// The format version; a file of another version is refused.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 const HEADER: usize = 8 + 4 + 8 + 4;
 
 /// The runner's progress at the checkpoint.
@@ -230,6 +230,14 @@ pub fn encode(checkpoint: &Checkpoint) -> Vec<u8> {
         w.f32(inflow.velocity.x);
         w.f32(inflow.velocity.y);
     }
+    w.len(s.holds.len());
+    for hold in &s.holds {
+        for v in [hold.min, hold.max, hold.velocity] {
+            w.f32(v.x);
+            w.f32(v.y);
+        }
+        w.bool(hold.active);
+    }
     let payload = w.0;
     let mut out = Vec::with_capacity(HEADER + payload.len());
     out.extend_from_slice(MAGIC);
@@ -335,6 +343,20 @@ fn decode_payload(payload: &[u8]) -> Read<Checkpoint> {
             })
         })
         .collect::<Read<Vec<_>>>()?;
+    let holds = (0..r.len(25)?)
+        .map(|_| {
+            let mut v = [Vec2::ZERO; 3];
+            for x in &mut v {
+                *x = Vec2::new(r.f32()?, r.f32()?);
+            }
+            Ok(Hold {
+                min: v[0],
+                max: v[1],
+                velocity: v[2],
+                active: r.bool()?,
+            })
+        })
+        .collect::<Read<Vec<_>>>()?;
     if r.at != payload.len() {
         return Err(format!(
             "{} bytes are left over after the state",
@@ -364,6 +386,7 @@ fn decode_payload(payload: &[u8]) -> Read<Checkpoint> {
             walls,
             outflows_open,
             inflows,
+            holds,
         },
     })
 }

@@ -1,10 +1,11 @@
 //! Where and when the SPH blood's density error peaks during one beat: runs
 //! the coupled heart (5 warm-up beats of the 0-D model, then one beat with
-//! SPH) and prints how many steps exceed 5 % and, for a sample of them, the
-//! time, the error, the worst particle's position and the valve states.
+//! SPH) and prints how many steps reach 3 %, the per-step distribution, and,
+//! for a sample of those steps, the time, the error, the worst particle's
+//! position and the valve states; then the area tracking, leaks and crossings.
 //!
 //! Run: `cargo run --release -p sph-heart --example heart_density -- [dx_mm] [sound_speed]`
-//! (defaults: 1 mm, the scene's 10 m/s).
+//! (defaults: 1 mm, the scene's 15 m/s).
 
 use sph_heart::{HeartParameters, HeartSimulation, SphParameters};
 
@@ -18,16 +19,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let sph = SphParameters {
         particle_spacing: dx_mm * 1e-3,
         sound_speed,
+        expected_speed: sound_speed / 10.0,
         ..defaults
     };
     let rest_density = sph.rest_density as f32;
     let mut simulation = HeartSimulation::new(HeartParameters::default(), sph)?;
     let start = simulation.model().time();
-    let (mut steps, mut events) = (0usize, Vec::new());
+    let clock = std::time::Instant::now();
+    let mut events = Vec::new();
     while simulation.model().time() < start + 0.8 {
         let stats = simulation.step()?;
-        steps += 1;
-        if stats.max_density_error > 0.05 {
+        if stats.max_density_error >= 0.03 {
             let particles = simulation.solver().particles();
             let (k, density) = particles.densities().iter().copied().enumerate().fold(
                 (0, 0.0f32),
@@ -41,9 +43,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ));
         }
     }
+    let steps = simulation.step_density_errors().len();
     println!(
-        "dx = {dx_mm} mm, c0 = {sound_speed} m/s: {} of {steps} steps have a density error above 5 %",
-        events.len()
+        "dx = {dx_mm} mm, c0 = {sound_speed} m/s: {} of {steps} steps have a density error ≥ 3 % ({:.1} s)",
+        events.len(),
+        clock.elapsed().as_secs_f64()
+    );
+    println!(
+        "per-step largest density error: median {:.4}, 99 % {:.4}, 99.9 % {:.4}, max {:.4}",
+        simulation.density_error_quantile(0.5),
+        simulation.density_error_quantile(0.99),
+        simulation.density_error_quantile(0.999),
+        simulation.max_density_error()
     );
     println!("t (s)     error   worst particle (mm)   valves (mitral, aortic) open");
     for (t, error, x, open) in events.iter().step_by((events.len() / 30).max(1)) {
@@ -53,5 +64,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             x.y * 1e3
         );
     }
+    println!(
+        "area tracking {:.4}, leaks {}, shut-port crossings {}, bookkeeping exact {}",
+        simulation.worst_area_tracking(),
+        simulation.worst_leak(),
+        simulation.closed_port_crossings(),
+        simulation.bookkeeping_exact()
+    );
     Ok(())
 }

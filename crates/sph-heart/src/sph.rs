@@ -3,32 +3,56 @@
 //! advances model, cable, wall and SPH together.
 //!
 //! # Walls (solver wall indices)
+//! Both walls are one-sided ([`FluidSide`]): dummy layers on the solid side
+//! only, corners filled as a closed container's are.
 //! 0. The ventricle: a [`WallMotion::Kinematic`] polyline, left hinge →
-//!    apex → right hinge, set every step with
+//!    apex → right hinge (blood on its left), set every step with
 //!    [`Solver::set_wall_state`] to the model's wall at the start of the
 //!    step, with vertex velocities `(x(t + dt) − x(t))/dt` (finite difference
 //!    over the step, so the solver's own vertex motion lands exactly on the
 //!    next wall).
-//! 1. The valve plane and stubs, static: the plane y = 0 from −2.7 to
-//!    +2.7 cm with the two ports cut out, the atrial stub (2 cm) above the
-//!    mitral port and the aortic root (3 cm) above the aortic port, both
-//!    capped at the top.
-//! 2. and 3. The port "doors" (mitral, aortic), kinematic segments. Walls
-//!    cannot be added or removed after construction, so a **closed port is a
-//!    segment across the port** at y = 0 and an **open port is the same
-//!    segment swung up to lie on the stub's side wall** (from the port's
-//!    outer edge upward; both are moved in one step, with zero velocity).
-//!    (It starts 2.5 dx above the plane, see `door_positions`.) Lying on the side wall it changes nothing: the Akinci volumes of
-//!    overlapping wall particles share the wall's density contribution, and
-//!    the collision layer sees the same surface twice.
+//! 1. The valve plane and stubs, static (blood on its right): the plane
+//!    y = 0 from −2.7 to +2.7 cm with the two ports cut out, the atrial stub
+//!    (2 cm) above the mitral port and the aortic root (3 cm) above the
+//!    aortic port, both capped at the top. The four port lips are rounded
+//!    ([`SphParameters::outer_lip_radius`], [`SphParameters::inner_lip_radius`]):
+//!    at a square lip the blood entering the aortic port turns around a
+//!    corner whose potential flow is singular, and the density peaked there.
+//!
+//! # Valves: held plugs (solver hold indices)
+//! A shut port is **its stub's blood held still** ([`Hold`]): the plugs
+//! [`MITRAL_PLUG`] and [`AORTIC_PLUG`] cover the atrial stub and the aortic
+//! root (over the rounded lips) and are active exactly while the 0-D valve is
+//! shut. To the chamber's blood a plug is liquid that stands still, so its
+//! pressure closes the port, and nothing appears inside anyone's kernel
+//! support when a valve shuts or opens (a wall segment switched across the
+//! port did, and the density jumped by up to 45 %). A chamber particle that
+//! entered a plug would be held there: [`HeartSimulation::closed_port_crossings`]
+//! counts them (0).
 //!
 //! # Openings
-//! An [`Inflow`] across the atrial stub dx/4 (the contact distance) below its cap, open exactly in
-//! the steps when the 0-D mitral flow is positive, emitting at velocity
-//! `(dA/dt)/(n dx)` downward, with `n = round(port width/dx)` particles per
-//! row (so the emitted area rate equals the chamber's area rate exactly);
-//! an [`Outflow`] box in the top 4 dx of the aortic root, open exactly when
-//! the aortic flow is positive.
+//! An [`Inflow`] across the atrial stub dx/2 below its cap (where a lattice's
+//! first row sits next to a wall), open exactly in the steps when the 0-D
+//! mitral flow is positive, emitting at velocity `(dA/dt)/(n dx)` downward,
+//! with `n = round(port width/dx)` particles per row (so the emitted area
+//! rate equals the chamber's area rate exactly); its buffer strip moves
+//! kinematically. An [`Outflow`] box in the top 4 dx of the aortic root,
+//! open exactly when the aortic flow is positive, below it the outlet buffer
+//! [`AORTIC_OUTLET`], 4 dx of the root moving up kinematically at
+//! `−(dA/dt)/width`: a velocity outlet that takes exactly what the wall
+//! pushes out, with no sink pulling on the root's blood. Inlet and outlet
+//! both prescribe the flow, so the blood is confined: negative pressure is
+//! allowed, and the transport velocity (Adami et al. 2013, background
+//! pressure ρ0 c0²) keeps the particles evenly spread where the jets shear.
+//!
+//! # Start
+//! Every lattice cell whose centre is inside the chamber or a stub gets a
+//! particle (so `N dx²` matches the area without bias); the curved wall cuts
+//! cells, and the centres closer than `fill_clearance` dx to it are moved
+//! out to that distance. [`RELAXATION_STEPS`] damped steps with the wall
+//! still and the stubs held then relax the chamber, [`RELAXATION_PORT_STEPS`]
+//! more with the valves as they are at the start relax the ports, and the
+//! solver's clock restarts at 0.
 //!
 //! # Time step
 //! The solver's adaptive step (acoustic, force and viscous limits), capped
@@ -43,19 +67,19 @@
 //! # Chamber area
 //! The SPH chamber area is `A_SPH = N_chamber dx²` with `N_chamber` the
 //! fluid particles below the valve plane (y < 0): at rest density each
-//! particle of the lattice occupies dx², and the wall particles are
-//! calibrated so the first row sits dx/2 from the wall, i.e. the fluid
-//! fills the polygon up to the wall. The initial lattice cannot fit a curved
-//! wall exactly (particles are kept ≥ `fill_clearance`·dx from it), so the
-//! initial offset `N(0) dx² − A(0)` is reported
-//! ([`HeartSimulation::fill_offset`]) and the tracking error is that of the
-//! change: `|N(t) dx² − offset − A(t)|/A(t)`.
+//! particle occupies dx², and the dummy walls keep the first row dx/2 from
+//! the wall, so the fluid fills the polygon up to the wall. The relaxed
+//! start's offset `N(0) dx² − A(0)` is reported
+//! ([`HeartSimulation::fill_offset`]; a few particles) and the tracking
+//! error is that of the change: `|N(t) dx² − offset − A(t)|/A(t)`.
 
 use std::fmt::Write as _;
 
 use glam::{DVec2, Vec2};
-use sph_solver::boundary::{Wall, WallMotion};
-use sph_solver::{Domain, FluidParameters, Inflow, Outflow, Periodic, Scene, Solver, TimeStep};
+use sph_solver::boundary::{FluidSide, Wall, WallMotion};
+use sph_solver::{
+    Domain, FluidParameters, Hold, Inflow, Outflow, Periodic, Scene, Solver, TimeStep,
+};
 
 use crate::error::{HeartError, invalid, positive};
 use crate::geometry::WallShape;
@@ -66,10 +90,22 @@ use crate::units::{to_ml, to_mmhg};
 pub const VENTRICLE_WALL: usize = 0;
 /// Solver wall index of the valve plane and stubs.
 pub const VALVE_PLANE_WALL: usize = 1;
-/// Solver wall index of the mitral door.
-pub const MITRAL_DOOR: usize = 2;
-/// Solver wall index of the aortic door.
-pub const AORTIC_DOOR: usize = 3;
+/// Hold index of the mitral plug (the atrial stub's blood, held while the valve is shut).
+pub const MITRAL_PLUG: usize = 0;
+/// Hold index of the aortic plug (the aortic root's blood, held while the valve is shut).
+pub const AORTIC_PLUG: usize = 1;
+/// Hold index of the outlet buffer below the aortic sink.
+pub const AORTIC_OUTLET: usize = 2;
+
+/// Damped steps that relax the initial particle arrangement in the chamber
+/// (stubs held) before the coupled run starts ([`HeartSimulation::new`]).
+pub const RELAXATION_STEPS: usize = 600;
+
+/// Further damped steps with the valves as they are at the start.
+pub const RELAXATION_PORT_STEPS: usize = 300;
+
+/// Velocity factor applied after each relaxation step.
+const RELAXATION_DAMPING: f32 = 0.9;
 
 /// SPH settings of the heart scene (SI).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -81,9 +117,11 @@ pub struct SphParameters {
     pub kinematic_viscosity: f64,
     /// Blood density ρ0 (kg/m³). Default 1060.
     pub rest_density: f64,
-    /// Numerical sound speed c0 (m/s). Default 10.
+    /// Numerical sound speed c0 (m/s). Default 15: the ejection jet reaches
+    /// about 2 m/s at the aortic lips, and at 10 m/s its density peaks were
+    /// 1.5–2× higher (`docs/validation.md`).
     pub sound_speed: f64,
-    /// Largest flow speed expected (m/s), for the time step. Default 1.
+    /// Largest flow speed expected (m/s), for the time step. Default 1.5.
     pub expected_speed: f64,
     /// Gravity (m/s²). Default zero (2-D long-axis, supine).
     pub gravity: DVec2,
@@ -95,6 +133,13 @@ pub struct SphParameters {
     pub start_offset: f64,
     /// Smallest distance of initial particles from a wall, in dx. Default 0.4.
     pub fill_clearance: f64,
+    /// Radius (m) of the rounded lips where the valve plane meets the outer
+    /// stub walls (mitral x = −1.6 cm, aortic x = 1.5 cm). Default 1e-3
+    /// (the hinges come within 2.6 mm of the ports at end-systole).
+    pub outer_lip_radius: f64,
+    /// Radius (m) of the lips of the 4 mm septum between the ports (the
+    /// aorto-mitral continuity). Default 2e-3 (half the septum).
+    pub inner_lip_radius: f64,
 }
 
 impl Default for SphParameters {
@@ -103,12 +148,14 @@ impl Default for SphParameters {
             particle_spacing: 1e-3,
             kinematic_viscosity: 2e-5,
             rest_density: 1060.0,
-            sound_speed: 10.0,
-            expected_speed: 1.0,
+            sound_speed: 15.0,
+            expected_speed: 1.5,
             gravity: DVec2::ZERO,
             warmup_beats: 5,
             start_offset: 0.0,
             fill_clearance: 0.4,
+            outer_lip_radius: 1e-3,
+            inner_lip_radius: 2e-3,
         }
     }
 }
@@ -138,7 +185,9 @@ impl SphParameters {
                 "a finite time ≥ 0 s",
             ));
         }
-        crate::error::within("sph.fill_clearance", self.fill_clearance, 0.25, 1.0)
+        crate::error::within("sph.fill_clearance", self.fill_clearance, 0.25, 1.0)?;
+        crate::error::within("sph.outer_lip_radius", self.outer_lip_radius, 0.0, 2e-3)?;
+        crate::error::within("sph.inner_lip_radius", self.inner_lip_radius, 0.0, 2e-3)
     }
 
     /// The largest SPH time step (s): `min(0.125 ℓ²/ν, 0.4 ℓ/(c0 + u))`,
@@ -200,7 +249,6 @@ pub struct HeartSimulation {
     sph: SphParameters,
     dt: f64,
     shape: WallShape,
-    doors_open: (bool, bool),
     initial_particles: usize,
     start_time: f64,
     start_beats: usize,
@@ -211,8 +259,14 @@ pub struct HeartSimulation {
     area_rate: f64,
     bookkeeping_ok: bool,
     max_density_error: f64,
+    /// The largest density error of every step since the start.
+    step_density_errors: Vec<f32>,
+    /// Particles in each plug's box when it last was active (None: open).
+    plug_counts: [Option<usize>; 2],
+    closed_port_crossings: usize,
     min_hinge_clearance: f64,
     emitted_width: f64,
+    outlet_width: f32,
     velocities: Vec<Vec2>,
 }
 
@@ -225,6 +279,60 @@ fn segment_distance(p: DVec2, a: DVec2, b: DVec2) -> f64 {
     let ab = b - a;
     let t = ((p - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0);
     p.distance(a + t * ab)
+}
+
+/// The valve-plane polyline with its four port lips (the vertices on y = 0
+/// where the plane meets a stub wall) rounded to quarter circles (four
+/// segments), of radius `r_inner` at the septum between the ports (x = `m1`,
+/// `a0`) and `r_outer` at the outer lips; a radius 0 leaves the corner.
+fn round_port_lips(plane: &[DVec2], r_outer: f64, r_inner: f64, m1: f64, a0: f64) -> Vec<DVec2> {
+    let mut out = Vec::with_capacity(plane.len() + 16);
+    for (k, &corner) in plane.iter().enumerate() {
+        let lip = k > 0 && k + 1 < plane.len() && corner.y == 0.0;
+        if !lip {
+            out.push(corner);
+            continue;
+        }
+        let r = if corner.x == m1 || corner.x == a0 {
+            r_inner
+        } else {
+            r_outer
+        };
+        if r <= 0.0 {
+            out.push(corner);
+            continue;
+        }
+        let d_in = (corner - plane[k - 1]).normalize();
+        let d_out = (plane[k + 1] - corner).normalize();
+        let centre = corner - r * d_in + r * d_out;
+        let segments = 4;
+        for i in 0..=segments {
+            let phi = std::f64::consts::FRAC_PI_2 * i as f64 / segments as f64;
+            out.push(centre + r * (-d_out * phi.cos() + d_in * phi.sin()));
+        }
+    }
+    out
+}
+
+/// `p` moved away from the nearest point of `polyline` to distance
+/// `clearance` if it is closer (unchanged otherwise).
+fn clear_of(polyline: &[DVec2], p: DVec2, clearance: f64) -> DVec2 {
+    let mut best = (f64::INFINITY, p);
+    for s in polyline.windows(2) {
+        let ab = s[1] - s[0];
+        let t = ((p - s[0]).dot(ab) / ab.length_squared()).clamp(0.0, 1.0);
+        let c = s[0] + t * ab;
+        let d = p.distance(c);
+        if d < best.0 {
+            best = (d, c);
+        }
+    }
+    let (d, c) = best;
+    if d >= clearance || d <= 0.0 {
+        p
+    } else {
+        c + (p - c) * (clearance / d)
+    }
 }
 
 /// Crossing-number point-in-polygon test.
@@ -262,12 +370,15 @@ impl HeartSimulation {
                 g.aortic_stub_height,
             ),
         ] {
-            if height <= width + 2.5 * sph.particle_spacing {
+            let _ = width;
+            let least = 10.0 * sph.particle_spacing;
+            // (A relative hair below, so 2 cm at 2 mm from an f32 spacing passes.)
+            if height < least * (1.0 - 1e-6) {
                 return Err(invalid(
                     field,
                     height,
                     format!(
-                        "> port width {width} m + 2.5 dx (the open door lies along the stub wall)"
+                        "≥ 10 dx = {least} m (the inflow buffer, or the outlet buffer and sink, sit in the stub)"
                     ),
                 ));
             }
@@ -284,6 +395,11 @@ impl HeartSimulation {
         fluid.dynamic_viscosity = (sph.rest_density * sph.kinematic_viscosity) as f32;
         fluid.sound_speed = sph.sound_speed as f32;
         fluid.gravity = sph.gravity.as_vec2();
+        // Confined blood (no free surface): negative pressure is allowed, and
+        // the transport velocity (Adami et al. 2013) keeps the particles
+        // evenly spread where the jets shear them.
+        fluid.clamp_negative_pressure = false;
+        fluid.transport_pressure = fluid.rest_density * fluid.sound_speed * fluid.sound_speed;
         fluid.time_step = TimeStep::adaptive(dt as f32);
 
         let (m0, m1) = (g.mitral_port[0], g.mitral_port[1]);
@@ -320,26 +436,43 @@ impl HeartSimulation {
         .iter()
         .map(|&(x, y)| DVec2::new(x, y))
         .collect();
+        let (outer, inner) = (sph.outer_lip_radius, sph.inner_lip_radius);
+        let plane = round_port_lips(&plane, outer, inner, m1, a0);
         let (mitral_open, aortic_open) = model.valves_open();
-        let doors = Self::door_positions(&g, dx);
+        // Both walls are one-sided (layers on the solid side only, corners
+        // filled as a closed container's): the ventricle has the blood on its
+        // left walking from the left hinge over the apex, the plane on its right.
         scene.walls.push(
-            Wall::polyline(shape.points.iter().copied().map(to_f32).collect())
-                .with_motion(WallMotion::Kinematic),
+            Wall::one_sided(
+                shape.points.iter().copied().map(to_f32).collect(),
+                FluidSide::Left,
+            )
+            .with_motion(WallMotion::Kinematic),
         );
-        scene
-            .walls
-            .push(Wall::polyline(plane.iter().copied().map(to_f32).collect()));
-        for (door, open) in [(doors.0, mitral_open), (doors.1, aortic_open)] {
-            let [a, b] = if open { door.1 } else { door.0 };
-            scene
-                .walls
-                .push(Wall::segment(to_f32(a), to_f32(b)).with_motion(WallMotion::Kinematic));
+        scene.walls.push(Wall::one_sided(
+            plane.iter().copied().map(to_f32).collect(),
+            FluidSide::Right,
+        ));
+        // A shut port is its stub's blood held still: a plug whose pressure
+        // closes the port to the chamber's fluid, with no wall particles
+        // appearing inside anyone's support when the valve shuts. The plug
+        // reaches over the rounded lips.
+        for (x0, x1, top, open) in [
+            (m0 - outer, m1 + inner, ha, mitral_open),
+            (a0 - inner, a1 + outer, hao, aortic_open),
+        ] {
+            let mut hold = Hold::still(
+                Vec2::new(x0 as f32, 0.0),
+                Vec2::new(x1 as f32, (top + dx) as f32),
+            );
+            hold.active = !open;
+            scene.holds.push(hold);
         }
 
-        // Inflow at the contact distance dx/4 below the atrial cap: no particle
-        // can sit above it, so none escapes the buffer upward and is overrun by
-        // new rows. Outflow in the top 4 dx of the aortic root.
-        let inflow_y = ha - 0.25 * dx;
+        // Inflow dx/2 below the atrial cap, where a lattice's first row sits
+        // next to a wall; its buffer strip moves kinematically, so no particle
+        // gets above the emitting line. Outflow in the top 4 dx of the aortic root.
+        let inflow_y = ha - 0.5 * dx;
         let mut inflow = Inflow::new(
             Vec2::new(m0 as f32, inflow_y as f32),
             Vec2::new(m1 as f32, inflow_y as f32),
@@ -348,6 +481,16 @@ impl HeartSimulation {
         inflow.open = false;
         scene.inflows.push(inflow);
         let outflow_bottom = hao - 4.0 * dx;
+        // The outlet buffer: the 2h below the outflow box move up at the
+        // chamber's area rate over the port width, so what leaves is exactly
+        // what the wall pushes out (a velocity outlet, as the inflow is an
+        // inlet), with no sink pulling on the root's blood.
+        let mut outlet = Hold::still(
+            Vec2::new(a0 as f32, (outflow_bottom - 4.0 * dx) as f32),
+            Vec2::new(a1 as f32, outflow_bottom as f32),
+        );
+        outlet.active = aortic_open;
+        scene.holds.push(outlet);
         let mut outflow = Outflow::new(
             Vec2::new(a0 as f32, outflow_bottom as f32),
             Vec2::new(a1 as f32, (hao + dx) as f32),
@@ -359,24 +502,14 @@ impl HeartSimulation {
 
         // Fill: lattice points inside the chamber or a stub, clear of every wall.
         let clearance = sph.fill_clearance * dx;
-        // No fluid within h − dx/2 above a closed door, so the two sides do
-        // not see each other through the single sheet of wall particles.
-        let door_clearance = 2.0 * dx - 0.5 * dx;
-        let closed_doors = [doors.0.0, doors.1.0];
+        // The straight walls lie on the lattice's cell faces; only the curved
+        // ventricle cuts cells. Every cell whose centre is inside is filled
+        // (N dx² then matches the area without bias), a centre closer than
+        // the clearance to the ventricle moved out to it along the normal.
         let near_wall = |p: DVec2| {
-            let polyline = |pts: &[DVec2]| {
-                pts.windows(2)
-                    .any(|s| segment_distance(p, s[0], s[1]) < clearance)
-            };
-            polyline(&shape.points)
-                || polyline(&plane)
-                || closed_doors
-                    .iter()
-                    .zip([mitral_open, aortic_open])
-                    .any(|(d, open)| {
-                        let limit = if p.y > 0.0 { door_clearance } else { clearance };
-                        !open && segment_distance(p, d[0], d[1]) < limit
-                    })
+            plane
+                .windows(2)
+                .any(|s| segment_distance(p, s[0], s[1]) < clearance)
         };
         let inside = |p: DVec2| {
             (p.y < 0.0 && polygon_contains(&shape.points, p))
@@ -392,15 +525,53 @@ impl HeartSimulation {
             for i in nx0..nx1 {
                 let p = DVec2::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx);
                 if inside(p) && !near_wall(p) {
+                    let p = if p.y < 0.0 {
+                        clear_of(&shape.points, p, clearance)
+                    } else {
+                        p
+                    };
                     scene.positions.push(to_f32(p));
                     scene.velocities.push(Vec2::ZERO);
                 }
             }
         }
-        let chamber_count = scene.positions.iter().filter(|p| p.y < 0.0).count();
-        let fill_offset = chamber_count as f64 * dx * dx - shape.area;
         let initial_particles = scene.positions.len();
-        let solver = Solver::new(scene)?;
+        let mut solver = Solver::new(scene)?;
+        // Relax the cells the curved wall cut (their centres were moved out
+        // to the clearance): steps with the wall still, the inflow shut and
+        // every velocity stopped after each, before the clock starts.
+        // The stubs' lattice fits their straight walls and the inflow's rows
+        // exactly: they are held meanwhile.
+        let plugs = [
+            solver.holds_mut()[MITRAL_PLUG].active,
+            solver.holds_mut()[AORTIC_PLUG].active,
+        ];
+        solver.holds_mut()[MITRAL_PLUG].active = true;
+        solver.holds_mut()[AORTIC_PLUG].active = true;
+        for _ in 0..RELAXATION_STEPS {
+            solver.step()?;
+            solver.scale_velocities(RELAXATION_DAMPING);
+        }
+        // Then the ports' interfaces, with the valves as they are at the start.
+        solver.holds_mut()[MITRAL_PLUG].active = plugs[0];
+        solver.holds_mut()[AORTIC_PLUG].active = plugs[1];
+        for _ in 0..RELAXATION_PORT_STEPS {
+            solver.step()?;
+            solver.scale_velocities(RELAXATION_DAMPING);
+        }
+        solver.scale_velocities(0.0);
+        // The relaxation is not part of the run: the solver's clock restarts.
+        let mut relaxed = solver.snapshot();
+        relaxed.time = 0.0;
+        relaxed.steps = 0;
+        solver.restore(&relaxed)?;
+        let chamber_count = solver
+            .particles()
+            .positions()
+            .iter()
+            .filter(|p| p.y < 0.0)
+            .count();
+        let fill_offset = chamber_count as f64 * dx * dx - shape.area;
         // The wall's velocity at the start, by a forward difference on a copy.
         let probe_dt = 1e-5;
         let mut probe = model.clone();
@@ -422,7 +593,6 @@ impl HeartSimulation {
             sph,
             dt,
             shape,
-            doors_open: (mitral_open, aortic_open),
             initial_particles,
             start_time,
             start_beats,
@@ -433,37 +603,16 @@ impl HeartSimulation {
             area_rate,
             bookkeeping_ok: true,
             max_density_error: 0.0,
+            step_density_errors: Vec::new(),
+            plug_counts: [None; 2],
+            closed_port_crossings: 0,
             min_hinge_clearance: clearance,
             emitted_width,
+            outlet_width: (a1 - a0) as f32,
             velocities,
         };
         simulation.record_sample(0.0);
         Ok(simulation)
-    }
-
-    /// Door end points `((closed, open) mitral, (closed, open) aortic)`:
-    /// closed across the port; open along the stub's outer side wall,
-    /// starting 2.5 dx above the valve plane. (An open segment's side test is
-    /// that of its infinite line, also beyond its ends, so an open door
-    /// ending at the port corner would flip chamber particles passing under
-    /// the corner; 2.5 dx > h keeps its end out of their reach.)
-    #[allow(clippy::type_complexity)]
-    fn door_positions(
-        g: &crate::geometry::GeometryParameters,
-        dx: f64,
-    ) -> (([DVec2; 2], [DVec2; 2]), ([DVec2; 2], [DVec2; 2])) {
-        let lift = 2.5 * dx;
-        let door = |x0: f64, x1: f64, hinge: f64| {
-            let width = x1 - x0;
-            (
-                [DVec2::new(x0, 0.0), DVec2::new(x1, 0.0)],
-                [DVec2::new(hinge, lift), DVec2::new(hinge, lift + width)],
-            )
-        };
-        (
-            door(g.mitral_port[0], g.mitral_port[1], g.mitral_port[0]),
-            door(g.aortic_port[0], g.aortic_port[1], g.aortic_port[1]),
-        )
     }
 
     /// Advances SPH, model, cable and wall by one SPH step (adaptive dt)
@@ -480,19 +629,12 @@ impl HeartSimulation {
             .set_wall_state(VENTRICLE_WALL, &positions, &self.velocities)?;
         let (mitral_open, aortic_open) = self.model.valves_open();
         let g = self.model.parameters().geometry;
-        let doors = Self::door_positions(&g, self.sph.particle_spacing);
-        let zero = [Vec2::ZERO; 2];
-        if mitral_open != self.doors_open.0 {
-            let d = if mitral_open { doors.0.1 } else { doors.0.0 };
-            self.solver
-                .set_wall_state(MITRAL_DOOR, &[to_f32(d[0]), to_f32(d[1])], &zero)?;
-        }
-        if aortic_open != self.doors_open.1 {
-            let d = if aortic_open { doors.1.1 } else { doors.1.0 };
-            self.solver
-                .set_wall_state(AORTIC_DOOR, &[to_f32(d[0]), to_f32(d[1])], &zero)?;
-        }
-        self.doors_open = (mitral_open, aortic_open);
+        let holds = self.solver.holds_mut();
+        holds[MITRAL_PLUG].active = !mitral_open;
+        holds[AORTIC_PLUG].active = !aortic_open;
+        holds[AORTIC_OUTLET].active = aortic_open;
+        holds[AORTIC_OUTLET].velocity =
+            Vec2::new(0.0, (-self.area_rate).max(0.0) as f32 / self.outlet_width);
         let inflow = &mut self.solver.inflows_mut()[0];
         inflow.open = mitral_open;
         inflow.velocity = Vec2::new(0.0, -(self.area_rate.max(0.0) / self.emitted_width) as f32);
@@ -520,6 +662,8 @@ impl HeartSimulation {
         self.max_density_error = self
             .max_density_error
             .max(f64::from(stats.max_density_error));
+        self.step_density_errors.push(stats.max_density_error);
+        self.count_plug_crossings();
         self.min_hinge_clearance = self.min_hinge_clearance.min(next.hinge_clearance(&g));
         self.shape = next;
         if self.model.time() + 1e-12 >= self.next_sample {
@@ -545,6 +689,25 @@ impl HeartSimulation {
             self.step()?;
         }
         Ok(())
+    }
+
+    /// A particle entering an active plug's box is held there: counts the
+    /// changes of each active plug's particle count (0: no particle crossed
+    /// a shut port).
+    fn count_plug_crossings(&mut self) {
+        let positions = self.solver.particles().positions();
+        for (k, plug) in [MITRAL_PLUG, AORTIC_PLUG].into_iter().enumerate() {
+            let hold = self.solver.holds()[plug];
+            if !hold.active {
+                self.plug_counts[k] = None;
+                continue;
+            }
+            let count = positions.iter().filter(|x| hold.contains(**x)).count();
+            if let Some(before) = self.plug_counts[k] {
+                self.closed_port_crossings += count.abs_diff(before);
+            }
+            self.plug_counts[k] = Some(count);
+        }
     }
 
     fn record_sample(&mut self, max_density_error: f64) {
@@ -599,31 +762,18 @@ impl HeartSimulation {
     }
 
     /// The fluid region: chamber (below the current wall) and both stubs,
-    /// as one polygon (m), counter-clockwise.
+    /// as one polygon (m): the ventricle from hinge to hinge, then the valve
+    /// plane with its stubs and rounded lips back from right to left.
     pub fn container_polygon(&self) -> Vec<DVec2> {
-        let g = self.model.parameters().geometry;
-        let mut polygon: Vec<DVec2> = self.solver.boundaries().walls()[VENTRICLE_WALL]
+        let walls = self.solver.boundaries().walls();
+        let mut polygon: Vec<DVec2> = walls[VENTRICLE_WALL]
             .vertices()
             .iter()
             .map(|v| v.as_dvec2())
             .collect();
-        let (m0, m1) = (g.mitral_port[0], g.mitral_port[1]);
-        let (a0, a1) = (g.aortic_port[0], g.aortic_port[1]);
-        let (ha, hao) = (g.atrial_stub_height, g.aortic_stub_height);
-        polygon.extend(
-            [
-                (a1, 0.0),
-                (a1, hao),
-                (a0, hao),
-                (a0, 0.0),
-                (m1, 0.0),
-                (m1, ha),
-                (m0, ha),
-                (m0, 0.0),
-            ]
-            .iter()
-            .map(|&(x, y)| DVec2::new(x, y)),
-        );
+        let plane = walls[VALVE_PLANE_WALL].vertices();
+        // Without the ends at ±(w + 2 dx), beyond the hinges.
+        polygon.extend(plane[1..plane.len() - 1].iter().rev().map(|v| v.as_dvec2()));
         polygon
     }
 
@@ -704,6 +854,28 @@ impl HeartSimulation {
     /// Largest compression max(ρ/ρ0) − 1 over all steps.
     pub fn max_density_error(&self) -> f64 {
         self.max_density_error
+    }
+
+    /// The largest compression of each step since the start, in step order.
+    pub fn step_density_errors(&self) -> &[f32] {
+        &self.step_density_errors
+    }
+
+    /// The `q`-quantile (0–1) of the per-step largest compression (0 before
+    /// the first step).
+    pub fn density_error_quantile(&self, q: f64) -> f64 {
+        let mut sorted = self.step_density_errors.clone();
+        if sorted.is_empty() {
+            return 0.0;
+        }
+        sorted.sort_by(f32::total_cmp);
+        let k = ((q.clamp(0.0, 1.0) * (sorted.len() - 1) as f64).round()) as usize;
+        f64::from(sorted[k])
+    }
+
+    /// Particles that entered or left a plug while its valve was shut (0).
+    pub fn closed_port_crossings(&self) -> usize {
+        self.closed_port_crossings
     }
 
     /// Smallest hinge-to-port distance so far (m).
@@ -828,13 +1000,39 @@ pub fn sph_checks(
             passed: tracking <= 0.02,
         },
         Check {
+            name: format!("SPH particles crossing a shut port ({label})"),
+            value: sim.closed_port_crossings() as f64,
+            reference: "0".into(),
+            passed: sim.closed_port_crossings() == 0,
+        },
+        Check {
             name: format!("SPH max density error ({label})"),
             value: density,
             reference: "< 0.03".into(),
             passed: density < 0.03,
         },
+        Check {
+            name: format!("SPH steps whose largest density error is ≥ 0.03 ({label})"),
+            value: sim
+                .step_density_errors()
+                .iter()
+                .filter(|e| **e >= 0.03)
+                .count() as f64,
+            reference: format!("{REPORT} (of {} steps)", sim.step_density_errors().len()),
+            passed: true,
+        },
+        Check {
+            name: format!("SPH per-step largest density error, 99th percentile ({label})"),
+            value: sim.density_error_quantile(0.99),
+            reference: REPORT.into(),
+            passed: true,
+        },
     ]
 }
+
+/// The reference of a [`Check`](crate::validation::Check) that is reported,
+/// not judged (its `passed` is always true).
+pub const REPORT: &str = "report";
 
 #[cfg(test)]
 mod tests {
@@ -864,6 +1062,18 @@ mod tests {
         );
         assert!(sim.bookkeeping_exact());
         assert_eq!(sim.worst_leak(), 0, "no particle outside chamber + stubs");
+        assert_eq!(
+            sim.closed_port_crossings(),
+            0,
+            "the mitral plug keeps its blood"
+        );
+        assert!(sim.solver().holds()[MITRAL_PLUG].active);
+        assert!(!sim.solver().holds()[AORTIC_PLUG].active);
+        assert!(sim.solver().holds()[AORTIC_OUTLET].velocity.y > 0.0);
+        assert_eq!(
+            sim.step_density_errors().len() as u64,
+            sim.solver().step_count()
+        );
         assert!(!sim.hinge_guard_violated());
         let s = sim.samples().last().expect("samples");
         println!(

@@ -14,7 +14,8 @@
 //!   a collision layer with Newton's law of restitution; walls may move and
 //!   deform.
 //! - Openings ([`Outflow`], [`Inflow`]) are the only way the particle count
-//!   changes; periodic axes for channel flows.
+//!   changes; [`Hold`]s move the particles in a box kinematically (a closed
+//!   valve as a plug of liquid); periodic axes for channel flows.
 //! - An adaptive time step that reports which limit bound it.
 //! - Parallel (rayon) per-particle gathers: bit-identical results for any
 //!   thread count.
@@ -37,6 +38,7 @@
 
 pub mod boundary;
 mod error;
+mod hold;
 mod openings;
 mod params;
 pub mod scene;
@@ -46,6 +48,7 @@ mod state;
 pub use boundary::WallModel;
 pub use error::SolverError;
 pub use glam::Vec2;
+pub use hold::Hold;
 pub use openings::{Counters, Inflow, Outflow};
 pub use params::{
     DensityKernel, EquationOfState, FluidParameters, Integrator, PressureForce, PressureKernel,

@@ -11,6 +11,7 @@ use glam::Vec2;
 use sph_spatial::Periodic;
 
 use crate::boundary::{FluidSide, Wall, WallMotion};
+use crate::hold::Hold;
 use crate::openings::{Inflow, Outflow};
 use crate::params::FluidParameters;
 
@@ -52,6 +53,8 @@ pub struct Scene {
     pub outflows: Vec<Outflow>,
     /// Inflow emitters.
     pub inflows: Vec<Inflow>,
+    /// Holds: boxes whose particles move at a prescribed velocity ([`Hold`]).
+    pub holds: Vec<Hold>,
     /// Body force per unit mass added to gravity (m/s²), e.g. the pressure
     /// gradient that drives Poiseuille flow in a periodic channel.
     pub body_force: Vec2,
@@ -71,6 +74,7 @@ impl Scene {
             walls: Vec::new(),
             outflows: Vec::new(),
             inflows: Vec::new(),
+            holds: Vec::new(),
             body_force: Vec2::ZERO,
             expected_speed: 0.0,
         }

@@ -10,6 +10,7 @@ use sph_spatial::{CellOrder, Grid, GridConfig, NeighborLists, OutOfBounds, Perio
 
 use crate::boundary::{Boundaries, FluidSide, WallModel};
 use crate::error::SolverError;
+use crate::hold::Hold;
 use crate::openings::{Counters, Inflow, Outflow};
 use crate::params::{
     DensityKernel, FluidParameters, Integrator, PressureForce, PressureKernel, TimeStep,
@@ -45,6 +46,30 @@ pub struct PhaseTimes {
     pub boundaries: Duration,
 }
 
+/// Where particles are held ([`Hold`]s and inflow buffers) this step.
+#[derive(Clone, Copy)]
+struct Held<'a> {
+    holds: &'a [Hold],
+    inflows: &'a [Inflow],
+    /// Depth of an inflow's buffer strip (the support radius).
+    depth: f32,
+}
+
+impl Held<'_> {
+    /// The prescribed velocity of a particle at `x`, if it is held: the first
+    /// active hold containing it, else the first open inflow whose buffer does.
+    #[inline]
+    fn velocity(&self, x: Vec2) -> Option<Vec2> {
+        if let Some(hold) = self.holds.iter().find(|h| h.contains(x)) {
+            return Some(hold.velocity);
+        }
+        self.inflows
+            .iter()
+            .find(|i| i.in_buffer(x, self.depth))
+            .map(|i| i.velocity)
+    }
+}
+
 /// The three kernels of the model, bound to the support radius once.
 #[derive(Clone, Copy, Debug)]
 struct Kernels {
@@ -68,6 +93,7 @@ pub struct Solver {
     grid: Grid,
     outflows: Vec<Outflow>,
     inflows: Vec<Inflow>,
+    holds: Vec<Hold>,
     counters: Counters,
     body_force: Vec2,
     domain_min: Vec2,
@@ -138,6 +164,9 @@ impl Solver {
         for (k, inflow) in scene.inflows.iter().enumerate() {
             inflow.validate(k)?;
         }
+        for (k, hold) in scene.holds.iter().enumerate() {
+            hold.validate(k)?;
+        }
         let grid_config = grid_config(&scene, h);
         let boundaries = Boundaries::new(
             scene.walls.clone(),
@@ -184,6 +213,7 @@ impl Solver {
             grid: Grid::new(grid_config)?,
             outflows: scene.outflows.clone(),
             inflows: scene.inflows.clone(),
+            holds: scene.holds.clone(),
             counters: Counters::default(),
             body_force: scene.body_force,
             domain_min: domain.min,
@@ -284,6 +314,16 @@ impl Solver {
             .set_wall_state(wall, positions, velocities, self.time)
     }
 
+    /// The holds ([`Hold`]).
+    pub fn holds(&self) -> &[Hold] {
+        &self.holds
+    }
+
+    /// The holds, to switch them or change their velocity between steps.
+    pub fn holds_mut(&mut self) -> &mut [Hold] {
+        &mut self.holds
+    }
+
     /// Advances until `time ≥ end_time`, returning the last step's stats
     /// (`None` if no step was needed).
     pub fn run_until(&mut self, end_time: f64) -> Result<Option<StepStats>, SolverError> {
@@ -338,18 +378,35 @@ impl Solver {
             // Second kick with the forces at the new positions.
             self.evaluate()?;
             let half = 0.5 * dt;
-            let accelerations = &self.particles.accelerations;
-            self.particles
+            let held = Held {
+                holds: &self.holds,
+                inflows: &self.inflows,
+                depth: self.parameters.support_radius(),
+            };
+            let particles = &mut self.particles;
+            particles
                 .velocities
                 .par_iter_mut()
-                .zip(accelerations)
-                .for_each(|(v, a)| *v += half * *a);
+                .zip(&particles.accelerations)
+                .zip(&particles.positions)
+                .for_each(|((v, a), x)| match held.velocity(*x) {
+                    Some(u) => *v = u,
+                    None => *v += half * *a,
+                });
             self.accelerations_valid = true;
         }
         if count_changed {
             self.accelerations_valid = false;
         }
         Ok(self.stats(dt, limit, fixed_step_exceeds, contacts))
+    }
+
+    fn held(&self) -> Held<'_> {
+        Held {
+            holds: &self.holds,
+            inflows: &self.inflows,
+            depth: self.parameters.support_radius(),
+        }
     }
 
     /// Grid, density and pressure, forces: fills densities, pressures,
@@ -691,11 +748,20 @@ impl Solver {
             .par_iter()
             .map(|v| v.length())
             .reduce(|| 0.0, f32::max);
+        // Held particles move as told: their acceleration limits nothing.
+        let held = self.held();
         let max_acceleration = self
             .particles
             .accelerations
             .par_iter()
-            .map(|a| a.length())
+            .zip(&self.particles.positions)
+            .map(|(a, x)| {
+                if held.velocity(*x).is_some() {
+                    0.0
+                } else {
+                    a.length()
+                }
+            })
             .reduce(|| 0.0, f32::max);
         let (courant, force, viscous, max) = match p.time_step {
             TimeStep::Adaptive {
@@ -743,6 +809,11 @@ impl Solver {
             dt
         };
         let xsph = p.xsph > 0.0 || p.transport_pressure > 0.0;
+        let held = Held {
+            holds: &self.holds,
+            inflows: &self.inflows,
+            depth: p.support_radius(),
+        };
         let shift = &self.shift;
         let boundaries = &self.boundaries;
         let particles = &mut self.particles;
@@ -762,8 +833,16 @@ impl Solver {
             .zip(self.contact.par_iter_mut())
             .enumerate()
             .map(|(i, (((x, v), a), contact))| {
-                *v += kick * *a;
                 let previous = *x;
+                if let Some(u) = held.velocity(*x) {
+                    // Moved as told: no force, no correction, no collision.
+                    *v = u;
+                    *x += dt * u;
+                    *contact = false;
+                    let moved = x.distance(previous);
+                    return (moved > limit || !moved.is_finite()).then_some((i, moved));
+                }
+                *v += kick * *a;
                 // Advected with the transport velocity ũ = v + dt δa (Adami
                 // et al. 2013) and the XSPH correction, when on.
                 let drift_velocity = if xsph {
@@ -862,19 +941,6 @@ impl Solver {
                 self.counters.removed += removed as u64;
                 changed = true;
             }
-        }
-        if self.inflows.iter().any(|i| i.open) {
-            let (inflows, depth) = (&self.inflows, self.parameters.support_radius());
-            let particles = &mut self.particles;
-            particles
-                .velocities
-                .par_iter_mut()
-                .zip(&particles.positions)
-                .for_each(|(v, x)| {
-                    if let Some(inflow) = inflows.iter().find(|i| i.in_buffer(*x, depth)) {
-                        *v = inflow.velocity;
-                    }
-                });
         }
         self.emitted.clear();
         for inflow in &mut self.inflows {

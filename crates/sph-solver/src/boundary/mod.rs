@@ -86,6 +86,12 @@ pub struct Boundaries {
     velocities: Vec<Vec2>,
     /// Akinci volume ψ_b, or a dummy particle's volume (m², per metre of depth).
     volumes: Vec<f32>,
+    /// A dummy particle's volume and its edge's length as laid out: on a
+    /// caller-driven (deforming) wall the particles spread or bunch with
+    /// their edge, and their volumes scale with its length so the wall keeps
+    /// standing for the same solid.
+    laid_volumes: Vec<f32>,
+    laid_lengths: Vec<f32>,
     /// No-slip factor of the wall each particle belongs to.
     no_slip: Vec<f32>,
     /// The region a particle serves: fluid at `x` interacts with wall
@@ -175,12 +181,12 @@ impl Boundaries {
             sizes = vec![0.0; anchors.len()];
         }
         let keep: Vec<bool> = anchors
-            .iter()
+            .par_iter()
             .map(|anchor| {
                 let x = anchor_position(&walls[anchor.wall as usize], anchor);
                 let wraps_x = periodic.x && (x.x >= max.x - 1e-6 * (max.x - min.x));
                 let wraps_y = periodic.y && (x.y >= max.y - 1e-6 * (max.y - min.y));
-                !(wraps_x || wraps_y)
+                !(wraps_x || wraps_y || shadowed(&walls, anchor, x, particle_spacing))
             })
             .collect();
         let mut k = 0;
@@ -210,9 +216,16 @@ impl Boundaries {
         // A dummy particle stands for the solid area size × dx at the fluid's
         // particle volume m/ρ0, so a full lattice of them continues the fluid's.
         let fluid_volume = particle_mass / rest_density;
-        let volumes = sizes
+        let volumes: Vec<f32> = sizes
             .iter()
             .map(|s| fluid_volume * s / particle_spacing)
+            .collect();
+        let laid_lengths = anchors
+            .iter()
+            .map(|a| {
+                let (p, q) = walls[a.wall as usize].edge(a.edge as usize);
+                p.distance(q)
+            })
             .collect();
         let sides = anchors
             .iter()
@@ -234,6 +247,12 @@ impl Boundaries {
             anchors,
             positions: vec![Vec2::ZERO; count],
             velocities: vec![Vec2::ZERO; count],
+            laid_volumes: if model == WallModel::Dummy {
+                volumes.clone()
+            } else {
+                Vec::new()
+            },
+            laid_lengths,
             volumes,
             no_slip,
             sides,
@@ -310,6 +329,18 @@ impl Boundaries {
             });
         self.grid.rebuild(&self.positions)?;
         if dummy {
+            let (anchors, laid, lengths) = (&self.anchors, &self.laid_volumes, &self.laid_lengths);
+            self.volumes
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(b, volume)| {
+                    let anchor = anchors[b];
+                    let wall = &walls[anchor.wall as usize];
+                    if wall.motion == WallMotion::Kinematic && lengths[b] > 0.0 {
+                        let (p, q) = wall.edge(anchor.edge as usize);
+                        *volume = laid[b] * p.distance(q) / lengths[b];
+                    }
+                });
             return Ok(());
         }
         let (grid, positions, kernel, scale) =
@@ -646,6 +677,32 @@ fn mitre_extension(wall: &Wall, e: usize, o: f32) -> f32 {
     s.clamp(-0.5 * a.distance(b), 2.0 * o.abs())
 }
 
+/// Whether the dummy particle of `anchor` at `x` stands for solid that
+/// another one-sided edge's layers already stand for: `x` lies on that edge's
+/// solid side and clearly nearer to it than to its own edge (a quarter
+/// spacing). Where two walls' solids overlap within the kernel depth (a
+/// septum thinner than 2h between two channels) each point of the solid is
+/// then counted once, as the nearest wall's. Mitred corner particles are
+/// equidistant from their two edges and stay. Two-sided walls have their own
+/// side tests and take no part.
+fn shadowed(walls: &[Wall], anchor: &Anchor, x: Vec2, dx: f32) -> bool {
+    if anchor.offset == 0.0 || walls[anchor.wall as usize].side() == FluidSide::Both {
+        return false;
+    }
+    let depth = anchor.offset.abs();
+    walls.iter().enumerate().any(|(w, wall)| {
+        wall.side() != FluidSide::Both
+            && (0..wall.edge_count()).any(|e| {
+                if w == anchor.wall as usize && e == anchor.edge as usize {
+                    return false;
+                }
+                let (closest, _) = wall.closest_on_edge(e, x);
+                let d = closest.distance(x);
+                d < depth - 0.25 * dx && (x - closest).dot(wall.edge_normal(e)) < 0.0
+            })
+    })
+}
+
 /// Lays the dummy layers of every wall: `ceil(h/dx)` lines at depths
 /// `(k + ½) dx` on the solid side (both sides of an open wall), each the
 /// edge offset by that depth and extended or trimmed to meet its neighbours'
@@ -802,6 +859,90 @@ pub fn flat_wall_viscous_calibration(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::{Domain, FluidParameters, Periodic, Scene, Solver};
+
+    /// A box of liquid 0.6 × 0.4 m at dx = 0.02 with extra walls.
+    fn tank(walls: Vec<Wall>) -> Solver {
+        let fluid = FluidParameters::water(0.02);
+        let domain = Domain {
+            min: Vec2::splat(-0.1),
+            max: Vec2::new(0.7, 0.5),
+            periodic: Periodic::default(),
+        };
+        let mut scene = Scene::empty("test", fluid, domain);
+        scene.walls.push(Wall::rectangle(
+            Vec2::ZERO,
+            Vec2::new(0.6, 0.4),
+            FluidSide::Inside,
+        ));
+        scene.walls.extend(walls);
+        scene.fill_rectangle(Vec2::new(0.0, 0.0), Vec2::new(0.2, 0.2), Vec2::ZERO);
+        Solver::new(scene).expect("valid scene")
+    }
+
+    #[test]
+    fn a_septum_thinner_than_two_layers_is_counted_once() {
+        // A plate 2 dx thick standing in the tank: each face's two layers
+        // would reach through to the other face; the deeper ones are dropped.
+        let dx = 0.02;
+        let plate = Wall::polygon(
+            vec![
+                Vec2::new(0.4, 0.0),
+                Vec2::new(0.4 + 2.0 * dx, 0.0),
+                Vec2::new(0.4 + 2.0 * dx, 0.3),
+                Vec2::new(0.4, 0.3),
+            ],
+            FluidSide::Outside,
+        );
+        let solver = tank(vec![plate]);
+        let b = solver.boundaries();
+        let plate_particles: Vec<Vec2> = b
+            .positions()
+            .iter()
+            .zip(&b.anchors)
+            .filter(|(_, a)| a.wall == 1)
+            .map(|(x, _)| *x)
+            .collect();
+        for (i, x) in plate_particles.iter().enumerate() {
+            for y in &plate_particles[i + 1..] {
+                assert!(x.distance(*y) > 0.5 * dx, "{x} and {y} double the solid");
+            }
+        }
+        // Inside the plate: one column at each face's first depth.
+        let inside = plate_particles
+            .iter()
+            .filter(|x| x.x > 0.4 && x.x < 0.4 + 2.0 * dx && x.y > dx && x.y < 0.3 - dx)
+            .count();
+        let rows = ((0.3 - 2.0 * dx) / dx) as usize;
+        assert!(
+            inside.abs_diff(2 * rows) <= 4,
+            "{inside} particles for {rows} rows"
+        );
+    }
+
+    #[test]
+    fn a_deforming_wall_keeps_its_volume_per_length() {
+        let a = Vec2::new(0.1, 0.3);
+        let mut solver = tank(vec![
+            Wall::one_sided(vec![a, Vec2::new(0.3, 0.3)], FluidSide::Right)
+                .with_motion(WallMotion::Kinematic),
+        ]);
+        let total = |s: &Solver| -> f32 {
+            let b = s.boundaries();
+            b.volumes()
+                .iter()
+                .zip(&b.anchors)
+                .filter(|(_, x)| x.wall == 1)
+                .map(|(v, _)| *v)
+                .sum()
+        };
+        let before = total(&solver);
+        solver
+            .set_wall_state(1, &[a, Vec2::new(0.5, 0.3)], &[Vec2::ZERO; 2])
+            .expect("same vertex count");
+        let after = total(&solver);
+        assert!((after / before - 2.0).abs() < 1e-4, "{before} → {after}");
+    }
 
     /// Both calibrations against an independent computation of the same sums
     /// (a short Python script, h/dx = 2 and 2.5, dx = 1, ρ0 = 1): γ = 0.264216

@@ -17,6 +17,12 @@ pub enum FluidSide {
     /// Either side of an open wall (a plate or baffle): a particle stays on the
     /// side it came from.
     Both,
+    /// The left of an open wall, walking from its first vertex to its last
+    /// (dummy layers on the right only; a wall bounding the fluid on one side,
+    /// with corners filled as a closed container's are).
+    Left,
+    /// The right of an open wall, walking from its first vertex to its last.
+    Right,
 }
 
 /// How a wall moves. Every motion is kinematic: the wall pushes the fluid, the
@@ -179,6 +185,13 @@ impl Wall {
         Self::new(points, false, FluidSide::Both)
     }
 
+    /// An open polyline through `points` with the fluid on one `side` of it
+    /// ([`FluidSide::Left`] or [`FluidSide::Right`], walking from the first
+    /// point to the last).
+    pub fn one_sided(points: Vec<Vec2>, side: FluidSide) -> Self {
+        Self::new(points, false, side)
+    }
+
     /// A closed polygon (either orientation) with the fluid `side` of it
     /// ([`FluidSide::Inside`] for a container).
     pub fn polygon(points: Vec<Vec2>, side: FluidSide) -> Self {
@@ -295,6 +308,14 @@ impl Wall {
     /// Checks the wall's fields; `index` names it in messages.
     pub(crate) fn validate(&self, index: usize) -> Result<(), SolverError> {
         let needed = if self.closed { 3 } else { 2 };
+        let closed_side = matches!(self.side, FluidSide::Inside | FluidSide::Outside);
+        if self.closed != closed_side {
+            return Err(SolverError::InvalidScene(format!(
+                "wall {index}: fluid side {:?} needs {} wall",
+                self.side,
+                if closed_side { "a closed" } else { "an open" }
+            )));
+        }
         if self.vertices.len() < needed {
             return Err(SolverError::InvalidScene(format!(
                 "wall {index} has {} vertices; a {} needs at least {needed}",
@@ -475,7 +496,8 @@ impl Wall {
         let (a, b) = self.edge(e);
         let left = (b - a).perp().normalize_or_zero();
         match self.side {
-            FluidSide::Both => left,
+            FluidSide::Both | FluidSide::Left => left,
+            FluidSide::Right => -left,
             side => {
                 // The left normal points inside a counter-clockwise polygon.
                 if self.counter_clockwise == (side == FluidSide::Inside) {
@@ -541,6 +563,9 @@ impl Wall {
                     along,
                 }
             }
+            FluidSide::Left | FluidSide::Right => self
+                .local_distance(p, p, 0..self.edge_count())
+                .expect("a wall has edges"),
             side => {
                 let on_fluid_side = self.contains(p) == (side == FluidSide::Inside);
                 let to_p = (p - closest).normalize_or(fluid_normal);
@@ -615,6 +640,32 @@ impl Wall {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_one_sided_polyline_is_positive_on_its_fluid_side() {
+        let points = vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(1.0, 1.0),
+        ];
+        let left = Wall::one_sided(points.clone(), FluidSide::Left);
+        let right = Wall::one_sided(points, FluidSide::Right);
+        // Walking (0,0) → (1,0) → (1,1), the left is above the first edge and
+        // left of the second.
+        let above = Vec2::new(0.5, 0.25);
+        let below = Vec2::new(0.5, -0.25);
+        assert!((left.signed_distance(above).distance - 0.25).abs() < 1e-6);
+        assert!((left.signed_distance(below).distance + 0.25).abs() < 1e-6);
+        assert!((right.signed_distance(below).distance - 0.25).abs() < 1e-6);
+        assert!((left.edge_normal(1) - Vec2::new(-1.0, 0.0)).length() < 1e-6);
+        assert!((right.edge_normal(1) - Vec2::new(1.0, 0.0)).length() < 1e-6);
+        assert!(left.validate(0).is_ok());
+        // A side that does not fit the wall is refused.
+        let closed = Wall::polygon(vec![Vec2::ZERO, Vec2::X, Vec2::ONE], FluidSide::Left);
+        assert!(closed.validate(0).is_err());
+        let open = Wall::one_sided(vec![Vec2::ZERO, Vec2::X], FluidSide::Inside);
+        assert!(open.validate(0).is_err());
+    }
 
     #[test]
     fn box_signed_distance_has_fluid_side_positive() {

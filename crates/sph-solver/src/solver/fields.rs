@@ -69,6 +69,19 @@ impl Solver {
             })
             .sum()
     }
+
+    /// Multiplies every particle's velocity by `factor` (0 stops them all:
+    /// damped relaxation of an initial arrangement between steps). A
+    /// non-finite or negative factor is ignored.
+    pub fn scale_velocities(&mut self, factor: f32) {
+        if !(factor.is_finite() && factor >= 0.0) {
+            return;
+        }
+        self.particles
+            .velocities
+            .par_iter_mut()
+            .for_each(|v| *v *= factor);
+    }
 }
 
 #[cfg(test)]
@@ -76,6 +89,42 @@ mod tests {
     use crate::Solver;
     use crate::scene::{DamBreak, taylor_green};
     use glam::Vec2;
+
+    #[test]
+    fn scaling_velocities_stops_the_liquid() {
+        let scene = DamBreak {
+            particle_spacing: 0.1,
+            ..DamBreak::default()
+        }
+        .build();
+        let mut solver = Solver::new(scene).expect("valid scene");
+        for _ in 0..5 {
+            solver.step().expect("step");
+        }
+        assert!(
+            solver
+                .particles()
+                .velocities()
+                .iter()
+                .any(|v| v.length() > 0.0)
+        );
+        solver.scale_velocities(f32::NAN);
+        assert!(
+            solver
+                .particles()
+                .velocities()
+                .iter()
+                .any(|v| v.length() > 0.0)
+        );
+        solver.scale_velocities(0.0);
+        assert!(
+            solver
+                .particles()
+                .velocities()
+                .iter()
+                .all(|v| *v == Vec2::ZERO)
+        );
+    }
 
     #[test]
     fn a_push_moves_only_the_particles_near_the_centre() {

@@ -12,6 +12,7 @@ use glam::Vec2;
 
 use super::Solver;
 use crate::error::SolverError;
+use crate::hold::Hold;
 use crate::openings::Counters;
 use crate::state::Particles;
 
@@ -79,6 +80,8 @@ pub struct SolverSnapshot {
     pub outflows_open: Vec<bool>,
     /// Every inflow's state, in scene order.
     pub inflows: Vec<InflowSnapshot>,
+    /// Every hold, in scene order (the caller may switch or move them).
+    pub holds: Vec<Hold>,
 }
 
 impl Solver {
@@ -125,6 +128,7 @@ impl Solver {
                     velocity: i.velocity,
                 })
                 .collect(),
+            holds: self.holds.clone(),
         }
     }
 
@@ -162,7 +166,10 @@ impl Solver {
                 return mismatch(&format!("wall {k} has a different vertex count"));
             }
         }
-        if s.outflows_open.len() != self.outflows.len() || s.inflows.len() != self.inflows.len() {
+        if s.outflows_open.len() != self.outflows.len()
+            || s.inflows.len() != self.inflows.len()
+            || s.holds.len() != self.holds.len()
+        {
             return mismatch("a different number of openings");
         }
         if let Some(k) = s
@@ -207,6 +214,7 @@ impl Solver {
         for (outflow, &open) in self.outflows.iter_mut().zip(&s.outflows_open) {
             outflow.open = open;
         }
+        self.holds.clone_from(&s.holds);
         for (inflow, state) in self.inflows.iter_mut().zip(&s.inflows) {
             inflow.open = state.open;
             inflow.travelled = state.travelled;
@@ -264,6 +272,33 @@ mod tests {
         scene.fluid.integrator = crate::Integrator::VelocityVerlet;
         scene.fluid.xsph = 0.1;
         resumes_bit_identically(scene, 21, 20);
+    }
+
+    #[test]
+    fn holds_switched_by_the_caller_resume_bit_identically() {
+        let mut scene = DamBreak {
+            particle_spacing: 0.05,
+            ..DamBreak::default()
+        }
+        .build();
+        scene.holds.push(crate::Hold::still(
+            glam::Vec2::ZERO,
+            glam::Vec2::new(0.3, 0.3),
+        ));
+        let mut a = Solver::new(scene.clone()).expect("valid scene");
+        for _ in 0..10 {
+            a.step().expect("step");
+        }
+        a.holds_mut()[0].active = false;
+        a.holds_mut()[0].velocity = glam::Vec2::new(0.0, 0.01);
+        let mut b = Solver::new(scene).expect("valid scene");
+        b.restore(&a.snapshot()).expect("same scene");
+        assert_eq!(a.holds(), b.holds());
+        for _ in 0..15 {
+            a.step().expect("step");
+            b.step().expect("step");
+        }
+        assert_eq!(a.snapshot(), b.snapshot());
     }
 
     #[test]
