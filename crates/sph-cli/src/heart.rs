@@ -403,6 +403,13 @@ impl Simulation for Heart {
                 "worst_leak": s.worst_leak(),
                 "worst_area_tracking": s.worst_area_tracking(),
                 "max_density_error": s.max_density_error(),
+                "density_error_p99": s.density_error_quantile(0.99),
+                "steps_with_density_error_over_3_percent": s
+                    .step_density_errors()
+                    .iter()
+                    .filter(|e| **e >= 0.03)
+                    .count(),
+                "closed_port_crossings": s.closed_port_crossings(),
                 "min_hinge_clearance_m": s.min_hinge_clearance(),
             }),
         );
