@@ -1,7 +1,8 @@
 //! The heart (HEART.md §7): every FitzHugh–Nagumo reference number, the
 //! multi-beat 0-D + cable checks (heart rate, volumes, pressures, steady
 //! state, mass balance) and the SPH blood checks (no leaks, exact particle
-//! bookkeeping, chamber-area tracking, density error).
+//! bookkeeping, no particle crossing a shut port, chamber-area tracking,
+//! density error, and the density error's distribution as reported rows).
 //!
 //! The checks and their references live in `sph_heart::validation` and
 //! `sph_heart::sph::sph_checks`; this case runs them and turns them into table
@@ -43,7 +44,8 @@ pub(super) fn run(settings: &Settings) -> Result<Vec<Row>, sph_solver::SolverErr
     Ok(report(settings, "heart", &validation_checks(beats)))
 }
 
-/// The SPH blood checks: leaks, bookkeeping, area tracking, density error.
+/// The SPH blood checks: leaks, bookkeeping, shut-port crossings, area
+/// tracking, density error (and two reported rows).
 pub(super) fn run_sph(settings: &Settings) -> Result<Vec<Row>, sph_solver::SolverError> {
     let (dx, offset, duration) = if settings.quick { SPH_QUICK } else { SPH_FULL };
     Ok(report(

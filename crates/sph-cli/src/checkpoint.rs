@@ -398,10 +398,15 @@ mod tests {
     use sph_solver::scene::piston;
 
     fn sample() -> Checkpoint {
-        let mut solver = Solver::new(piston(1.0, 0.2, 0.6, 0.5, 0.2, 0.05)).expect("valid");
+        let mut scene = piston(1.0, 0.2, 0.6, 0.5, 0.2, 0.05);
+        let mut hold = Hold::still(Vec2::new(0.6, 0.0), Vec2::new(0.7, 0.1));
+        hold.velocity = Vec2::new(0.0, 0.25);
+        scene.holds.push(hold);
+        let mut solver = Solver::new(scene).expect("valid");
         for _ in 0..5 {
             solver.step().expect("step");
         }
+        solver.holds_mut()[0].active = false;
         Checkpoint {
             program_version: "0.1.0".into(),
             scene_checksum: 7,

@@ -134,7 +134,7 @@ fn reject_unused_fluid_fields(fluid: &FluidSection) -> anyhow::Result<()> {
     };
     if unused != FluidSection::default() {
         return Err(input_error(
-            "the heart scene reads only `fluid.dx` from [fluid] (blood: ρ0 = 1060 kg/m³, ν = 2e-5 m²/s, c0 = 10 m/s, as in HEART.md); remove the other [fluid] fields",
+            "the heart scene reads only `fluid.dx` from [fluid] (blood: ρ0 = 1060 kg/m³, ν = 2e-5 m²/s, c0 = 15 m/s; HEART.md's values but c0, see docs/validation.md); remove the other [fluid] fields",
         ));
     }
     Ok(())
@@ -404,7 +404,7 @@ impl Simulation for Heart {
                 "worst_area_tracking": s.worst_area_tracking(),
                 "max_density_error": s.max_density_error(),
                 "density_error_p99": s.density_error_quantile(0.99),
-                "steps_with_density_error_over_3_percent": s
+                "steps_with_density_error_at_least_3_percent": s
                     .step_density_errors()
                     .iter()
                     .filter(|e| **e >= 0.03)

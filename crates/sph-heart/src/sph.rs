@@ -308,7 +308,11 @@ fn round_port_lips(plane: &[DVec2], r_outer: f64, r_inner: f64, m1: f64, a0: f64
         let segments = 4;
         for i in 0..=segments {
             let phi = std::f64::consts::FRAC_PI_2 * i as f64 / segments as f64;
-            out.push(centre + r * (-d_out * phi.cos() + d_in * phi.sin()));
+            let p = centre + r * (-d_out * phi.cos() + d_in * phi.sin());
+            // Two lips meeting (the septum's at full radius) share a point.
+            if out.last().is_none_or(|q: &DVec2| q.distance(p) > 1e-9) {
+                out.push(p);
+            }
         }
     }
     out
@@ -354,23 +358,16 @@ fn polygon_contains(polygon: &[DVec2], p: DVec2) -> bool {
 impl HeartSimulation {
     /// Runs the 0-D model through `sph.warmup_beats` beats plus
     /// `sph.start_offset`, then builds the SPH scene from the wall at that
-    /// instant (chamber and stubs filled at rest) and the solver.
+    /// instant (chamber and stubs filled at rest) and the solver, relaxes the
+    /// blood ([`RELAXATION_STEPS`] + [`RELAXATION_PORT_STEPS`] damped steps
+    /// with the wall still) and restarts the solver's clock at 0.
     pub fn new(heart: HeartParameters, sph: SphParameters) -> Result<Self, HeartError> {
         sph.validate()?;
         let g = heart.geometry;
-        for (field, width, height) in [
-            (
-                "geometry.atrial_stub_height",
-                g.mitral_port[1] - g.mitral_port[0],
-                g.atrial_stub_height,
-            ),
-            (
-                "geometry.aortic_stub_height",
-                g.aortic_port[1] - g.aortic_port[0],
-                g.aortic_stub_height,
-            ),
+        for (field, height) in [
+            ("geometry.atrial_stub_height", g.atrial_stub_height),
+            ("geometry.aortic_stub_height", g.aortic_stub_height),
         ] {
-            let _ = width;
             let least = 10.0 * sph.particle_spacing;
             // (A relative hair below, so 2 cm at 2 mm from an f32 spacing passes.)
             if height < least * (1.0 - 1e-6) {
@@ -382,6 +379,23 @@ impl HeartSimulation {
                     ),
                 ));
             }
+        }
+        let septum = g.aortic_port[0] - g.mitral_port[1];
+        if 2.0 * sph.inner_lip_radius > septum {
+            return Err(invalid(
+                "sph.inner_lip_radius",
+                sph.inner_lip_radius,
+                format!("≤ half the septum between the ports, {} m", 0.5 * septum),
+            ));
+        }
+        let room = (g.valve_plane_half_width + g.mitral_port[0])
+            .min(g.valve_plane_half_width - g.aortic_port[1]);
+        if sph.outer_lip_radius > room {
+            return Err(invalid(
+                "sph.outer_lip_radius",
+                sph.outer_lip_radius,
+                format!("≤ the valve plane outside the ports, {room} m"),
+            ));
         }
         let mut model = HeartModel::new(heart)?;
         model.run_beats(sph.warmup_beats);
@@ -502,10 +516,13 @@ impl HeartSimulation {
 
         // Fill: lattice points inside the chamber or a stub, clear of every wall.
         let clearance = sph.fill_clearance * dx;
-        // The straight walls lie on the lattice's cell faces; only the curved
-        // ventricle cuts cells. Every cell whose centre is inside is filled
-        // (N dx² then matches the area without bias), a centre closer than
-        // the clearance to the ventricle moved out to it along the normal.
+        // Every cell whose centre is inside the chamber is filled (N dx² then
+        // matches the area without bias), a centre closer than the clearance
+        // to the curved ventricle moved out to it along the normal. The stubs
+        // are filled where the centres clear the plane by the clearance (at
+        // dx = 1 mm their walls lie on cell faces; at other spacings a column
+        // may stay empty, and the small bays of the rounded lips start empty):
+        // the relaxation and the offset take care of both.
         let near_wall = |p: DVec2| {
             plane
                 .windows(2)
@@ -550,16 +567,16 @@ impl HeartSimulation {
         solver.holds_mut()[AORTIC_PLUG].active = true;
         for _ in 0..RELAXATION_STEPS {
             solver.step()?;
-            solver.scale_velocities(RELAXATION_DAMPING);
+            solver.scale_velocities(RELAXATION_DAMPING)?;
         }
         // Then the ports' interfaces, with the valves as they are at the start.
         solver.holds_mut()[MITRAL_PLUG].active = plugs[0];
         solver.holds_mut()[AORTIC_PLUG].active = plugs[1];
         for _ in 0..RELAXATION_PORT_STEPS {
             solver.step()?;
-            solver.scale_velocities(RELAXATION_DAMPING);
+            solver.scale_velocities(RELAXATION_DAMPING)?;
         }
-        solver.scale_velocities(0.0);
+        solver.scale_velocities(0.0)?;
         // The relaxation is not part of the run: the solver's clock restarts.
         let mut relaxed = solver.snapshot();
         relaxed.time = 0.0;
@@ -611,6 +628,7 @@ impl HeartSimulation {
             outlet_width: (a1 - a0) as f32,
             velocities,
         };
+        simulation.count_plug_crossings();
         simulation.record_sample(0.0);
         Ok(simulation)
     }
@@ -691,9 +709,9 @@ impl HeartSimulation {
         Ok(())
     }
 
-    /// A particle entering an active plug's box is held there: counts the
-    /// changes of each active plug's particle count (0: no particle crossed
-    /// a shut port).
+    /// A particle entering an active plug's box is held there (a plug stands
+    /// still, so nothing leaves it): counts the changes of each active plug's
+    /// particle count (0: no particle crossed a shut port).
     fn count_plug_crossings(&mut self) {
         let positions = self.solver.particles().positions();
         for (k, plug) in [MITRAL_PLUG, AORTIC_PLUG].into_iter().enumerate() {
@@ -826,7 +844,7 @@ impl HeartSimulation {
         self.initial_particles
     }
 
-    /// `N_chamber(0) dx² − A(0)` (m²): the initial lattice's misfit to the curved wall.
+    /// `N_chamber(0) dx² − A(0)` (m²) of the relaxed start.
     pub fn fill_offset(&self) -> f64 {
         self.fill_offset
     }
@@ -945,8 +963,10 @@ impl HeartSimulation {
 
 /// The SPH checks of HEART.md §7 on a coarse run: `duration` seconds
 /// starting `start_offset` seconds after an SA upstroke, at spacing
-/// `particle_spacing` (m). Leaks, exact bookkeeping, area tracking (2 %) and
-/// density error (3 %), each as a [`Check`](crate::validation::Check).
+/// `particle_spacing` (m). Leaks, exact bookkeeping, shut-port crossings,
+/// area tracking (2 %) and density error (3 %), each as a
+/// [`Check`](crate::validation::Check), plus two reported rows ([`REPORT`]):
+/// the steps whose density error reaches 3 % and its 99th percentile.
 pub fn sph_checks(
     particle_spacing: f64,
     start_offset: f64,

@@ -41,8 +41,10 @@ impl Outflow {
 /// spacing away.
 ///
 /// Particles in the buffer zone (the strip one support radius deep
-/// downstream of the segment) are held at the inflow velocity, so the
-/// pressure of the fluid ahead cannot push new rows back onto each other.
+/// downstream of the segment) are held at the inflow velocity, as a
+/// [`Hold`](crate::Hold) holds its particles (moved kinematically: no force,
+/// no collision, no say in the time step), so the pressure of the fluid
+/// ahead cannot push new rows back onto each other.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Inflow {
     /// One end of the emitting segment (m).

@@ -21,9 +21,16 @@
 //!      carries the hydrostatic head to the wall only in so far as it is pressed
 //!      into the liquid, so a lone drop (p = 0) meets a wall at its own pressure
 //!      and rebounds by the restitution law alone.
-//!      An open wall ([`FluidSide::Both`]) has layers on both sides, each
-//!      serving only the fluid on the other side of its edge and, where the
-//!      layer is mitred outward, inside the wedge of the neighbouring edge.
+//!      A two-sided open wall ([`FluidSide::Both`]) has layers on both sides,
+//!      each serving only the fluid on the other side of its edge and, where
+//!      the layer is mitred outward, inside the wedge of the neighbouring edge.
+//!      A one-sided open wall ([`FluidSide::Left`], [`FluidSide::Right`]) has
+//!      them on its solid side only and serves all fluid, as a closed wall
+//!      does. Where the layers of two one-sided or closed walls would stand for
+//!      the same solid (a septum thinner than 2h), a particle clearly nearer
+//!      another edge, on that edge's solid side, is dropped (decided once, at
+//!      construction, also for moving walls). A caller-driven (deforming)
+//!      wall's dummy volumes follow its edge lengths.
 //!    - [`WallModel::Akinci`] (the earlier model, poly6 only): one sheet at
 //!      spacing `dx/2` along every wall, with volume `ψ_b = γ/Σ_b' W_bb'`
 //!      (Akinci et al. 2012, times a calibration γ). They add `ρ0 ψ_b W_ib` to
@@ -96,12 +103,12 @@ pub struct Boundaries {
     no_slip: Vec<f32>,
     /// The region a particle serves: fluid at `x` interacts with wall
     /// particle `b` only if `(x − x_b)·n > c` for each of its three `(n, c)`.
-    /// Open walls carry dummy layers on both sides, each serving the fluid on
-    /// the other: the first test is the side of the particle's own edge, the
+    /// Two-sided open walls carry dummy layers on both sides, each serving the
+    /// fluid on the other: the first test is the side of the particle's own edge, the
     /// others the sides of the neighbouring edges where the served fluid sits
     /// in a wedge (the layer is mitred outward there), so that fluid beyond
     /// the wedge (behind another part of the wall) does not count the layer.
-    /// Closed walls and the Akinci model: `(0, −1)` (always true).
+    /// Closed and one-sided walls and the Akinci model: `(0, −1)` (always true).
     sides: Vec<[(Vec2, f32); 3]>,
     /// Wall acceleration at each particle (m/s²; prescribed motions only).
     accelerations: Vec<Vec2>,

@@ -489,8 +489,8 @@ impl Wall {
             .sum()
     }
 
-    /// Unit normal of edge `e` pointing to the fluid side (for an open wall:
-    /// the left normal of the edge direction).
+    /// Unit normal of edge `e` pointing to the fluid side (for a two-sided
+    /// open wall: the left normal of the edge direction).
     #[inline]
     pub fn edge_normal(&self, e: usize) -> Vec2 {
         let (a, b) = self.edge(e);
@@ -538,8 +538,9 @@ impl Wall {
     /// Exact signed distance from `p` to the whole wall, O(edges).
     ///
     /// For a closed wall the sign comes from the crossing-number test, so it is
-    /// right everywhere; for an open wall the distance is unsigned and the
-    /// normal points from the wall towards `p`.
+    /// right everywhere; for a one-sided open wall from the fluid-side normal
+    /// of the closest edge (or vertex); for a two-sided wall the distance is
+    /// unsigned and the normal points from the wall towards `p`.
     pub fn signed_distance(&self, p: Vec2) -> WallDistance {
         let mut best = (f32::INFINITY, 0usize, Vec2::ZERO, 0.0f32);
         for e in 0..self.edge_count() {

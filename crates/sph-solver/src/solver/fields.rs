@@ -5,6 +5,7 @@ use rayon::prelude::*;
 use sph_spatial::Grid;
 
 use super::Solver;
+use crate::error::{SolverError, invalid};
 
 impl Solver {
     /// Vorticity `ω = ∂v/∂x − ∂u/∂y` per particle (1/s), in particle order:
@@ -70,17 +71,19 @@ impl Solver {
             .sum()
     }
 
-    /// Multiplies every particle's velocity by `factor` (0 stops them all:
-    /// damped relaxation of an initial arrangement between steps). A
-    /// non-finite or negative factor is ignored.
-    pub fn scale_velocities(&mut self, factor: f32) {
+    /// Multiplies every particle's velocity by `factor` ≥ 0 (0 stops them
+    /// all: damped relaxation of an initial arrangement between steps). The
+    /// next step re-evaluates the forces (they depend on the velocities).
+    pub fn scale_velocities(&mut self, factor: f32) -> Result<(), SolverError> {
         if !(factor.is_finite() && factor >= 0.0) {
-            return;
+            return Err(invalid("velocity factor", factor, "a finite number ≥ 0"));
         }
         self.particles
             .velocities
             .par_iter_mut()
             .for_each(|v| *v *= factor);
+        self.accelerations_valid = false;
+        Ok(())
     }
 }
 
@@ -108,7 +111,7 @@ mod tests {
                 .iter()
                 .any(|v| v.length() > 0.0)
         );
-        solver.scale_velocities(f32::NAN);
+        assert!(solver.scale_velocities(f32::NAN).is_err());
         assert!(
             solver
                 .particles()
@@ -116,7 +119,7 @@ mod tests {
                 .iter()
                 .any(|v| v.length() > 0.0)
         );
-        solver.scale_velocities(0.0);
+        solver.scale_velocities(0.0).expect("a valid factor");
         assert!(
             solver
                 .particles()

@@ -4,7 +4,7 @@
 //!
 //! Everything a step reads from the previous one is here: particle arrays in
 //! their current (reordered) order, time and step count (the reorder cadence
-//! depends on it), ids, counters, the opening states, wall vertices, and the
+//! depends on it), ids, counters, the opening and hold states, wall vertices, and the
 //! flags of the Verlet integrator and the once-only warnings. Scratch buffers,
 //! grids and neighbour lists are rebuilt every step and are not.
 
@@ -166,11 +166,14 @@ impl Solver {
                 return mismatch(&format!("wall {k} has a different vertex count"));
             }
         }
-        if s.outflows_open.len() != self.outflows.len()
-            || s.inflows.len() != self.inflows.len()
-            || s.holds.len() != self.holds.len()
-        {
+        if s.outflows_open.len() != self.outflows.len() || s.inflows.len() != self.inflows.len() {
             return mismatch("a different number of openings");
+        }
+        if s.holds.len() != self.holds.len() {
+            return mismatch("a different number of holds");
+        }
+        for (k, hold) in s.holds.iter().enumerate() {
+            hold.validate(k)?;
         }
         if let Some(k) = s
             .positions
