@@ -237,6 +237,7 @@ pub fn encode(checkpoint: &Checkpoint) -> Vec<u8> {
             w.f32(v.y);
         }
         w.bool(hold.active);
+        w.bool(hold.impermeable);
     }
     let payload = w.0;
     let mut out = Vec::with_capacity(HEADER + payload.len());
@@ -343,7 +344,7 @@ fn decode_payload(payload: &[u8]) -> Read<Checkpoint> {
             })
         })
         .collect::<Read<Vec<_>>>()?;
-    let holds = (0..r.len(25)?)
+    let holds = (0..r.len(26)?)
         .map(|_| {
             let mut v = [Vec2::ZERO; 3];
             for x in &mut v {
@@ -354,6 +355,7 @@ fn decode_payload(payload: &[u8]) -> Read<Checkpoint> {
                 max: v[1],
                 velocity: v[2],
                 active: r.bool()?,
+                impermeable: r.bool()?,
             })
         })
         .collect::<Read<Vec<_>>>()?;

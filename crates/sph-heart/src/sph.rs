@@ -470,13 +470,15 @@ impl HeartSimulation {
         // A shut port is its stub's blood held still: a plug whose pressure
         // closes the port to the chamber's fluid, with no wall particles
         // appearing inside anyone's support when the valve shuts. The plug
-        // reaches over the rounded lips.
+        // reaches over the rounded lips and starts a contact distance (dx/4,
+        // the collision layer's) above the port line, so that blood pressed
+        // against it is pushed back rather than caught.
         for (x0, x1, top, open) in [
             (m0 - outer, m1 + inner, ha, mitral_open),
             (a0 - inner, a1 + outer, hao, aortic_open),
         ] {
             let mut hold = Hold::still(
-                Vec2::new(x0 as f32, 0.0),
+                Vec2::new(x0 as f32, (0.25 * dx) as f32),
                 Vec2::new(x1 as f32, (top + dx) as f32),
             );
             hold.active = !open;
@@ -499,9 +501,10 @@ impl HeartSimulation {
         // chamber's area rate over the port width, so what leaves is exactly
         // what the wall pushes out (a velocity outlet, as the inflow is an
         // inlet), with no sink pulling on the root's blood.
-        let mut outlet = Hold::still(
+        let mut outlet = Hold::moving(
             Vec2::new(a0 as f32, (outflow_bottom - 4.0 * dx) as f32),
             Vec2::new(a1 as f32, outflow_bottom as f32),
+            Vec2::ZERO,
         );
         outlet.active = aortic_open;
         scene.holds.push(outlet);
@@ -709,10 +712,16 @@ impl HeartSimulation {
         Ok(())
     }
 
-    /// A particle entering an active plug's box is held there (a plug stands
-    /// still, so nothing leaves it): counts the changes of each active plug's
-    /// particle count (0: no particle crossed a shut port).
+    /// A particle entering a stub while its plug is active is held there (a
+    /// plug stands still, so nothing leaves it): counts the changes of the
+    /// particle count in each shut port's stub, `x` within the port, `y` at
+    /// least a contact distance above the port line (0: no particle crossed
+    /// a shut port). The plug also holds the small
+    /// bays of the rounded lips beside the port; a particle entering those
+    /// from the chamber has not crossed the port and is not counted.
     fn count_plug_crossings(&mut self) {
+        let g = self.model.parameters().geometry;
+        let ports = [g.mitral_port, g.aortic_port];
         let positions = self.solver.particles().positions();
         for (k, plug) in [MITRAL_PLUG, AORTIC_PLUG].into_iter().enumerate() {
             let hold = self.solver.holds()[plug];
@@ -720,7 +729,11 @@ impl HeartSimulation {
                 self.plug_counts[k] = None;
                 continue;
             }
-            let count = positions.iter().filter(|x| hold.contains(**x)).count();
+            let [x0, x1] = ports[k].map(|x| x as f32);
+            let count = positions
+                .iter()
+                .filter(|p| hold.contains(**p) && p.x >= x0 && p.x <= x1)
+                .count();
             if let Some(before) = self.plug_counts[k] {
                 self.closed_port_crossings += count.abs_diff(before);
             }

@@ -9,8 +9,10 @@
 //! of blood standing in for a closed valve, with no wall particles suddenly
 //! appearing inside anyone's support when the valve shuts.
 //!
-//! An [`Inflow`](crate::Inflow)'s buffer strip is held the same way at the
-//! inflow velocity.
+//! An impermeable hold (the default of [`Hold::still`]) also keeps free
+//! particles out: one that would end a step inside stays where it started
+//! it. An [`Inflow`](crate::Inflow)'s buffer strip is held the same way at the
+//! inflow velocity (and is fed by its rows).
 
 use glam::Vec2;
 
@@ -27,17 +29,55 @@ pub struct Hold {
     pub velocity: Vec2,
     /// Whether the hold acts now (a valve's is active while it is shut).
     pub active: bool,
+    /// Whether free particles are kept out of the box while it is active: one
+    /// that would end a step inside is left where it started the step, its
+    /// velocity into the box removed (a shut valve's plug). A hold fed by the
+    /// flow (an outlet buffer) is permeable.
+    pub impermeable: bool,
 }
 
 impl Hold {
-    /// An active hold that keeps its particles still.
+    /// An active, impermeable hold that keeps its particles still.
     pub fn still(min: Vec2, max: Vec2) -> Self {
         Self {
             min,
             max,
             velocity: Vec2::ZERO,
             active: true,
+            impermeable: true,
         }
+    }
+
+    /// An active, permeable hold moving its particles at `velocity`.
+    pub fn moving(min: Vec2, max: Vec2, velocity: Vec2) -> Self {
+        Self {
+            velocity,
+            impermeable: false,
+            ..Self::still(min, max)
+        }
+    }
+
+    /// For a free particle that moved from `previous` (outside) to `x`
+    /// inside this active, impermeable hold: it stays at `previous`, and the
+    /// part of `v` pointing into the faces it crossed is removed. Returns
+    /// whether it was stopped.
+    #[inline]
+    pub(crate) fn keep_out(&self, x: &mut Vec2, v: &mut Vec2, previous: Vec2) -> bool {
+        if !(self.impermeable && self.contains(*x)) {
+            return false;
+        }
+        if previous.x < self.min.x {
+            v.x = v.x.min(0.0);
+        } else if previous.x > self.max.x {
+            v.x = v.x.max(0.0);
+        }
+        if previous.y < self.min.y {
+            v.y = v.y.min(0.0);
+        } else if previous.y > self.max.y {
+            v.y = v.y.max(0.0);
+        }
+        *x = previous;
+        true
     }
 
     /// Whether the hold is active and `p` lies inside its box.
@@ -75,6 +115,64 @@ mod tests {
         assert!(Hold::still(Vec2::ONE, Vec2::ZERO).validate(0).is_err());
     }
 
+    #[test]
+    fn an_impermeable_hold_stops_a_particle_at_its_face() {
+        let hold = Hold::still(Vec2::ZERO, Vec2::ONE);
+        let (mut x, mut v) = (Vec2::new(0.5, 0.1), Vec2::new(0.3, 2.0));
+        assert!(hold.keep_out(&mut x, &mut v, Vec2::new(0.5, -0.1)));
+        assert_eq!(x, Vec2::new(0.5, -0.1));
+        assert_eq!(
+            v,
+            Vec2::new(0.3, 0.0),
+            "only the velocity into the face goes"
+        );
+        let open = Hold::moving(Vec2::ZERO, Vec2::ONE, Vec2::Y);
+        let mut y = Vec2::new(0.5, 0.1);
+        assert!(!open.keep_out(&mut y, &mut v, Vec2::new(0.5, -0.1)));
+        assert_eq!(y, Vec2::new(0.5, 0.1));
+    }
+
+    #[test]
+    fn falling_liquid_does_not_enter_an_impermeable_hold() {
+        // A still, empty hold under the dam-break column: nothing gets in.
+        let mut scene = crate::scene::DamBreak {
+            particle_spacing: 0.05,
+            ..crate::scene::DamBreak::default()
+        }
+        .build();
+        let hold = Hold::still(Vec2::new(1.6, 0.0), Vec2::new(2.2, 0.15));
+        assert!(!scene.positions.iter().any(|x| hold.contains(*x)));
+        scene.holds.push(hold);
+        let mut solver = crate::Solver::new(scene).expect("valid scene");
+        let mut reached_at_some_point = false;
+        while solver.time() < 1.0 {
+            solver.step().expect("step");
+            reached_at_some_point |= solver.particles().positions().iter().any(|x| x.x > 1.5);
+            assert!(
+                !solver
+                    .particles()
+                    .positions()
+                    .iter()
+                    .any(|x| hold.contains(*x))
+            );
+        }
+        assert!(reached_at_some_point);
+        let reached = solver
+            .particles()
+            .positions()
+            .iter()
+            .filter(|x| x.x > 1.5)
+            .count();
+        assert!(reached > 0, "the surge reaches the hold");
+        assert!(
+            !solver
+                .particles()
+                .positions()
+                .iter()
+                .any(|x| hold.contains(*x))
+        );
+    }
+
     /// A dam break whose lower-left corner of the column is held: still, or
     /// moving right at 1 cm/s.
     fn held_dam_break(velocity: Vec2) -> (crate::Solver, Vec<(u32, Vec2)>) {
@@ -85,6 +183,7 @@ mod tests {
         .build();
         let mut hold = Hold::still(Vec2::ZERO, Vec2::new(0.2, 0.2));
         hold.velocity = velocity;
+        hold.impermeable = false;
         scene.holds.push(hold);
         let inside: Vec<(u32, Vec2)> = scene
             .positions

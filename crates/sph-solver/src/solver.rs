@@ -56,6 +56,17 @@ struct Held<'a> {
 }
 
 impl Held<'_> {
+    /// Stops a free particle that moved from `previous` into an impermeable
+    /// hold (see [`Hold::impermeable`]).
+    #[inline]
+    fn keep_out(&self, x: &mut Vec2, v: &mut Vec2, previous: Vec2) {
+        for hold in self.holds {
+            if hold.keep_out(x, v, previous) {
+                return;
+            }
+        }
+    }
+
     /// The prescribed velocity of a particle at `x`, if it is held: the first
     /// active hold containing it, else the first open inflow whose buffer does.
     #[inline]
@@ -854,6 +865,7 @@ impl Solver {
                 // A particle with no wall particle within h at the start of the
                 // step cannot reach a wall in it (it moves less than h/2).
                 *contact = near_wall[i] && boundaries.collide(x, v, previous, dt * a.length());
+                held.keep_out(x, v, previous);
                 let moved = x.distance(previous);
                 if moved > limit || !moved.is_finite() {
                     Some((i, moved))
