@@ -347,11 +347,20 @@ fn finish(outcome: Outcome, out: &Path) -> anyhow::Result<ExitCode> {
                     "snapshot_pressure.png",
                     "flow at peak ejection: pressure (mmHg)",
                 ),
+                (
+                    "snapshot_filling_*.png",
+                    "the same at peak filling (largest mitral inflow)",
+                ),
+                (
+                    "snapshot_end_diastole_*.png",
+                    "the same at end-diastole (mitral closure)",
+                ),
                 ("summary.json", "summary"),
                 ("checkpoint.bin", "checkpoint (`sph resume`)"),
             ] {
-                if out.join(name).exists() {
-                    println!("  {:<18} {what}", name);
+                let probe = name.replace('*', "speed");
+                if out.join(probe).exists() {
+                    println!("  {:<27} {what}", name);
                 }
             }
             println!("{line}");

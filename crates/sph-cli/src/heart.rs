@@ -24,12 +24,19 @@ pub struct Heart {
     beats: usize,
     /// The flow at the largest aortic outflow so far (peak ejection).
     peak: Option<FlowSnapshot>,
+    /// The flow at the largest mitral inflow so far (peak filling).
+    filling: Option<FlowSnapshot>,
+    /// The flow at the last mitral closure (end-diastole).
+    end_diastole: Option<FlowSnapshot>,
+    /// Whether the mitral valve was open after the last step.
+    mitral_open: bool,
 }
 
 /// Particle fields at one instant, for the flow snapshots.
 struct FlowSnapshot {
     time: f64,
-    aortic_flow: f64,
+    /// The flow (m³/s) that chose this instant.
+    flow: f64,
     positions: Vec<Vec2>,
     speed: Vec<f32>,
     vorticity: Vec<f32>,
@@ -49,20 +56,23 @@ impl Heart {
         let simulation = HeartSimulation::new(HeartParameters::default(), sph)
             .map_err(|e| input_error(format!("invalid heart scene: {e}")))?;
         Ok(Self {
-            simulation,
             beats: scene.beats,
+            mitral_open: simulation.model().valves_open().0,
+            simulation,
             peak: None,
+            filling: None,
+            end_diastole: None,
         })
     }
 }
 
 impl Heart {
-    fn capture(&self, aortic_flow: f64) -> FlowSnapshot {
+    fn capture(&self, flow: f64) -> FlowSnapshot {
         let solver = self.simulation.solver();
         let particles = solver.particles();
         FlowSnapshot {
             time: solver.time(),
-            aortic_flow,
+            flow,
             positions: particles.positions().to_vec(),
             speed: particles.velocities().iter().map(|v| v.length()).collect(),
             vorticity: solver.vorticity(),
@@ -81,12 +91,31 @@ impl Heart {
         }
     }
 
-    /// `snapshot_{speed,vorticity,pressure}.png` at peak ejection.
+    /// `snapshot_{speed,vorticity,pressure}.png` at peak ejection, and the
+    /// same as `snapshot_filling_*.png` (peak mitral inflow) and
+    /// `snapshot_end_diastole_*.png` (the last mitral closure), where the run
+    /// reached those instants.
     fn write_snapshots(&self, dir: &Path) -> anyhow::Result<()> {
-        let Some(peak) = &self.peak else {
-            return Ok(());
-        };
         let mut renderer = Renderer::Cpu(sph_render::CpuRenderer::new());
+        for (prefix, snapshot) in [
+            ("snapshot_", &self.peak),
+            ("snapshot_filling_", &self.filling),
+            ("snapshot_end_diastole_", &self.end_diastole),
+        ] {
+            if let Some(snapshot) = snapshot {
+                self.write_snapshot(&mut renderer, dir, prefix, snapshot)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn write_snapshot(
+        &self,
+        renderer: &mut Renderer,
+        dir: &Path,
+        prefix: &str,
+        peak: &FlowSnapshot,
+    ) -> anyhow::Result<()> {
         for (name, scalars, range, colormap) in [
             (
                 "speed",
@@ -119,7 +148,7 @@ impl Heart {
                 &mut std::io::Cursor::new(&mut png),
                 sph_render::image::ImageFormat::Png,
             )?;
-            let file = format!("snapshot_{name}.png");
+            let file = format!("{prefix}{name}.png");
             output::atomic_write(&dir.join(&file), &png)?;
         }
         Ok(())
@@ -147,14 +176,18 @@ impl Simulation for Heart {
 
     fn step(&mut self) -> anyhow::Result<StepStats> {
         let stats = self.simulation.step()?;
-        let aortic_flow = self.simulation.model().last_flows().1;
-        if self
-            .peak
-            .as_ref()
-            .is_none_or(|p| aortic_flow > p.aortic_flow)
-        {
+        let (mitral_flow, aortic_flow) = self.simulation.model().last_flows();
+        if aortic_flow > 0.0 && self.peak.as_ref().is_none_or(|p| aortic_flow > p.flow) {
             self.peak = Some(self.capture(aortic_flow));
         }
+        if mitral_flow > 0.0 && self.filling.as_ref().is_none_or(|p| mitral_flow > p.flow) {
+            self.filling = Some(self.capture(mitral_flow));
+        }
+        let mitral_open = self.simulation.model().valves_open().0;
+        if self.mitral_open && !mitral_open {
+            self.end_diastole = Some(self.capture(0.0));
+        }
+        self.mitral_open = mitral_open;
         Ok(stats)
     }
 

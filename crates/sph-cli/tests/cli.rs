@@ -300,6 +300,19 @@ fn the_heart_resumes_by_replay_and_ends_bit_identical() {
             "{table}"
         );
     }
+    // 0.2 s from the SA upstroke: the last of diastole (the largest mitral
+    // inflow of this run), end-diastole (mitral closure), the start of ejection.
+    for image in [
+        "snapshot_speed.png",
+        "snapshot_filling_vorticity.png",
+        "snapshot_end_diastole_pressure.png",
+    ] {
+        assert_eq!(
+            fs::read(whole.join(image)).unwrap(),
+            fs::read(split.join(image)).unwrap(),
+            "{image}"
+        );
+    }
 }
 
 #[test]

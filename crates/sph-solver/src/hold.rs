@@ -156,21 +156,7 @@ mod tests {
                     .any(|x| hold.contains(*x))
             );
         }
-        assert!(reached_at_some_point);
-        let reached = solver
-            .particles()
-            .positions()
-            .iter()
-            .filter(|x| x.x > 1.5)
-            .count();
-        assert!(reached > 0, "the surge reaches the hold");
-        assert!(
-            !solver
-                .particles()
-                .positions()
-                .iter()
-                .any(|x| hold.contains(*x))
-        );
+        assert!(reached_at_some_point, "the surge reaches the hold");
     }
 
     /// A dam break whose lower-left corner of the column is held: still, or

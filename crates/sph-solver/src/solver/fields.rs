@@ -104,29 +104,19 @@ mod tests {
         for _ in 0..5 {
             solver.step().expect("step");
         }
-        assert!(
-            solver
-                .particles()
+        let moving = |s: &Solver| {
+            s.particles()
                 .velocities()
                 .iter()
-                .any(|v| v.length() > 0.0)
-        );
+                .filter(|v| **v != Vec2::ZERO)
+                .count()
+        };
+        let before = moving(&solver);
+        assert!(before > 0);
         assert!(solver.scale_velocities(f32::NAN).is_err());
-        assert!(
-            solver
-                .particles()
-                .velocities()
-                .iter()
-                .any(|v| v.length() > 0.0)
-        );
+        assert_eq!(moving(&solver), before, "a bad factor changes nothing");
         solver.scale_velocities(0.0).expect("a valid factor");
-        assert!(
-            solver
-                .particles()
-                .velocities()
-                .iter()
-                .all(|v| *v == Vec2::ZERO)
-        );
+        assert_eq!(moving(&solver), 0);
     }
 
     #[test]
