@@ -1,11 +1,11 @@
 //! Where and when the SPH blood's density error peaks during one beat: runs
 //! the coupled heart (5 warm-up beats of the 0-D model, then one beat with
-//! SPH) and prints how many steps reach 3 %, the per-step distribution, and,
+//! SPH) and prints how many steps reach a threshold (3 %), the per-step distribution, and,
 //! for a sample of those steps, the time, the error, the worst particle's
 //! position and the valve states; then the area tracking, leaks and crossings.
 //!
-//! Run: `cargo run --release -p sph-heart --example heart_density -- [dx_mm] [sound_speed]`
-//! (defaults: 1 mm, the scene's 15 m/s).
+//! Run: `cargo run --release -p sph-heart --example heart_density -- [dx_mm] [sound_speed] [h/dx] [threshold]`
+//! (defaults: 1 mm and the scene's sound speed and support ratio, threshold 0.03).
 
 use sph_heart::{HeartParameters, HeartSimulation, SphParameters};
 
@@ -16,7 +16,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let sound_speed: f64 = args
         .next()
         .map_or(Ok(defaults.sound_speed), |a| a.parse())?;
+    let support_ratio: f64 = args
+        .next()
+        .map_or(Ok(defaults.support_ratio), |a| a.parse())?;
+    let threshold: f32 = args.next().map_or(Ok(0.03), |a| a.parse())?;
     let sph = SphParameters {
+        support_ratio,
         particle_spacing: dx_mm * 1e-3,
         sound_speed,
         expected_speed: sound_speed / 10.0,
@@ -29,7 +34,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut events = Vec::new();
     while simulation.model().time() < start + 0.8 {
         let stats = simulation.step()?;
-        if stats.max_density_error >= 0.03 {
+        if stats.max_density_error >= threshold {
             let particles = simulation.solver().particles();
             let (k, density) = particles.densities().iter().copied().enumerate().fold(
                 (0, 0.0f32),
@@ -45,8 +50,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let steps = simulation.step_density_errors().len();
     println!(
-        "dx = {dx_mm} mm, c0 = {sound_speed} m/s: {} of {steps} steps have a density error ≥ 3 % ({:.1} s)",
+        "dx = {dx_mm} mm, c0 = {sound_speed} m/s, h/dx = {support_ratio}: {} of {steps} steps have a density error ≥ {:.1} % ({:.1} s)",
         events.len(),
+        100.0 * threshold,
         clock.elapsed().as_secs_f64()
     );
     println!(

@@ -140,6 +140,8 @@ pub struct SphParameters {
     /// Radius (m) of the lips of the 4 mm septum between the ports (the
     /// aorto-mitral continuity). Default 2e-3 (half the septum).
     pub inner_lip_radius: f64,
+    /// Kernel support over particle spacing, h/dx. Default 2.
+    pub support_ratio: f64,
 }
 
 impl Default for SphParameters {
@@ -156,6 +158,7 @@ impl Default for SphParameters {
             fill_clearance: 0.4,
             outer_lip_radius: 1e-3,
             inner_lip_radius: 2e-3,
+            support_ratio: 2.0,
         }
     }
 }
@@ -187,13 +190,14 @@ impl SphParameters {
         }
         crate::error::within("sph.fill_clearance", self.fill_clearance, 0.25, 1.0)?;
         crate::error::within("sph.outer_lip_radius", self.outer_lip_radius, 0.0, 2e-3)?;
-        crate::error::within("sph.inner_lip_radius", self.inner_lip_radius, 0.0, 2e-3)
+        crate::error::within("sph.inner_lip_radius", self.inner_lip_radius, 0.0, 2e-3)?;
+        crate::error::within("sph.support_ratio", self.support_ratio, 1.5, 4.0)
     }
 
     /// The largest SPH time step (s): `min(0.125 ℓ²/ν, 0.4 ℓ/(c0 + u))`,
     /// ℓ = dx (h = 2 dx); the solver's adaptive step may take smaller ones.
     pub fn time_step(&self) -> f64 {
-        let smoothing = self.particle_spacing;
+        let smoothing = 0.5 * self.support_ratio * self.particle_spacing;
         let viscous = 0.125 * smoothing * smoothing / self.kinematic_viscosity;
         let acoustic = 0.4 * smoothing / (self.sound_speed + self.expected_speed);
         viscous.min(acoustic)
@@ -408,6 +412,7 @@ impl HeartSimulation {
         fluid.rest_density = sph.rest_density as f32;
         fluid.dynamic_viscosity = (sph.rest_density * sph.kinematic_viscosity) as f32;
         fluid.sound_speed = sph.sound_speed as f32;
+        fluid.support_ratio = sph.support_ratio as f32;
         fluid.gravity = sph.gravity.as_vec2();
         // Confined blood (no free surface): negative pressure is allowed, and
         // the transport velocity (Adami et al. 2013) keeps the particles

@@ -5,6 +5,7 @@
 //! Every removal and creation is counted in [`Counters`].
 
 use glam::Vec2;
+use rayon::prelude::*;
 
 use crate::error::{SolverError, invalid};
 
@@ -73,24 +74,63 @@ impl Inflow {
 
     /// The positions of the particles to create after the last row travelled
     /// a further `dt·|v_n|`, spaced `spacing` along the segment (none most steps).
-    pub(crate) fn emit(&mut self, dt: f32, spacing: f32, out: &mut Vec<(Vec2, Vec2)>) {
+    ///
+    /// "The last row" is the particle nearest the segment within its span,
+    /// from a spacing upstream of it to `depth` downstream, where there is
+    /// one: the next row is laid a spacing behind the liquid actually there
+    /// (after an emitter reopens, its buffer's particles may sit anywhere), so
+    /// a new row never lands inside the one before. With no particle there,
+    /// the distance travelled is counted on.
+    pub(crate) fn emit(
+        &mut self,
+        dt: f32,
+        spacing: f32,
+        depth: f32,
+        positions: &[Vec2],
+        out: &mut Vec<(Vec2, Vec2)>,
+    ) {
         if !self.open {
             return;
         }
-        let along = self.end - self.start;
-        let normal = along.perp().normalize_or_zero();
-        let normal_speed = self.velocity.dot(normal).abs();
-        self.travelled += dt * normal_speed;
-        let count = (along.length() / spacing).round().max(1.0) as usize;
+        let (tangent, normal, length) = self.frame();
+        if self.velocity.dot(normal) == 0.0 {
+            return; // no flow: nothing enters
+        }
+        self.travelled += dt * self.velocity.dot(normal);
+        let nearest = positions
+            .par_iter()
+            .filter_map(|p| {
+                let offset = *p - self.start;
+                let (s, n) = (offset.dot(tangent), offset.dot(normal));
+                ((0.0..=length).contains(&s) && n > -spacing && n < depth).then_some(n)
+            })
+            .reduce_with(f32::min);
+        if let Some(nearest) = nearest {
+            self.travelled = nearest;
+        }
+        let count = (length / spacing).round().max(1.0) as usize;
         while self.travelled >= spacing {
             self.travelled -= spacing;
             // The new row has already moved `travelled` past the segment.
-            let offset = self.velocity / normal_speed * self.travelled;
+            let offset = normal * self.travelled;
             for k in 0..count {
-                let p = self.start + along * ((k as f32 + 0.5) / count as f32) + offset;
+                let p = self.start + tangent * (length * (k as f32 + 0.5) / count as f32) + offset;
                 out.push((p, self.velocity));
             }
         }
+    }
+
+    /// The unit tangent, the unit normal pointing downstream (to the left of
+    /// the segment while the velocity is zero) and the length of the segment.
+    fn frame(&self) -> (Vec2, Vec2, f32) {
+        let along = self.end - self.start;
+        let length = along.length();
+        let tangent = along / length;
+        let mut normal = tangent.perp();
+        if normal.dot(self.velocity) < 0.0 {
+            normal = -normal;
+        }
+        (tangent, normal, length)
     }
 
     /// Whether `p` lies in the buffer strip `depth` deep downstream of the segment.
@@ -99,13 +139,7 @@ impl Inflow {
         if !self.open {
             return false;
         }
-        let along = self.end - self.start;
-        let length = along.length();
-        let tangent = along / length;
-        let mut normal = tangent.perp();
-        if normal.dot(self.velocity) < 0.0 {
-            normal = -normal;
-        }
+        let (tangent, normal, length) = self.frame();
         let offset = p - self.start;
         let (s, n) = (offset.dot(tangent), offset.dot(normal));
         (0.0..=length).contains(&s) && (0.0..depth).contains(&n)
@@ -151,15 +185,73 @@ mod tests {
         let mut inflow = Inflow::new(Vec2::ZERO, Vec2::new(0.0, 1.0), Vec2::new(1.0, 0.0));
         let mut out = Vec::new();
         for _ in 0..100 {
-            inflow.emit(0.001, 0.1, &mut out);
+            inflow.emit(0.001, 0.1, 0.2, &[], &mut out);
         }
         // 0.1 m travelled at 0.1 m spacing: one row of 10 (f32 rounding may hold it back a hair).
         assert!(out.len() == 10 || out.is_empty(), "{}", out.len());
-        inflow.emit(0.001, 0.1, &mut out);
+        inflow.emit(0.001, 0.1, 0.2, &[], &mut out);
         assert_eq!(out.len(), 10);
         assert!(
             out.iter()
                 .all(|(p, v)| p.x >= 0.0 && p.x < 0.01 && *v == Vec2::X)
         );
+    }
+
+    #[test]
+    fn a_new_row_is_laid_a_spacing_behind_the_liquid_there() {
+        // Downward flow from a segment at y = 1; the buffer's top particle
+        // sits 0.03 above the segment (a reopened emitter): nothing comes
+        // until it is a spacing downstream, whatever was travelled before.
+        let mut inflow = Inflow::new(
+            Vec2::new(0.0, 1.0),
+            Vec2::new(1.0, 1.0),
+            Vec2::new(0.0, -1.0),
+        );
+        inflow.travelled = 0.09;
+        let mut out = Vec::new();
+        let mut liquid = vec![Vec2::new(0.5, 1.03), Vec2::new(0.25, 0.95)];
+        inflow.emit(0.001, 0.1, 0.2, &liquid, &mut out);
+        assert!(out.is_empty(), "{out:?}");
+        for y in &mut liquid {
+            y.y -= 0.075;
+        }
+        inflow.emit(0.075, 0.1, 0.2, &liquid, &mut out);
+        assert!(out.is_empty(), "{out:?}");
+        for y in &mut liquid {
+            y.y -= 0.06;
+        }
+        inflow.emit(0.06, 0.1, 0.2, &liquid, &mut out);
+        assert_eq!(out.len(), 10);
+        // The top particle is at y = 0.895: the row is 0.1 above it.
+        assert!(
+            out.iter().all(|(p, _)| (p.y - 0.995).abs() < 1e-5),
+            "{out:?}"
+        );
+        // Particles outside the span or far downstream do not count.
+        let mut out = Vec::new();
+        let mut empty = Inflow::new(
+            Vec2::new(0.0, 1.0),
+            Vec2::new(1.0, 1.0),
+            Vec2::new(0.0, -1.0),
+        );
+        empty.emit(
+            0.05,
+            0.1,
+            0.2,
+            &[Vec2::new(1.5, 0.99), Vec2::new(0.5, 0.5)],
+            &mut out,
+        );
+        assert!(out.is_empty());
+        empty.emit(0.06, 0.1, 0.2, &[], &mut out);
+        assert_eq!(out.len(), 10);
+    }
+
+    #[test]
+    fn a_still_inflow_emits_nothing() {
+        let mut inflow = Inflow::new(Vec2::ZERO, Vec2::new(1.0, 0.0), Vec2::ZERO);
+        let mut out = Vec::new();
+        inflow.travelled = 0.5;
+        inflow.emit(1.0, 0.1, 0.2, &[Vec2::new(0.5, 0.15)], &mut out);
+        assert!(out.is_empty());
     }
 }

@@ -955,8 +955,18 @@ impl Solver {
             }
         }
         self.emitted.clear();
+        let (spacing, depth) = (
+            self.parameters.particle_spacing,
+            self.parameters.support_radius(),
+        );
         for inflow in &mut self.inflows {
-            inflow.emit(dt, self.parameters.particle_spacing, &mut self.emitted);
+            inflow.emit(
+                dt,
+                spacing,
+                depth,
+                &self.particles.positions,
+                &mut self.emitted,
+            );
         }
         for &(x, v) in &self.emitted {
             self.particles.push(
