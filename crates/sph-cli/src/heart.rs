@@ -48,10 +48,17 @@ impl Heart {
     /// Builds the coupled simulation (runs the 0-D warm-up beats first).
     pub fn new(scene: &HeartScene, file: &SceneFile) -> anyhow::Result<Self> {
         reject_unused_fluid_fields(&file.fluid)?;
+        let defaults = SphParameters::default();
+        let fluid = &file.fluid;
+        let sound_speed = fluid.sound_speed.map_or(defaults.sound_speed, f64::from);
         let sph = SphParameters {
-            particle_spacing: f64::from(file.fluid.dx.unwrap_or(1e-3)),
+            particle_spacing: fluid.dx.map_or(defaults.particle_spacing, f64::from),
+            support_ratio: fluid.support_ratio.map(f64::from),
+            sound_speed,
+            // The time step's speed allowance keeps its ratio to c0 (1/10).
+            expected_speed: defaults.expected_speed * sound_speed / defaults.sound_speed,
             warmup_beats: scene.warmup_beats,
-            ..SphParameters::default()
+            ..defaults
         };
         let simulation = HeartSimulation::new(HeartParameters::default(), sph)
             .map_err(|e| input_error(format!("invalid heart scene: {e}")))?;
@@ -155,15 +162,17 @@ impl Heart {
     }
 }
 
-/// The heart takes its blood properties from HEART.md; only `fluid.dx` is read.
+/// The heart takes its blood properties from HEART.md; only `fluid.dx`, `fluid.support_ratio` and `fluid.sound_speed` are read.
 fn reject_unused_fluid_fields(fluid: &FluidSection) -> anyhow::Result<()> {
     let unused = FluidSection {
         dx: None,
+        support_ratio: None,
+        sound_speed: None,
         ..fluid.clone()
     };
     if unused != FluidSection::default() {
         return Err(input_error(
-            "the heart scene reads only `fluid.dx` from [fluid] (blood: ρ0 = 1060 kg/m³, ν = 2e-5 m²/s, c0 = 15 m/s; HEART.md's values but c0, see docs/validation.md); remove the other [fluid] fields",
+            "the heart scene reads only `fluid.dx`, `fluid.support_ratio` and `fluid.sound_speed` from [fluid] (blood: ρ0 = 1060 kg/m³, ν = 2e-5 m²/s; defaults dx = 1e-3 m, h/dx = 3 (at most 3 mm, at least 2 dx), c0 = 17 m/s, see docs/validation.md); remove the other [fluid] fields",
         ));
     }
     Ok(())

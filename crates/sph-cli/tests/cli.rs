@@ -587,9 +587,9 @@ fn bad_input_gets_exit_code_2_and_a_message_naming_the_problem() {
                 "check".into(),
                 "heart".into(),
                 "--set".into(),
-                "fluid.sound_speed=5".into(),
+                "fluid.rest_density=1000".into(),
             ],
-            "reads only `fluid.dx`",
+            "reads only `fluid.dx`, `fluid.support_ratio` and `fluid.sound_speed`",
         ),
         (
             vec![

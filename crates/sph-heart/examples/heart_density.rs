@@ -4,7 +4,7 @@
 //! for a sample of those steps, the time, the error, the worst particle's
 //! position and the valve states; then the area tracking, leaks and crossings.
 //!
-//! Run: `cargo run --release -p sph-heart --example heart_density -- [dx_mm] [sound_speed] [h/dx] [threshold]`
+//! Run: `cargo run --release -p sph-heart --example heart_density -- [dx_mm] [sound_speed] [h/dx or auto] [threshold]`
 //! (defaults: 1 mm and the scene's sound speed and support ratio, threshold 0.03).
 
 use sph_heart::{HeartParameters, HeartSimulation, SphParameters};
@@ -16,9 +16,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let sound_speed: f64 = args
         .next()
         .map_or(Ok(defaults.sound_speed), |a| a.parse())?;
-    let support_ratio: f64 = args
+    let support_ratio: Option<f64> = args
         .next()
-        .map_or(Ok(defaults.support_ratio), |a| a.parse())?;
+        .filter(|a| a != "auto")
+        .map(|a| a.parse())
+        .transpose()?;
     let threshold: f32 = args.next().map_or(Ok(0.03), |a| a.parse())?;
     let sph = SphParameters {
         support_ratio,
@@ -28,6 +30,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ..defaults
     };
     let rest_density = sph.rest_density as f32;
+    let ratio = sph.support_ratio();
     let mut simulation = HeartSimulation::new(HeartParameters::default(), sph)?;
     let start = simulation.model().time();
     let clock = std::time::Instant::now();
@@ -50,7 +53,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let steps = simulation.step_density_errors().len();
     println!(
-        "dx = {dx_mm} mm, c0 = {sound_speed} m/s, h/dx = {support_ratio}: {} of {steps} steps have a density error ≥ {:.1} % ({:.1} s)",
+        "dx = {dx_mm} mm, c0 = {sound_speed} m/s, h/dx = {ratio}: {} of {steps} steps have a density error ≥ {:.1} % ({:.1} s)",
         events.len(),
         100.0 * threshold,
         clock.elapsed().as_secs_f64()

@@ -33,9 +33,9 @@
 //! # Openings
 //! An [`Inflow`] across the atrial stub dx/2 below its cap (where a lattice's
 //! first row sits next to a wall), open exactly in the steps when the 0-D
-//! mitral flow is positive, emitting at velocity `(dA/dt)/(n dx)` downward,
-//! with `n = round(port width/dx)` particles per row (so the emitted area
-//! rate equals the chamber's area rate exactly); its buffer strip moves
+//! mitral flow is positive, emitting at velocity `(dA/dt)/width` downward
+//! (its rows are spaced so that each particle stands for dx², so the emitted
+//! area rate equals the chamber's area rate exactly); its buffer strip moves
 //! kinematically. An [`Outflow`] box in the top 4 dx of the aortic root,
 //! open exactly when the aortic flow is positive, below it the outlet buffer
 //! [`AORTIC_OUTLET`], 4 dx of the root moving up kinematically at
@@ -117,11 +117,12 @@ pub struct SphParameters {
     pub kinematic_viscosity: f64,
     /// Blood density ρ0 (kg/m³). Default 1060.
     pub rest_density: f64,
-    /// Numerical sound speed c0 (m/s). Default 15: the ejection jet reaches
+    /// Numerical sound speed c0 (m/s). Default 17: the ejection jet reaches
     /// about 2 m/s at the aortic lips, and at 10 m/s its density peaks were
-    /// 1.5–2× higher (`docs/validation.md`).
+    /// 1.5–2× higher; 16–18 m/s gave peaks of 2.6–3.0 % at h/dx = 3
+    /// (`docs/validation.md`).
     pub sound_speed: f64,
-    /// Largest flow speed expected (m/s), for the time step. Default 1.5.
+    /// Largest flow speed expected (m/s), for the time step. Default 1.7.
     pub expected_speed: f64,
     /// Gravity (m/s²). Default zero (2-D long-axis, supine).
     pub gravity: DVec2,
@@ -140,8 +141,11 @@ pub struct SphParameters {
     /// Radius (m) of the lips of the 4 mm septum between the ports (the
     /// aorto-mitral continuity). Default 2e-3 (half the septum).
     pub inner_lip_radius: f64,
-    /// Kernel support over particle spacing, h/dx. Default 2.
-    pub support_ratio: f64,
+    /// Kernel support over particle spacing, h/dx (Wendland C2); `None`
+    /// (the default) takes [`SphParameters::default_support_ratio`]: 3 at
+    /// dx = 1 mm (at 2 the jet's shear layer in the aortic root clumped to
+    /// 4.5 %, `docs/validation.md`).
+    pub support_ratio: Option<f64>,
 }
 
 impl Default for SphParameters {
@@ -150,15 +154,15 @@ impl Default for SphParameters {
             particle_spacing: 1e-3,
             kinematic_viscosity: 2e-5,
             rest_density: 1060.0,
-            sound_speed: 15.0,
-            expected_speed: 1.5,
+            sound_speed: 17.0,
+            expected_speed: 1.7,
             gravity: DVec2::ZERO,
             warmup_beats: 5,
             start_offset: 0.0,
             fill_clearance: 0.4,
             outer_lip_radius: 1e-3,
             inner_lip_radius: 2e-3,
-            support_ratio: 2.0,
+            support_ratio: None,
         }
     }
 }
@@ -191,13 +195,31 @@ impl SphParameters {
         crate::error::within("sph.fill_clearance", self.fill_clearance, 0.25, 1.0)?;
         crate::error::within("sph.outer_lip_radius", self.outer_lip_radius, 0.0, 2e-3)?;
         crate::error::within("sph.inner_lip_radius", self.inner_lip_radius, 0.0, 2e-3)?;
-        crate::error::within("sph.support_ratio", self.support_ratio, 1.5, 4.0)
+        match self.support_ratio {
+            Some(ratio) => crate::error::within("sph.support_ratio", ratio, 1.5, 4.0),
+            None => Ok(()),
+        }
+    }
+
+    /// The default h/dx for spacing `dx` (m): 3, as long as the support
+    /// h = 3 dx stays within 3 mm, else h = 3 mm, but never under 2 dx (so 2
+    /// from dx = 1.5 mm on). The support must stay well under the ports
+    /// (13–14 mm) and the 4 mm septum: at dx = 2 mm, h = 6 mm blew up in
+    /// filling.
+    pub fn default_support_ratio(dx: f64) -> f64 {
+        (3e-3 / dx).clamp(2.0, 3.0)
+    }
+
+    /// The h/dx in use: the chosen one or [`SphParameters::default_support_ratio`].
+    pub fn support_ratio(&self) -> f64 {
+        self.support_ratio
+            .unwrap_or_else(|| Self::default_support_ratio(self.particle_spacing))
     }
 
     /// The largest SPH time step (s): `min(0.125 ℓ²/ν, 0.4 ℓ/(c0 + u))`,
-    /// ℓ = dx (h = 2 dx); the solver's adaptive step may take smaller ones.
+    /// ℓ = h/2 (the smoothing length); the solver's adaptive step may take smaller ones.
     pub fn time_step(&self) -> f64 {
-        let smoothing = 0.5 * self.support_ratio * self.particle_spacing;
+        let smoothing = 0.5 * self.support_ratio() * self.particle_spacing;
         let viscous = 0.125 * smoothing * smoothing / self.kinematic_viscosity;
         let acoustic = 0.4 * smoothing / (self.sound_speed + self.expected_speed);
         viscous.min(acoustic)
@@ -412,7 +434,7 @@ impl HeartSimulation {
         fluid.rest_density = sph.rest_density as f32;
         fluid.dynamic_viscosity = (sph.rest_density * sph.kinematic_viscosity) as f32;
         fluid.sound_speed = sph.sound_speed as f32;
-        fluid.support_ratio = sph.support_ratio as f32;
+        fluid.support_ratio = sph.support_ratio() as f32;
         fluid.gravity = sph.gravity.as_vec2();
         // Confined blood (no free surface): negative pressure is allowed, and
         // the transport velocity (Adami et al. 2013) keeps the particles
@@ -519,44 +541,49 @@ impl HeartSimulation {
         );
         outflow.open = false;
         scene.outflows.push(outflow);
-        let count = ((m1 - m0) / dx).round().max(1.0);
-        let emitted_width = count * dx;
+        let emitted_width = m1 - m0;
 
         // Fill: lattice points inside the chamber or a stub, clear of every wall.
         let clearance = sph.fill_clearance * dx;
         // Every cell whose centre is inside the chamber is filled (N dx² then
         // matches the area without bias), a centre closer than the clearance
-        // to the curved ventricle moved out to it along the normal. The stubs
-        // are filled where the centres clear the plane by the clearance (at
-        // dx = 1 mm their walls lie on cell faces; at other spacings a column
-        // may stay empty, and the small bays of the rounded lips start empty):
-        // the relaxation and the offset take care of both.
+        // to the curved ventricle moved out to it along the normal. Each stub
+        // gets a lattice that fits its walls: `n = round(width/dx)` columns
+        // `width/n` apart (the atrial stub's are the inflow's lanes) and rows
+        // `dx²/(width/n)` apart from half a row above the port line to half a
+        // row below the stub's top (the cap, or the outflow box), so every
+        // particle stands for dx². The small bays of the rounded lips start
+        // empty: the relaxation and the fill offset take care of them.
         let near_wall = |p: DVec2| {
             plane
                 .windows(2)
                 .any(|s| segment_distance(p, s[0], s[1]) < clearance)
         };
-        let inside = |p: DVec2| {
-            (p.y < 0.0 && polygon_contains(&shape.points, p))
-                || (p.x > m0 && p.x < m1 && p.y > 0.0 && p.y < ha)
-                || (p.x > a0 && p.x < a1 && p.y > 0.0 && p.y < outflow_bottom)
-        };
         let (nx0, nx1) = ((-w / dx).floor() as i64, (w / dx).ceil() as i64);
-        let (ny0, ny1) = (
-            (-deepest / dx).floor() as i64,
-            (ha.max(hao) / dx).ceil() as i64,
-        );
-        for j in ny0..ny1 {
+        let ny0 = (-deepest / dx).floor() as i64;
+        for j in ny0..0 {
             for i in nx0..nx1 {
                 let p = DVec2::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx);
-                if inside(p) && !near_wall(p) {
-                    let p = if p.y < 0.0 {
-                        clear_of(&shape.points, p, clearance)
-                    } else {
-                        p
-                    };
-                    scene.positions.push(to_f32(p));
+                if polygon_contains(&shape.points, p) && !near_wall(p) {
+                    scene
+                        .positions
+                        .push(to_f32(clear_of(&shape.points, p, clearance)));
                     scene.velocities.push(Vec2::ZERO);
+                }
+            }
+        }
+        for (x0, x1, top) in [(m0, m1, ha), (a0, a1, outflow_bottom)] {
+            let columns = ((x1 - x0) / dx).round().max(1.0);
+            let lateral = (x1 - x0) / columns;
+            let row = dx * dx / lateral;
+            let rows = ((top / row) + 1e-6).floor() as usize;
+            for j in 0..rows {
+                for k in 0..columns as usize {
+                    let p = DVec2::new(x0 + (k as f64 + 0.5) * lateral, (j as f64 + 0.5) * row);
+                    if !near_wall(p) {
+                        scene.positions.push(to_f32(p));
+                        scene.velocities.push(Vec2::ZERO);
+                    }
                 }
             }
         }
@@ -578,12 +605,24 @@ impl HeartSimulation {
             solver.scale_velocities(RELAXATION_DAMPING)?;
         }
         // Then the ports' interfaces, with the valves as they are at the start.
-        solver.holds_mut()[MITRAL_PLUG].active = plugs[0];
+        // An open mitral port keeps the top of its stub held, where the
+        // inflow's buffer takes over at the start: the buffer starts as the
+        // fill's rows (which fit the stub's walls and the inflow's lanes),
+        // not as blood relaxed against the cap.
+        let plug = solver.holds()[MITRAL_PLUG];
+        if !plugs[0] && std::env::var("NOHOLD").is_err() {
+            let buffer_bottom = inflow_y - f64::from(solver.parameters().support_radius()) - dx;
+            solver.holds_mut()[MITRAL_PLUG].min.y = buffer_bottom as f32;
+        }
         solver.holds_mut()[AORTIC_PLUG].active = plugs[1];
         for _ in 0..RELAXATION_PORT_STEPS {
             solver.step()?;
             solver.scale_velocities(RELAXATION_DAMPING)?;
         }
+        solver.holds_mut()[MITRAL_PLUG] = Hold {
+            active: plugs[0],
+            ..plug
+        };
         solver.scale_velocities(0.0)?;
         // The relaxation is not part of the run: the solver's clock restarts.
         let mut relaxed = solver.snapshot();

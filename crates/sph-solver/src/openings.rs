@@ -5,7 +5,6 @@
 //! Every removal and creation is counted in [`Counters`].
 
 use glam::Vec2;
-use rayon::prelude::*;
 
 use crate::error::{SolverError, invalid};
 
@@ -38,8 +37,13 @@ impl Outflow {
 }
 
 /// An emitter: a segment from `start` to `end` across which particles enter
-/// with `velocity`, one row every time the last row has moved a particle
-/// spacing away.
+/// with `velocity`, one row every time the last row has moved a row spacing
+/// away.
+///
+/// A row has `n = round(length/dx)` particles, `length/n` apart along the
+/// segment, and rows are `dx²/(length/n)` apart, so that every particle
+/// stands for the area `dx²` its mass is made for; the area entering per
+/// second is `|v_n| length`.
 ///
 /// Particles in the buffer zone (the strip one support radius deep
 /// downstream of the segment) are held at the inflow velocity, as a
@@ -73,14 +77,16 @@ impl Inflow {
     }
 
     /// The positions of the particles to create after the last row travelled
-    /// a further `dt·|v_n|`, spaced `spacing` along the segment (none most steps).
+    /// a further `dt·|v_n|`, for particle spacing `spacing` (none most steps).
     ///
-    /// "The last row" is the particle nearest the segment within its span,
-    /// from a spacing upstream of it to `depth` downstream, where there is
-    /// one: the next row is laid a spacing behind the liquid actually there
-    /// (after an emitter reopens, its buffer's particles may sit anywhere), so
-    /// a new row never lands inside the one before. With no particle there,
-    /// the distance travelled is counted on.
+    /// Each of a row's `n` places is fed on its own: the nearest particle
+    /// to the segment in its lane (the strip `length/n` wide across the
+    /// segment), from a row spacing upstream to `depth` downstream, stands
+    /// for the last row there, and a new particle is laid a row spacing
+    /// behind it once it has moved that far. So after an emitter reopens
+    /// (its buffer's particles may then sit anywhere) no new particle lands
+    /// inside one already there, and no lane waits on another. A lane with
+    /// no particle in it follows the distance travelled since the last row.
     pub(crate) fn emit(
         &mut self,
         dt: f32,
@@ -97,27 +103,34 @@ impl Inflow {
             return; // no flow: nothing enters
         }
         self.travelled += dt * self.velocity.dot(normal);
-        let nearest = positions
-            .par_iter()
-            .filter_map(|p| {
-                let offset = *p - self.start;
-                let (s, n) = (offset.dot(tangent), offset.dot(normal));
-                ((0.0..=length).contains(&s) && n > -spacing && n < depth).then_some(n)
-            })
-            .reduce_with(f32::min);
-        if let Some(nearest) = nearest {
-            self.travelled = nearest;
-        }
         let count = (length / spacing).round().max(1.0) as usize;
-        while self.travelled >= spacing {
-            self.travelled -= spacing;
-            // The new row has already moved `travelled` past the segment.
-            let offset = normal * self.travelled;
-            for k in 0..count {
-                let p = self.start + tangent * (length * (k as f32 + 0.5) / count as f32) + offset;
-                out.push((p, self.velocity));
+        let lateral = length / count as f32;
+        let row = spacing * spacing / lateral;
+        let mut nearest = vec![f32::INFINITY; count];
+        for p in positions {
+            let offset = *p - self.start;
+            let (s, n) = (offset.dot(tangent), offset.dot(normal));
+            if (0.0..=length).contains(&s) && n > -row && n < depth {
+                let lane = ((s / lateral) as usize).min(count - 1);
+                nearest[lane] = nearest[lane].min(n);
             }
         }
+        let mut last = f32::INFINITY;
+        for (k, nearest) in nearest.into_iter().enumerate() {
+            let mut travelled = if nearest.is_finite() {
+                nearest
+            } else {
+                self.travelled
+            };
+            while travelled >= row {
+                travelled -= row;
+                // The new particle has already moved `travelled` past the segment.
+                let p = self.start + tangent * (lateral * (k as f32 + 0.5)) + normal * travelled;
+                out.push((p, self.velocity));
+            }
+            last = last.min(travelled);
+        }
+        self.travelled = last;
     }
 
     /// The unit tangent, the unit normal pointing downstream (to the left of
@@ -198,52 +211,60 @@ mod tests {
     }
 
     #[test]
-    fn a_new_row_is_laid_a_spacing_behind_the_liquid_there() {
-        // Downward flow from a segment at y = 1; the buffer's top particle
-        // sits 0.03 above the segment (a reopened emitter): nothing comes
-        // until it is a spacing downstream, whatever was travelled before.
+    fn each_lane_is_fed_a_spacing_behind_the_liquid_in_it() {
+        // Downward flow from a segment at y = 1, ten lanes 0.1 wide. Lane 5's
+        // last particle sits 0.03 above the segment (a reopened emitter), lane
+        // 2's is 0.25 below it, the other lanes are empty.
         let mut inflow = Inflow::new(
             Vec2::new(0.0, 1.0),
             Vec2::new(1.0, 1.0),
             Vec2::new(0.0, -1.0),
         );
         inflow.travelled = 0.09;
+        let liquid = [Vec2::new(0.55, 1.03), Vec2::new(0.25, 0.75)];
         let mut out = Vec::new();
-        let mut liquid = vec![Vec2::new(0.5, 1.03), Vec2::new(0.25, 0.95)];
-        inflow.emit(0.001, 0.1, 0.2, &liquid, &mut out);
-        assert!(out.is_empty(), "{out:?}");
-        for y in &mut liquid {
-            y.y -= 0.075;
+        inflow.emit(0.001, 0.1, 0.3, &liquid, &mut out);
+        // Lane 2 gets two particles, 0.1 apart behind its liquid; lane 5 waits;
+        // the empty lanes follow the distance travelled, 0.091.
+        assert_eq!(out.len(), 2, "{out:?}");
+        for ((p, v), y) in out.iter().zip([0.85, 0.95]) {
+            assert!((p.x - 0.25).abs() < 1e-6 && (p.y - y).abs() < 1e-5, "{p}");
+            assert_eq!(*v, Vec2::new(0.0, -1.0));
         }
-        inflow.emit(0.075, 0.1, 0.2, &liquid, &mut out);
-        assert!(out.is_empty(), "{out:?}");
-        for y in &mut liquid {
-            y.y -= 0.06;
-        }
-        inflow.emit(0.06, 0.1, 0.2, &liquid, &mut out);
-        assert_eq!(out.len(), 10);
-        // The top particle is at y = 0.895: the row is 0.1 above it.
+        // The empty lanes now follow the most upstream lane (5, at −0.03).
         assert!(
-            out.iter().all(|(p, _)| (p.y - 0.995).abs() < 1e-5),
-            "{out:?}"
+            (inflow.travelled + 0.03).abs() < 1e-5,
+            "{}",
+            inflow.travelled
         );
-        // Particles outside the span or far downstream do not count.
-        let mut out = Vec::new();
+        // Particles outside the span or beyond the depth do not count.
         let mut empty = Inflow::new(
             Vec2::new(0.0, 1.0),
             Vec2::new(1.0, 1.0),
             Vec2::new(0.0, -1.0),
         );
-        empty.emit(
-            0.05,
-            0.1,
-            0.2,
-            &[Vec2::new(1.5, 0.99), Vec2::new(0.5, 0.5)],
-            &mut out,
-        );
+        let mut out = Vec::new();
+        let far = [Vec2::new(1.5, 0.99), Vec2::new(0.5, 0.5)];
+        empty.emit(0.05, 0.1, 0.2, &far, &mut out);
         assert!(out.is_empty());
-        empty.emit(0.06, 0.1, 0.2, &[], &mut out);
+        empty.emit(0.06, 0.1, 0.2, &far, &mut out);
         assert_eq!(out.len(), 10);
+        assert!(out.iter().all(|(p, _)| (p.y - 0.99).abs() < 1e-5));
+    }
+
+    #[test]
+    fn rows_are_spaced_so_each_particle_has_the_area_of_its_mass() {
+        // 0.96 m at dx = 0.1: 10 particles 0.096 apart, rows 0.1042 apart.
+        let mut inflow = Inflow::new(Vec2::ZERO, Vec2::new(0.96, 0.0), Vec2::new(0.0, 1.0));
+        let mut out = Vec::new();
+        inflow.emit(0.1, 0.1, 0.3, &[], &mut out);
+        assert!(out.is_empty(), "0.1 < one row spacing");
+        inflow.emit(0.005, 0.1, 0.3, &[], &mut out);
+        assert_eq!(out.len(), 10);
+        let lateral = out[1].0.x - out[0].0.x;
+        assert!((lateral - 0.096).abs() < 1e-6);
+        let row = 0.01 / lateral;
+        assert!((out[0].0.y - (0.105 - row)).abs() < 1e-5, "{:?}", out[0]);
     }
 
     #[test]
