@@ -172,7 +172,7 @@ fn reject_unused_fluid_fields(fluid: &FluidSection) -> anyhow::Result<()> {
     };
     if unused != FluidSection::default() {
         return Err(input_error(
-            "the heart scene reads only `fluid.dx`, `fluid.support_ratio` and `fluid.sound_speed` from [fluid] (blood: ρ0 = 1060 kg/m³, ν = 2e-5 m²/s; defaults dx = 1e-3 m, h/dx = 3 (at most 3 mm, at least 2 dx), c0 = 17 m/s, see docs/validation.md); remove the other [fluid] fields",
+            "the heart scene reads only `fluid.dx`, `fluid.support_ratio` and `fluid.sound_speed` from [fluid] (blood: ρ0 = 1060 kg/m³, ν = 2e-5 m²/s; defaults dx = 1e-3 m, h/dx = 3 (at most 3 mm, at least 2 dx), c0 = 15 m/s, see docs/validation.md); remove the other [fluid] fields",
         ));
     }
     Ok(())

@@ -117,12 +117,11 @@ pub struct SphParameters {
     pub kinematic_viscosity: f64,
     /// Blood density ρ0 (kg/m³). Default 1060.
     pub rest_density: f64,
-    /// Numerical sound speed c0 (m/s). Default 17: the ejection jet reaches
+    /// Numerical sound speed c0 (m/s). Default 15: the ejection jet reaches
     /// about 2 m/s at the aortic lips, and at 10 m/s its density peaks were
-    /// 1.5–2× higher; 16–18 m/s gave peaks of 2.6–3.0 % at h/dx = 3
-    /// (`docs/validation.md`).
+    /// 1.5–2× higher (`docs/validation.md`).
     pub sound_speed: f64,
-    /// Largest flow speed expected (m/s), for the time step. Default 1.7.
+    /// Largest flow speed expected (m/s), for the time step. Default 1.5.
     pub expected_speed: f64,
     /// Gravity (m/s²). Default zero (2-D long-axis, supine).
     pub gravity: DVec2,
@@ -154,8 +153,8 @@ impl Default for SphParameters {
             particle_spacing: 1e-3,
             kinematic_viscosity: 2e-5,
             rest_density: 1060.0,
-            sound_speed: 17.0,
-            expected_speed: 1.7,
+            sound_speed: 15.0,
+            expected_speed: 1.5,
             gravity: DVec2::ZERO,
             warmup_beats: 5,
             start_offset: 0.0,
