@@ -46,13 +46,16 @@
 //! pressure ρ0 c0²) keeps the particles evenly spread where the jets shear.
 //!
 //! # Start
-//! Every lattice cell whose centre is inside the chamber or a stub gets a
-//! particle (so `N dx²` matches the area without bias); the curved wall cuts
-//! cells, and the centres closer than `fill_clearance` dx to it are moved
-//! out to that distance. [`RELAXATION_STEPS`] damped steps with the wall
-//! still and the stubs held then relax the chamber, [`RELAXATION_PORT_STEPS`]
-//! more with the valves as they are at the start relax the ports, and the
-//! solver's clock restarts at 0.
+//! Every lattice cell whose centre is inside the chamber gets a particle (so
+//! `N dx²` matches the area without bias); the curved wall cuts cells, and
+//! the centres closer than `fill_clearance` dx to it are moved out to that
+//! distance. Each stub gets a lattice that fits its walls (`round(width/dx)`
+//! columns, the inflow's lanes, rows spaced so each particle stands for
+//! dx²). [`RELAXATION_STEPS`] damped steps with the wall still and the stubs
+//! held then relax the chamber, [`RELAXATION_PORT_STEPS`] more with the
+//! valves as they are at the start relax the ports (an open mitral stub's
+//! top, where the inflow buffer takes over, stays held), and the solver's
+//! clock restarts at 0.
 //!
 //! # Time step
 //! The solver's adaptive step (acoustic, force and viscous limits), capped
@@ -523,7 +526,7 @@ impl HeartSimulation {
         inflow.open = false;
         scene.inflows.push(inflow);
         let outflow_bottom = hao - 4.0 * dx;
-        // The outlet buffer: the 2h below the outflow box move up at the
+        // The outlet buffer: the 4 dx below the outflow box (more than a support) move up at the
         // chamber's area rate over the port width, so what leaves is exactly
         // what the wall pushes out (a velocity outlet, as the inflow is an
         // inlet), with no sink pulling on the root's blood.
