@@ -114,8 +114,9 @@ fn ci() -> Result<(), String> {
     integrals()?;
 
     // The quick validation suite, built with the test profile (opt-level 2,
-    // the test build's artifacts). `heart_sph` is left out: its density
-    // target is not met yet (issue 7); `cargo xtask validate` runs it.
+    // the test build's artifacts). `heart_sph` is left out: its quick run
+    // (dx = 2 mm) misses the density target, which the full run at the
+    // scene's 1 mm meets; `cargo xtask validate` runs it.
     let mut validation = cargo();
     validation
         .args([

@@ -690,7 +690,7 @@ pub const KINDS: [&str; 9] = [
 ];
 
 /// A range check: `Ok` if `value` is finite and in `lo..=hi`.
-fn within(path: &str, value: f64, lo: f64, hi: f64) -> anyhow::Result<()> {
+pub(crate) fn within(path: &str, value: f64, lo: f64, hi: f64) -> anyhow::Result<()> {
     if value.is_finite() && (lo..=hi).contains(&value) {
         Ok(())
     } else {
@@ -701,7 +701,7 @@ fn within(path: &str, value: f64, lo: f64, hi: f64) -> anyhow::Result<()> {
 }
 
 /// A check that `value` is finite and > 0.
-fn positive(path: &str, value: f64) -> anyhow::Result<()> {
+pub(crate) fn positive(path: &str, value: f64) -> anyhow::Result<()> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {

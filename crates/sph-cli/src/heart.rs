@@ -50,6 +50,13 @@ impl Heart {
         reject_unused_fluid_fields(&file.fluid)?;
         let defaults = SphParameters::default();
         let fluid = &file.fluid;
+        // The heart's own ranges, under the names the user wrote.
+        if let Some(ratio) = fluid.support_ratio {
+            crate::config::within("fluid.support_ratio", ratio.into(), 1.5, 4.0)?;
+        }
+        if let Some(c0) = fluid.sound_speed {
+            crate::config::positive("fluid.sound_speed", c0.into())?;
+        }
         let sound_speed = fluid.sound_speed.map_or(defaults.sound_speed, f64::from);
         let sph = SphParameters {
             particle_spacing: fluid.dx.map_or(defaults.particle_spacing, f64::from),

@@ -587,6 +587,15 @@ fn bad_input_gets_exit_code_2_and_a_message_naming_the_problem() {
                 "check".into(),
                 "heart".into(),
                 "--set".into(),
+                "fluid.support_ratio=4.5".into(),
+            ],
+            "`fluid.support_ratio` = 4.5 is out of range: allowed 1.5",
+        ),
+        (
+            vec![
+                "check".into(),
+                "heart".into(),
+                "--set".into(),
                 "fluid.rest_density=1000".into(),
             ],
             "reads only `fluid.dx`, `fluid.support_ratio` and `fluid.sound_speed`",

@@ -518,15 +518,17 @@ impl HeartSimulation {
         // next to a wall; its buffer strip moves kinematically, so no particle
         // gets above the emitting line. Outflow in the top 4 dx of the aortic root.
         let inflow_y = ha - 0.5 * dx;
+        // Laid right to left, so that its left (the side an inflow without
+        // velocity holds its buffer on) is downstream, into the stub.
         let mut inflow = Inflow::new(
-            Vec2::new(m0 as f32, inflow_y as f32),
             Vec2::new(m1 as f32, inflow_y as f32),
+            Vec2::new(m0 as f32, inflow_y as f32),
             Vec2::new(0.0, -1e-3),
         );
         inflow.open = false;
         scene.inflows.push(inflow);
         let outflow_bottom = hao - 4.0 * dx;
-        // The outlet buffer: the 4 dx below the outflow box (more than a support) move up at the
+        // The outlet buffer: the 4 dx below the outflow box (at least a support, h ≤ 4 dx) move up at the
         // chamber's area rate over the port width, so what leaves is exactly
         // what the wall pushes out (a velocity outlet, as the inflow is an
         // inlet), with no sink pulling on the root's blood.
@@ -552,9 +554,7 @@ impl HeartSimulation {
         // to the curved ventricle moved out to it along the normal. Each stub
         // gets a lattice that fits its walls: `n = round(width/dx)` columns
         // `width/n` apart (the atrial stub's are the inflow's lanes) and rows
-        // `dx²/(width/n)` apart from half a row above the port line to half a
-        // row below the stub's top (the cap, or the outflow box), so every
-        // particle stands for dx². The small bays of the rounded lips start
+        // `dx²/(width/n)` apart, so every particle stands for dx². The small bays of the rounded lips start
         // empty: the relaxation and the fill offset take care of them.
         let near_wall = |p: DVec2| {
             plane
@@ -574,14 +574,25 @@ impl HeartSimulation {
                 }
             }
         }
-        for (x0, x1, top) in [(m0, m1, ha), (a0, a1, outflow_bottom)] {
+        // The atrial stub's rows run down from the inflow's line (its top row
+        // is the inflow's last), the aortic stub's up from the port line.
+        for (x0, x1, atrial) in [(m0, m1, true), (a0, a1, false)] {
             let columns = ((x1 - x0) / dx).round().max(1.0);
             let lateral = (x1 - x0) / columns;
             let row = dx * dx / lateral;
-            let rows = ((top / row) + 1e-6).floor() as usize;
+            let (top, bottom) = if atrial {
+                (
+                    inflow_y,
+                    inflow_y - row * ((inflow_y - 0.5 * row) / row + 1e-6).floor(),
+                )
+            } else {
+                let rows = ((outflow_bottom / row) + 1e-6).floor();
+                (0.5 * row + (rows - 1.0) * row, 0.5 * row)
+            };
+            let rows = ((top - bottom) / row).round() as usize + 1;
             for j in 0..rows {
                 for k in 0..columns as usize {
-                    let p = DVec2::new(x0 + (k as f64 + 0.5) * lateral, (j as f64 + 0.5) * row);
+                    let p = DVec2::new(x0 + (k as f64 + 0.5) * lateral, bottom + j as f64 * row);
                     if !near_wall(p) {
                         scene.positions.push(to_f32(p));
                         scene.velocities.push(Vec2::ZERO);
@@ -612,7 +623,7 @@ impl HeartSimulation {
         // fill's rows (which fit the stub's walls and the inflow's lanes),
         // not as blood relaxed against the cap.
         let plug = solver.holds()[MITRAL_PLUG];
-        if !plugs[0] && std::env::var("NOHOLD").is_err() {
+        if !plugs[0] {
             let buffer_bottom = inflow_y - f64::from(solver.parameters().support_radius()) - dx;
             solver.holds_mut()[MITRAL_PLUG].min.y = buffer_bottom as f32;
         }

@@ -45,8 +45,14 @@ impl Outflow {
 /// stands for the area `dx²` its mass is made for; the area entering per
 /// second is `|v_n| length`.
 ///
+/// Lanes and distances are measured across and along the segment's normal,
+/// and new particles are laid along the normal: meant for a velocity normal
+/// to the segment (an oblique one is accepted, but its particles drift
+/// across lanes).
+///
 /// Particles in the buffer zone (the strip one support radius deep
-/// downstream of the segment) are held at the inflow velocity, as a
+/// downstream of the segment; with no velocity, on the segment's left) are
+/// held at the inflow velocity, as a
 /// [`Hold`](crate::Hold) holds its particles (moved kinematically: no force,
 /// no collision, no say in the time step), so the pressure of the fluid
 /// ahead cannot push new rows back onto each other.
@@ -60,7 +66,9 @@ pub struct Inflow {
     pub velocity: Vec2,
     /// Whether the emitter is on.
     pub open: bool,
-    /// Distance (m) the last row has travelled since it was emitted.
+    /// Distance (m) downstream of the segment of the last particle laid in an
+    /// empty lane (negative upstream): the lanes with no particle near the
+    /// segment follow it (see [`Inflow::emit`]).
     pub(crate) travelled: f32,
 }
 
@@ -99,10 +107,14 @@ impl Inflow {
             return;
         }
         let (tangent, normal, length) = self.frame();
-        if self.velocity.dot(normal) == 0.0 {
+        let speed = self.velocity.dot(normal);
+        if !(speed > 0.0 && speed.is_finite() && dt.is_finite()) {
             return; // no flow: nothing enters
         }
-        self.travelled += dt * self.velocity.dot(normal);
+        if !self.travelled.is_finite() {
+            self.travelled = 0.0;
+        }
+        self.travelled += dt * speed;
         let count = (length / spacing).round().max(1.0) as usize;
         let lateral = length / count as f32;
         let row = spacing * spacing / lateral;
@@ -130,6 +142,7 @@ impl Inflow {
             }
             last = last.min(travelled);
         }
+        // The lane furthest upstream: where the empty lanes' next particle goes.
         self.travelled = last;
     }
 

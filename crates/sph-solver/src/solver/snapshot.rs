@@ -34,7 +34,7 @@ pub struct WallSnapshot {
 pub struct InflowSnapshot {
     /// Whether it emits.
     pub open: bool,
-    /// Distance the last emitted row has travelled (m).
+    /// Downstream distance of the last particle laid in an empty lane (m).
     pub travelled: f32,
     /// Velocity of new particles (m/s).
     pub velocity: Vec2,
