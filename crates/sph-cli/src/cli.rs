@@ -151,10 +151,13 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
         Command::Check { scene, set } => {
             let (text, source) = read_scene(&scene)?;
             let file = config::load(&text, &source, &set)?;
-            let particles = check_buildable(&file)?;
+            let (particles, fluid) = check_buildable(&file)?;
             println!(
-                "{source}: ok — {} with {particles} particles, to t = {} s",
+                "{source}: ok — {} with {particles} particles (dx = {} m, h/dx = {}, c0 = {} m/s), to t = {} s",
                 file.kind.name(),
+                fluid.particle_spacing,
+                fluid.support_ratio,
+                fluid.sound_speed,
                 file.run.end_time
             );
             Ok(ExitCode::SUCCESS)
@@ -180,10 +183,11 @@ fn read_scene(scene: &str) -> anyhow::Result<(String, String)> {
 }
 
 /// Builds the scene once to check it (placement, solver validation); returns the particle count.
-fn check_buildable(file: &SceneFile) -> anyhow::Result<usize> {
+/// Builds the scene: its particle count and the solver's fluid parameters.
+fn check_buildable(file: &SceneFile) -> anyhow::Result<(usize, sph_solver::FluidParameters)> {
     scenes::check_memory(file)?;
     let sim = simulation(file)?;
-    Ok(sim.solver().particles().len())
+    Ok((sim.solver().particles().len(), *sim.solver().parameters()))
 }
 
 fn simulation(file: &SceneFile) -> anyhow::Result<Box<dyn Simulation>> {

@@ -353,6 +353,23 @@ fn the_commands_help_and_list() {
     }
     let output = run(&["check", "scenes_that_do_not_exist.toml"]);
     assert_eq!(output.status.code(), Some(2));
+    // The heart reads these three of [fluid]; check names the method it built.
+    let output = run(&[
+        "check",
+        "heart",
+        "--set",
+        "fluid.sound_speed=17",
+        "--set",
+        "fluid.support_ratio=2.5",
+        "--set",
+        "fluid.dx=1.5e-3",
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        text.contains("(dx = 0.0015 m, h/dx = 2.5, c0 = 17 m/s)"),
+        "{text}"
+    );
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
     for entry in fs::read_dir(root).expect("scenes/") {
         let path = entry.unwrap().path();

@@ -416,6 +416,24 @@ impl HeartSimulation {
                 format!("≤ half the septum between the ports, {} m", 0.5 * septum),
             ));
         }
+        // Each stub wall's dummy layers, ceil(h/dx) of them at depths
+        // (k + ½) dx, must stay inside the septum: a deeper one would stand
+        // in the other stub's blood (where the two walls' layers overlap
+        // inside the septum, each point is counted once).
+        let ratio = sph.support_ratio();
+        let layers = (ratio - 1e-3).ceil().max(1.0);
+        let spacing = sph.particle_spacing;
+        if (layers - 0.5) * spacing >= septum {
+            let most = (septum / spacing + 0.5).ceil() - 1.0;
+            return Err(invalid(
+                "sph.support_ratio",
+                ratio,
+                format!(
+                    "≤ {most} at dx = {spacing} m (the walls' dummy layers, (⌈h/dx⌉ − ½) dx deep, must stay inside the {septum} m septum between the ports; at least 1.5, so dx ≤ {} m)",
+                    septum / 1.5
+                ),
+            ));
+        }
         let room = (g.valve_plane_half_width + g.mitral_port[0])
             .min(g.valve_plane_half_width - g.aortic_port[1]);
         if sph.outer_lip_radius > room {
@@ -1218,5 +1236,22 @@ mod tests {
             }
             other => panic!("{:?}", other.map(|_| ())),
         }
+        // At dx = 2 mm, h/dx = 2.5 lays a third dummy layer 5 mm deep, past
+        // the 4 mm septum into the other stub's blood.
+        let sph = SphParameters {
+            particle_spacing: 2e-3,
+            support_ratio: Some(2.5),
+            ..SphParameters::default()
+        };
+        match HeartSimulation::new(HeartParameters::default(), sph) {
+            Err(HeartError::InvalidParameter { field, allowed, .. }) => {
+                assert_eq!(field, "sph.support_ratio");
+                assert!(allowed.starts_with("≤ 2 at dx"), "{allowed}");
+            }
+            other => panic!("{:?}", other.map(|_| ())),
+        }
+        assert_eq!(SphParameters::default_support_ratio(1e-3), 3.0);
+        assert_eq!(SphParameters::default_support_ratio(2e-3), 2.0);
+        assert!((SphParameters::default_support_ratio(1.2e-3) - 2.5).abs() < 1e-12);
     }
 }
