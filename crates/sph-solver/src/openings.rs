@@ -101,6 +101,7 @@ impl Inflow {
         spacing: f32,
         depth: f32,
         positions: &[Vec2],
+        nearest: &mut Vec<f32>,
         out: &mut Vec<(Vec2, Vec2)>,
     ) {
         if !self.open {
@@ -118,7 +119,8 @@ impl Inflow {
         let count = (length / spacing).round().max(1.0) as usize;
         let lateral = length / count as f32;
         let row = spacing * spacing / lateral;
-        let mut nearest = vec![f32::INFINITY; count];
+        nearest.clear();
+        nearest.resize(count, f32::INFINITY);
         for p in positions {
             let offset = *p - self.start;
             let (s, n) = (offset.dot(tangent), offset.dot(normal));
@@ -128,7 +130,7 @@ impl Inflow {
             }
         }
         let mut last = f32::INFINITY;
-        for (k, nearest) in nearest.into_iter().enumerate() {
+        for (k, &nearest) in nearest.iter().enumerate() {
             let mut travelled = if nearest.is_finite() {
                 nearest
             } else {
@@ -211,11 +213,11 @@ mod tests {
         let mut inflow = Inflow::new(Vec2::ZERO, Vec2::new(0.0, 1.0), Vec2::new(1.0, 0.0));
         let mut out = Vec::new();
         for _ in 0..100 {
-            inflow.emit(0.001, 0.1, 0.2, &[], &mut out);
+            inflow.emit(0.001, 0.1, 0.2, &[], &mut Vec::new(), &mut out);
         }
         // 0.1 m travelled at 0.1 m spacing: one row of 10 (f32 rounding may hold it back a hair).
         assert!(out.len() == 10 || out.is_empty(), "{}", out.len());
-        inflow.emit(0.001, 0.1, 0.2, &[], &mut out);
+        inflow.emit(0.001, 0.1, 0.2, &[], &mut Vec::new(), &mut out);
         assert_eq!(out.len(), 10);
         assert!(
             out.iter()
@@ -236,7 +238,7 @@ mod tests {
         inflow.travelled = 0.09;
         let liquid = [Vec2::new(0.55, 1.03), Vec2::new(0.25, 0.75)];
         let mut out = Vec::new();
-        inflow.emit(0.001, 0.1, 0.3, &liquid, &mut out);
+        inflow.emit(0.001, 0.1, 0.3, &liquid, &mut Vec::new(), &mut out);
         // Lane 2 gets two particles, 0.1 apart behind its liquid; lane 5 waits;
         // the empty lanes follow the distance travelled, 0.091.
         assert_eq!(out.len(), 2, "{out:?}");
@@ -258,9 +260,9 @@ mod tests {
         );
         let mut out = Vec::new();
         let far = [Vec2::new(1.5, 0.99), Vec2::new(0.5, 0.5)];
-        empty.emit(0.05, 0.1, 0.2, &far, &mut out);
+        empty.emit(0.05, 0.1, 0.2, &far, &mut Vec::new(), &mut out);
         assert!(out.is_empty());
-        empty.emit(0.06, 0.1, 0.2, &far, &mut out);
+        empty.emit(0.06, 0.1, 0.2, &far, &mut Vec::new(), &mut out);
         assert_eq!(out.len(), 10);
         assert!(out.iter().all(|(p, _)| (p.y - 0.99).abs() < 1e-5));
     }
@@ -270,9 +272,9 @@ mod tests {
         // 0.96 m at dx = 0.1: 10 particles 0.096 apart, rows 0.1042 apart.
         let mut inflow = Inflow::new(Vec2::ZERO, Vec2::new(0.96, 0.0), Vec2::new(0.0, 1.0));
         let mut out = Vec::new();
-        inflow.emit(0.1, 0.1, 0.3, &[], &mut out);
+        inflow.emit(0.1, 0.1, 0.3, &[], &mut Vec::new(), &mut out);
         assert!(out.is_empty(), "0.1 < one row spacing");
-        inflow.emit(0.005, 0.1, 0.3, &[], &mut out);
+        inflow.emit(0.005, 0.1, 0.3, &[], &mut Vec::new(), &mut out);
         assert_eq!(out.len(), 10);
         let lateral = out[1].0.x - out[0].0.x;
         assert!((lateral - 0.096).abs() < 1e-6);
@@ -285,7 +287,14 @@ mod tests {
         let mut inflow = Inflow::new(Vec2::ZERO, Vec2::new(1.0, 0.0), Vec2::ZERO);
         let mut out = Vec::new();
         inflow.travelled = 0.5;
-        inflow.emit(1.0, 0.1, 0.2, &[Vec2::new(0.5, 0.15)], &mut out);
+        inflow.emit(
+            1.0,
+            0.1,
+            0.2,
+            &[Vec2::new(0.5, 0.15)],
+            &mut Vec::new(),
+            &mut out,
+        );
         assert!(out.is_empty());
     }
 }

@@ -130,6 +130,8 @@ pub struct Solver {
     contact: Vec<bool>,
     keep: Vec<bool>,
     emitted: Vec<(Vec2, Vec2)>,
+    /// Scratch for the inflows' lanes (nearest particle per lane).
+    lanes: Vec<f32>,
 }
 
 impl Solver {
@@ -248,6 +250,7 @@ impl Solver {
             contact: Vec::new(),
             keep: Vec::new(),
             emitted: Vec::new(),
+            lanes: Vec::new(),
         })
     }
 
@@ -965,6 +968,7 @@ impl Solver {
                 spacing,
                 depth,
                 &self.particles.positions,
+                &mut self.lanes,
                 &mut self.emitted,
             );
         }
