@@ -37,11 +37,11 @@ impl Outflow {
 }
 
 /// An emitter: a segment from `start` to `end` across which particles enter
-/// with `velocity`, one row every time the last row has moved a row spacing
-/// away.
+/// with `velocity`, in `n = round(length/dx)` lanes `length/n` wide: a lane
+/// gets a new particle every time its last one has moved a row spacing away
+/// (so a reopened emitter never lays one inside the liquid already there).
 ///
-/// A row has `n = round(length/dx)` particles, `length/n` apart along the
-/// segment, and rows are `dx²/(length/n)` apart, so that every particle
+/// Rows are `dx²/(length/n)` apart, so that every particle
 /// stands for the area `dx²` its mass is made for; the area entering per
 /// second is `|v_n| length`.
 ///
