@@ -421,7 +421,7 @@ impl HeartSimulation {
         // in the other stub's blood (where the two walls' layers overlap
         // inside the septum, each point is counted once).
         let ratio = sph.support_ratio();
-        let layers = (ratio - 1e-3).ceil().max(1.0);
+        let layers = sph_solver::boundary::dummy_layer_count(ratio as f32) as f64;
         let spacing = sph.particle_spacing;
         if (layers - 0.5) * spacing >= septum {
             let most = (septum / spacing + 0.5).ceil() - 1.0;
@@ -572,8 +572,9 @@ impl HeartSimulation {
         // to the curved ventricle moved out to it along the normal. Each stub
         // gets a lattice that fits its walls: `n = round(width/dx)` columns
         // `width/n` apart (the atrial stub's are the inflow's lanes) and rows
-        // `dx²/(width/n)` apart, so every particle stands for dx². The small bays of the rounded lips start
-        // empty: the relaxation and the fill offset take care of them.
+        // `dx²/(width/n)` apart, so every particle stands for dx². The small
+        // bays of the rounded lips start empty: the relaxation and the fill
+        // offset take care of them.
         let near_wall = |p: DVec2| {
             plane
                 .windows(2)
@@ -598,16 +599,15 @@ impl HeartSimulation {
             let columns = ((x1 - x0) / dx).round().max(1.0);
             let lateral = (x1 - x0) / columns;
             let row = dx * dx / lateral;
-            let (top, bottom) = if atrial {
-                (
-                    inflow_y,
-                    inflow_y - row * ((inflow_y - 0.5 * row) / row + 1e-6).floor(),
-                )
+            // Whole rows that fit: below the inflow's line down to half a row
+            // above the port line, or from there up to half a row under the
+            // outflow box.
+            let (rows, bottom) = if atrial {
+                let below = ((inflow_y - 0.5 * row) / row + 1e-6).floor();
+                (below as usize + 1, inflow_y - row * below)
             } else {
-                let rows = ((outflow_bottom / row) + 1e-6).floor();
-                (0.5 * row + (rows - 1.0) * row, 0.5 * row)
+                (((outflow_bottom / row) + 1e-6).floor() as usize, 0.5 * row)
             };
-            let rows = ((top - bottom) / row).round() as usize + 1;
             for j in 0..rows {
                 for k in 0..columns as usize {
                     let p = DVec2::new(x0 + (k as f64 + 0.5) * lateral, bottom + j as f64 * row);

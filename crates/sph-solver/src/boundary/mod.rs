@@ -710,6 +710,13 @@ fn shadowed(walls: &[Wall], anchor: &Anchor, x: Vec2, dx: f32) -> bool {
     })
 }
 
+/// The number of dummy layers behind a wall for support ratio h/dx:
+/// `ceil(h/dx)` (a ratio a hair over a whole number counts as that number).
+/// The deepest layer lies `(layers − ½) dx` behind the wall.
+pub fn dummy_layer_count(support_ratio: f32) -> usize {
+    (support_ratio - 1e-3).ceil().max(1.0) as usize
+}
+
 /// Lays the dummy layers of every wall: `ceil(h/dx)` lines at depths
 /// `(k + ½) dx` on the solid side (both sides of an open wall), each the
 /// edge offset by that depth and extended or trimmed to meet its neighbours'
@@ -717,7 +724,7 @@ fn shadowed(walls: &[Wall], anchor: &Anchor, x: Vec2, dx: f32) -> bool {
 /// by a square lattice continuing the fluid's. Pushes the anchors and each
 /// particle's size along its line (m) into `sizes`.
 fn dummy_layers(walls: &[Wall], dx: f32, h: f32, anchors: &mut Vec<Anchor>, sizes: &mut Vec<f32>) {
-    let layers = ((h / dx) - 1e-3).ceil().max(1.0) as usize;
+    let layers = dummy_layer_count(h / dx);
     for (w, wall) in walls.iter().enumerate() {
         let edges = wall.edge_count();
         let closed = wall.is_closed();
