@@ -39,8 +39,11 @@
 pub mod boundary;
 mod error;
 mod hold;
+mod lanes;
 mod openings;
+pub mod pairs;
 mod params;
+mod passes;
 pub mod scene;
 mod solver;
 mod state;

@@ -5,27 +5,40 @@ use std::time::{Duration, Instant};
 
 use glam::Vec2;
 use rayon::prelude::*;
-use sph_kernels::{Kernel, Poly6, Spiky, Viscosity, WendlandC2};
-use sph_spatial::{CellOrder, Grid, GridConfig, NeighborLists, OutOfBounds, Periodic, permute};
+use sph_kernels::{Kernel, Poly6, WendlandC2};
+use sph_spatial::{Grid, GridConfig, OutOfBounds, Periodic, SLOT_PADDING};
 
 use crate::boundary::{Boundaries, FluidSide, WallModel};
 use crate::error::SolverError;
 use crate::hold::Hold;
 use crate::openings::{Counters, Inflow, Outflow};
-use crate::params::{
-    DensityKernel, FluidParameters, Integrator, PressureForce, PressureKernel, TimeStep,
-    TimeStepLimit,
+use crate::pairs::PairConstants;
+use crate::params::{DensityKernel, FluidParameters, Integrator, TimeStep, TimeStepLimit};
+use crate::passes::{
+    FluidCoefficients, FluidDensityPass, FluidForcePass, FluidInputs, FluidOutputs, WallForcePass,
+    WallInputs, pressure_term, select_density_pass, select_force_pass, select_wall_pass,
 };
 use crate::scene::Scene;
-use crate::state::{Particles, StepStats};
+use crate::state::{Particles, PermuteScratch, StepStats};
 
 mod fields;
+#[cfg(test)]
+mod parity;
 mod snapshot;
 pub use snapshot::{InflowSnapshot, SolverSnapshot, WallSnapshot};
 
-/// Particles are re-sorted by cell every this many steps, so that neighbours
-/// sit close in memory.
-const REORDER_INTERVAL: u64 = 16;
+/// Particles per parallel task of the pair passes.
+const PASS_CHUNK: usize = 512;
+
+/// The structure-of-arrays inputs of the force passes, in slot order.
+#[derive(Debug, Default)]
+struct ForceScratch {
+    velocity_x: Vec<f32>,
+    velocity_y: Vec<f32>,
+    pressure_term: Vec<f32>,
+    inv_density: Vec<f32>,
+    density: Vec<f32>,
+}
 
 /// Fixed chunk length of the deterministic reductions (energies): the sum
 /// order does not depend on the thread count.
@@ -88,8 +101,6 @@ struct Kernels {
     wendland: Kernel<WendlandC2, f32, 2>,
     /// The density kernel is Wendland C2 (else poly6).
     use_wendland: bool,
-    pressure: Kernel<Spiky, f32, 2>,
-    viscosity: Kernel<Viscosity, f32, 2>,
 }
 
 /// A running simulation: state, walls, openings and the method.
@@ -118,14 +129,19 @@ pub struct Solver {
     warnings: Vec<String>,
     warned_fixed_step: bool,
     phase_times: PhaseTimes,
+    /// The support radius's pair-formula constants.
+    pair_constants: PairConstants,
+    /// The passes this run's settings select (chosen once, in `new`).
+    density_pass: FluidDensityPass,
+    force_pass: FluidForcePass,
+    wall_pass: WallForcePass,
     // Scratch buffers reused every step (no allocation once warm).
     order: Vec<u32>,
-    scratch_vec2: Vec<Vec2>,
-    scratch_u32: Vec<u32>,
+    permute_scratch: PermuteScratch,
+    soa: ForceScratch,
     drift: Vec<Vec2>,
     /// Transport-velocity shift acceleration (Adami et al. 2013), when on.
     shift: Vec<Vec2>,
-    neighbors: NeighborLists,
     near_wall: Vec<bool>,
     contact: Vec<bool>,
     keep: Vec<bool>,
@@ -191,6 +207,14 @@ impl Solver {
             p.wall_model,
         )?;
         check_placement(&scene, &boundaries)?;
+        let grid = Grid::new(grid_config)?;
+        if !grid.supports_cell_spans() {
+            return Err(SolverError::InvalidScene(format!(
+                "a periodic axis of the domain {}..{} spans fewer than 3 support radii (h = {h}); \
+                 make the periodic extent at least 3 h",
+                domain.min, domain.max
+            )));
+        }
 
         let n = scene.positions.len();
         let particles = Particles {
@@ -217,13 +241,15 @@ impl Solver {
                 density: Kernel::new(h),
                 wendland: Kernel::new(h),
                 use_wendland: p.density_kernel == DensityKernel::WendlandC2,
-                pressure: Kernel::new(h),
-                viscosity: Kernel::new(h),
             },
+            pair_constants: PairConstants::new(h),
+            density_pass: select_density_pass(p),
+            force_pass: select_force_pass(p),
+            wall_pass: select_wall_pass(p),
             parameters: *p,
             particles,
             boundaries,
-            grid: Grid::new(grid_config)?,
+            grid,
             outflows: scene.outflows.clone(),
             inflows: scene.inflows.clone(),
             holds: scene.holds.clone(),
@@ -241,11 +267,10 @@ impl Solver {
             warned_fixed_step: false,
             phase_times: PhaseTimes::default(),
             order: Vec::new(),
-            scratch_vec2: Vec::new(),
-            scratch_u32: Vec::new(),
+            permute_scratch: PermuteScratch::default(),
+            soa: ForceScratch::default(),
             drift: Vec::new(),
             shift: Vec::new(),
-            neighbors: NeighborLists::new(),
             near_wall: Vec::new(),
             contact: Vec::new(),
             keep: Vec::new(),
@@ -440,83 +465,76 @@ impl Solver {
         Ok(())
     }
 
+    /// Rebuilds the grid and sorts the particles into its slot order, so the
+    /// pair loops read neighbours as contiguous spans.
     fn rebuild_grid(&mut self) -> Result<(), SolverError> {
         self.grid.rebuild(&self.particles.positions)?;
-        if self.steps.is_multiple_of(REORDER_INTERVAL) {
-            self.grid
-                .sorting_permutation_into(CellOrder::ZOrder, &mut self.order);
-            let particles = &mut self.particles;
-            for field in [
-                &mut particles.positions,
-                &mut particles.velocities,
-                &mut particles.accelerations,
-            ] {
-                permute(field, &self.order, &mut self.scratch_vec2);
-                std::mem::swap(field, &mut self.scratch_vec2);
-            }
-            permute(&particles.ids, &self.order, &mut self.scratch_u32);
-            std::mem::swap(&mut particles.ids, &mut self.scratch_u32);
-            self.grid.rebuild(&self.particles.positions)?;
+        if !self.grid.is_in_slot_order() {
+            self.order.clear();
+            self.order.extend_from_slice(self.grid.slot_indices());
+            self.particles
+                .permute(&self.order, &mut self.permute_scratch);
+            self.grid.renumber_to_slots();
         }
-        self.neighbors.build(
-            &self.grid,
-            &self.particles.positions,
-            self.parameters.support_radius(),
-        );
         Ok(())
     }
 
     fn compute_density(&mut self) -> Result<(), SolverError> {
         let p = &self.parameters;
-        let (grid, lists, boundaries, kernel, mass) = (
-            &self.grid,
-            &self.neighbors,
-            &self.boundaries,
-            self.kernels.density,
-            self.mass,
-        );
-        let (wendland, use_wendland) = (self.kernels.wendland, self.kernels.use_wendland);
+        let (grid, boundaries, mass, constants) =
+            (&self.grid, &self.boundaries, self.mass, self.pair_constants);
+        let density_pass = self.density_pass;
+        let wendland = self.kernels.wendland;
+        let poly6 = self.kernels.density;
+        let use_wendland = self.kernels.use_wendland;
         let positions = &self.particles.positions;
         let rest_density = p.rest_density;
-        let periodic = self.periodic.x || self.periodic.y;
-        self.near_wall.resize(positions.len(), false);
+        let h = p.support_radius();
+        let n = positions.len();
+        self.near_wall.resize(n, false);
         self.particles
             .densities
-            .par_iter_mut()
-            .zip(self.particles.pressures.par_iter_mut())
-            .zip(self.near_wall.par_iter_mut())
+            .par_chunks_mut(PASS_CHUNK)
+            .zip(self.particles.pressures.par_chunks_mut(PASS_CHUNK))
+            .zip(self.near_wall.par_chunks_mut(PASS_CHUNK))
             .enumerate()
-            .for_each(|(i, ((density, pressure), near_wall))| {
-                let xi = positions[i];
-                let mut fluid = 0.0;
-                let mut wall = 0.0;
-                let mut near = false;
-                if use_wendland {
-                    for &j in lists.neighbors(i) {
-                        let r = separation(grid, periodic, xi, positions[j as usize]);
-                        fluid += wendland.value_from_squared(r.length_squared());
+            .for_each(|(chunk, ((densities, pressures), near_wall))| {
+                let first = chunk * PASS_CHUNK;
+                density_pass(grid, &constants, first, densities);
+                let mut cached = ((u32::MAX, u32::MAX), false);
+                for (k, ((density, pressure), near_wall)) in densities
+                    .iter_mut()
+                    .zip(pressures.iter_mut())
+                    .zip(near_wall.iter_mut())
+                    .enumerate()
+                {
+                    let xi = positions[first + k];
+                    let mut wall = 0.0;
+                    let mut near = false;
+                    let cell = grid.slot_cell(first + k);
+                    if cell != cached.0 {
+                        cached = (cell, boundaries.block_may_be_near(cell.0, cell.1));
                     }
-                    boundaries.for_each_near(xi, |_, _, r, volume, _, _| {
-                        near = true;
-                        wall += volume * wendland.value(r);
-                    });
-                } else {
-                    for &j in lists.neighbors(i) {
-                        let r = separation(grid, periodic, xi, positions[j as usize]);
-                        fluid += kernel.value_from_squared(r.length_squared());
+                    if cached.1 {
+                        if use_wendland {
+                            boundaries.for_each_near(xi, |_, _, r, volume, _, _| {
+                                near = true;
+                                wall += volume * wendland.value(r);
+                            });
+                        } else {
+                            boundaries.for_each_near(xi, |_, _, r, volume, _, _| {
+                                near = true;
+                                wall += volume * poly6.value(r);
+                            });
+                        }
                     }
-                    boundaries.for_each_near(xi, |_, _, r, volume, _, _| {
-                        near = true;
-                        wall += volume * kernel.value(r);
-                    });
+                    *near_wall = near;
+                    *density = mass * *density + rest_density * wall;
+                    *pressure = p.pressure(*density);
                 }
-                *near_wall = near;
-                *density = mass * fluid + rest_density * wall;
-                *pressure = p.pressure(*density);
             });
         if self.boundaries.model() == WallModel::Dummy {
             let (grid, particles) = (&self.grid, &self.particles);
-            let h = p.support_radius();
             self.boundaries.extrapolate(
                 |x, f| grid.for_each_neighbor_of_point(&particles.positions, x, h, f),
                 &particles.velocities,
@@ -561,192 +579,135 @@ impl Solver {
         Ok(())
     }
 
-    fn compute_forces(&mut self) {
-        let p = self.parameters;
-        let Kernels {
-            density: poly6,
-            wendland,
-            use_wendland,
-            pressure: spiky,
-            viscosity,
-        } = self.kernels;
-        let (grid, lists, near_wall, boundaries, mass) = (
-            &self.grid,
-            &self.neighbors,
-            &self.near_wall,
-            &self.boundaries,
-            self.mass,
-        );
-        let periodic = self.periodic.x || self.periodic.y;
+    /// Fills the structure-of-arrays inputs of the force passes (slot order,
+    /// padded with finite values).
+    fn fill_force_inputs(&mut self) {
+        let n = self.particles.len();
+        let len = n + SLOT_PADDING;
+        let form = self.parameters.pressure_force;
+        let soa = &mut self.soa;
+        for v in [
+            &mut soa.velocity_x,
+            &mut soa.velocity_y,
+            &mut soa.pressure_term,
+            &mut soa.inv_density,
+        ] {
+            v.resize(len, 0.0);
+        }
+        soa.density.resize(len, 1.0);
         let particles = &self.particles;
-        let (positions, velocities, densities, pressures) = (
-            &particles.positions,
-            &particles.velocities,
-            &particles.densities,
-            &particles.pressures,
-        );
-        let h = spiky.support_radius();
-        let smoothing = 0.5 * h;
-        let body = p.gravity + self.body_force;
-        let mu = p.dynamic_viscosity * self.viscosity_calibration;
-        let wall_viscous_scale = self.boundaries.viscous_scale();
-        let dummy = self.boundaries.model() == WallModel::Dummy;
-        let (wall_pressures, wall_densities, ghosts) = (
-            &self.boundaries.pressures,
-            &self.boundaries.densities,
-            &self.boundaries.ghost_velocities,
-        );
-        let rho0 = p.rest_density;
-        let alpha = p.artificial_viscosity;
-        let xsph = p.xsph;
-        let symmetric = p.pressure_force == PressureForce::Symmetric;
-        let spiky_gradient = p.pressure_kernel == PressureKernel::Spiky;
-        let pressure_gradient = |d: f32| {
-            if spiky_gradient {
-                spiky.gradient_factor(d)
-            } else if use_wendland {
-                wendland.gradient_factor(d)
-            } else {
-                poly6.gradient_factor(d)
-            }
-        };
+        soa.velocity_x[..n]
+            .par_chunks_mut(PASS_CHUNK)
+            .zip(soa.velocity_y[..n].par_chunks_mut(PASS_CHUNK))
+            .zip(soa.pressure_term[..n].par_chunks_mut(PASS_CHUNK))
+            .zip(soa.inv_density[..n].par_chunks_mut(PASS_CHUNK))
+            .zip(soa.density[..n].par_chunks_mut(PASS_CHUNK))
+            .enumerate()
+            .for_each(|(chunk, ((((vx, vy), term), inv), rho))| {
+                let first = chunk * PASS_CHUNK;
+                for k in 0..vx.len() {
+                    let i = first + k;
+                    let v = particles.velocities[i];
+                    let (density, pressure) = (particles.densities[i], particles.pressures[i]);
+                    let inv_density = 1.0 / density;
+                    vx[k] = v.x;
+                    vy[k] = v.y;
+                    term[k] = pressure_term(form, pressure, inv_density);
+                    inv[k] = inv_density;
+                    rho[k] = density;
+                }
+            });
+        // Padding: finite, and zero-weighted by the passes' lane masks.
+        soa.velocity_x[n..].fill(0.0);
+        soa.velocity_y[n..].fill(0.0);
+        soa.pressure_term[n..].fill(0.0);
+        soa.inv_density[n..].fill(1.0);
+        soa.density[n..].fill(1.0);
+    }
+
+    fn compute_forces(&mut self) {
+        self.fill_force_inputs();
+        let p = self.parameters;
+        let n = self.particles.len();
         // The XSPH correction and the transport-velocity shift are stored
         // only when one of them is on (16 bytes a particle).
-        let background = p.transport_pressure;
-        let tvf = background > 0.0;
-        let xsph_on = xsph > 0.0 || tvf;
+        let tvf = p.transport_pressure > 0.0;
+        let xsph_on = p.xsph > 0.0 || tvf;
         if xsph_on {
-            self.drift.resize(positions.len(), Vec2::ZERO);
-            self.shift.resize(positions.len(), Vec2::ZERO);
+            self.drift.clear();
+            self.drift.resize(n, Vec2::ZERO);
+            self.shift.clear();
+            self.shift.resize(n, Vec2::ZERO);
         } else {
             self.drift = Vec::new();
             self.shift = Vec::new();
         }
-        let mut accelerations = std::mem::take(&mut self.scratch_vec2);
-        accelerations.resize(positions.len(), Vec2::ZERO);
-        // Acceleration and XSPH drift correction of particle i.
-        let force = |i: usize| -> (Vec2, Vec2, Vec2) {
-            let (xi, vi, rho_i, p_i) = (positions[i], velocities[i], densities[i], pressures[i]);
-            let inv_rho_i = 1.0 / rho_i;
-            let p_term_i = p_i * inv_rho_i * inv_rho_i;
-            let mut pressure_sum = Vec2::ZERO;
-            let mut viscous_sum = Vec2::ZERO;
-            let mut artificial_sum = Vec2::ZERO;
-            let mut smoothing_sum = Vec2::ZERO;
-            let mut shift_sum = Vec2::ZERO;
-            let inv_rho_i2 = inv_rho_i * inv_rho_i;
-            for &j in lists.neighbors(i) {
-                let j = j as usize;
-                if j == i {
-                    continue;
-                }
-                let r = separation(grid, periodic, xi, positions[j]);
-                let d = r.length();
-                let gradient = pressure_gradient(d) * r;
-                let (vj, rho_j, p_j) = (velocities[j], densities[j], pressures[j]);
-                let inv_rho_j = 1.0 / rho_j;
-                if symmetric {
-                    pressure_sum += (p_term_i + p_j * inv_rho_j * inv_rho_j) * gradient;
-                } else {
-                    pressure_sum += (0.5 * (p_i + p_j) * inv_rho_j * inv_rho_i) * gradient;
-                }
-                viscous_sum += (viscosity.laplacian(d) * inv_rho_j) * (vj - vi);
-                if alpha > 0.0 {
-                    let approach = (vi - vj).dot(r);
-                    if approach < 0.0 {
-                        let mu_ij = smoothing * approach / (d * d + 0.01 * smoothing * smoothing);
-                        artificial_sum += (2.0 * mu_ij / (rho_i + rho_j)) * gradient;
-                    }
-                }
-                if tvf {
-                    shift_sum += (inv_rho_i2 + inv_rho_j * inv_rho_j) * gradient;
-                }
-                if xsph > 0.0 {
-                    smoothing_sum += (2.0 * poly6.value(d) / (rho_i + rho_j)) * (vj - vi);
-                }
-            }
-            let mut wall_pressure = Vec2::ZERO;
-            let mut wall_viscous = Vec2::ZERO;
-            let mut wall_artificial = Vec2::ZERO;
-            let mut wall_shift = Vec2::ZERO;
-            let walls_near = if near_wall[i] { Some(boundaries) } else { None };
-            walls_near.into_iter().for_each(|b| {
-                b.for_each_near(xi, |w, r, d, volume, vb, no_slip| {
-                    if d <= 0.0 {
-                        return;
-                    }
-                    let gradient = pressure_gradient(d) * r;
-                    if dummy {
-                        // Adami et al. (2012): dummy particles of mass ρ0 V_w
-                        // with the extrapolated p_w, ρ_w in the fluid's own
-                        // pressure form, the ghost velocity in the viscosity.
-                        let m_w = rho0 * volume;
-                        let (p_w, rho_w) = (wall_pressures[w], wall_densities[w]);
-                        let inv_rho_w = 1.0 / rho_w;
-                        let factor = if symmetric {
-                            p_term_i + p_w * inv_rho_w * inv_rho_w
-                        } else {
-                            0.5 * (p_i + p_w) * inv_rho_w * inv_rho_i
-                        };
-                        wall_pressure += (m_w * factor) * gradient;
-                        if tvf {
-                            wall_shift += (m_w * (inv_rho_i2 + inv_rho_w * inv_rho_w)) * gradient;
-                        }
-                        wall_viscous +=
-                            (m_w * inv_rho_w * viscosity.laplacian(d)) * (ghosts[w] - vi);
-                        if alpha > 0.0 {
-                            let approach = (vi - vb).dot(r);
-                            if approach < 0.0 {
-                                let mu_ib =
-                                    smoothing * approach / (d * d + 0.01 * smoothing * smoothing);
-                                wall_artificial += (m_w * 2.0 * mu_ib / (rho_i + rho_w)) * gradient;
-                            }
-                        }
-                        return;
-                    }
-                    // Akinci et al. (2012): a_i = −ρ0 ψ_b (p_i/ρ_i²) ∇W_ib, the
-                    // gradient of the wall's share of the density times p/ρ²,
-                    // so walls are conservative. The symmetric form with a
-                    // mirrored p_b = p_i would double it and pump energy into
-                    // the fluid (a dam break gained 3× its energy that way).
-                    wall_pressure += (rho0 * volume * p_term_i) * gradient;
-                    wall_viscous += (no_slip * volume * viscosity.laplacian(d)) * (vb - vi);
-                    if alpha > 0.0 {
-                        let approach = (vi - vb).dot(r);
-                        if approach < 0.0 {
-                            let mu_ib =
-                                smoothing * approach / (d * d + 0.01 * smoothing * smoothing);
-                            wall_artificial += (rho0 * volume * mu_ib * inv_rho_i) * gradient;
-                        }
-                    }
-                })
-            });
-            let pressure_acceleration = -mass * pressure_sum - wall_pressure;
-            let viscous_acceleration =
-                (mu * inv_rho_i) * (mass * viscous_sum + wall_viscous_scale * wall_viscous);
-            // Monaghan: a −= Σ m Π ∇W with Π = −α c0 μ_ij / ρ̄.
-            let artificial = (alpha * p.sound_speed) * (mass * artificial_sum + wall_artificial);
-            (
-                body + pressure_acceleration + viscous_acceleration + artificial,
-                (xsph * mass) * smoothing_sum,
-                -background * (mass * shift_sum + wall_shift),
-            )
+        let soa = &self.soa;
+        let inputs = FluidInputs {
+            grid: &self.grid,
+            velocity_x: &soa.velocity_x,
+            velocity_y: &soa.velocity_y,
+            pressure_term: &soa.pressure_term,
+            inv_density: &soa.inv_density,
+            density: &soa.density,
+            constants: self.pair_constants,
+            smoothing: 0.5 * p.support_radius(),
         };
+        let coefficients = FluidCoefficients {
+            body: p.gravity + self.body_force,
+            mass: self.mass,
+            viscosity: p.dynamic_viscosity * self.viscosity_calibration,
+            artificial: p.artificial_viscosity * p.sound_speed,
+            xsph: p.xsph,
+            background: p.transport_pressure,
+        };
+        let walls = WallInputs {
+            boundaries: &self.boundaries,
+            positions: &self.particles.positions,
+            velocities: &self.particles.velocities,
+            near_wall: &self.near_wall,
+            rest_density: p.rest_density,
+            viscous_scale: self.boundaries.viscous_scale(),
+        };
+        let (force_pass, wall_pass) = (self.force_pass, self.wall_pass);
+        let run = |chunk: usize, a: &mut [Vec2], d: &mut [Vec2], s: &mut [Vec2]| {
+            let first = chunk * PASS_CHUNK;
+            force_pass(
+                &inputs,
+                &coefficients,
+                first,
+                FluidOutputs {
+                    acceleration: &mut *a,
+                    drift: &mut *d,
+                    shift: &mut *s,
+                },
+            );
+            wall_pass(
+                &inputs,
+                &walls,
+                &coefficients,
+                first,
+                FluidOutputs {
+                    acceleration: a,
+                    drift: d,
+                    shift: s,
+                },
+            );
+        };
+        let accelerations = &mut self.particles.accelerations;
         if xsph_on {
             accelerations
-                .par_iter_mut()
-                .zip(self.drift.par_iter_mut().zip(self.shift.par_iter_mut()))
+                .par_chunks_mut(PASS_CHUNK)
+                .zip(self.drift.par_chunks_mut(PASS_CHUNK))
+                .zip(self.shift.par_chunks_mut(PASS_CHUNK))
                 .enumerate()
-                .for_each(|(i, (a, (d, s)))| {
-                    (*a, *d, *s) = force(i);
-                });
+                .for_each(|(chunk, ((a, d), s))| run(chunk, a, d, s));
         } else {
             accelerations
-                .par_iter_mut()
+                .par_chunks_mut(PASS_CHUNK)
                 .enumerate()
-                .for_each(|(i, a)| *a = force(i).0);
+                .for_each(|(chunk, a)| run(chunk, a, &mut [], &mut []));
         }
-        self.scratch_vec2 = std::mem::replace(&mut self.particles.accelerations, accelerations);
     }
 }
 
@@ -1069,16 +1030,6 @@ impl Solver {
             .map(|v| v.iter().map(|v| v.as_dvec2()).sum())
             .collect();
         chunks.iter().copied().sum::<glam::DVec2>() * m
-    }
-}
-
-/// `a − b`, by minimum image on periodic axes.
-#[inline(always)]
-fn separation(grid: &Grid, periodic: bool, a: Vec2, b: Vec2) -> Vec2 {
-    if periodic {
-        grid.displacement(a, b)
-    } else {
-        a - b
     }
 }
 

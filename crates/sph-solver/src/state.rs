@@ -4,18 +4,85 @@ use glam::Vec2;
 
 use crate::params::TimeStepLimit;
 
-/// Fluid particle state, one entry per particle in every array (struct of arrays).
-///
-/// The solver reorders particles by grid cell now and then for memory
-/// locality, so an index is not stable across steps; [`Particles::ids`] is.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Particles {
-    pub(crate) positions: Vec<Vec2>,
-    pub(crate) velocities: Vec<Vec2>,
-    pub(crate) accelerations: Vec<Vec2>,
-    pub(crate) densities: Vec<f32>,
-    pub(crate) pressures: Vec<f32>,
-    pub(crate) ids: Vec<u32>,
+/// The per-particle fields, listed once: the struct of arrays, the record of
+/// one particle, and every operation over all fields (push, retain, permute)
+/// come from this list, so a new field cannot be forgotten in one of them.
+macro_rules! particle_fields {
+    ($($(#[$doc:meta])* $field:ident / $one:ident : $ty:ty),* $(,)?) => {
+        /// Fluid particle state, one entry per particle in every array (struct of arrays).
+        ///
+        /// The solver keeps particles sorted by grid cell (re-sorted every
+        /// step), so an index is not stable across steps; [`Particles::ids`] is.
+        #[derive(Clone, Debug, Default, PartialEq)]
+        pub struct Particles {
+            $(pub(crate) $field: Vec<$ty>,)*
+        }
+
+        /// One particle's values of every field of [`Particles`].
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub(crate) struct Particle {
+            $($(#[$doc])* pub(crate) $one: $ty,)*
+        }
+
+        impl Particles {
+            /// Appends one particle.
+            pub(crate) fn push_particle(&mut self, p: Particle) {
+                $(self.$field.push(p.$one);)*
+            }
+
+            /// Keeps the particles for which `keep[i]` is true, in order.
+            pub(crate) fn retain(&mut self, keep: &[bool]) {
+                $(filter(&mut self.$field, keep);)*
+            }
+
+            /// Reorders every field: `new[k] = old[order[k]]` (`order` a
+            /// permutation). `scratch` holds the byte buffers between calls.
+            pub(crate) fn permute(&mut self, order: &[u32], scratch: &mut PermuteScratch) {
+                $(gather(&mut self.$field, order, &mut scratch.$field);)*
+            }
+
+            /// Whether every field has one entry per particle.
+            #[cfg(test)]
+            pub(crate) fn is_consistent(&self) -> bool {
+                let n = self.positions.len();
+                true $(&& self.$field.len() == n)*
+            }
+        }
+
+        /// Reusable buffers of [`Particles::permute`].
+        #[derive(Clone, Debug, Default)]
+        pub(crate) struct PermuteScratch {
+            $($field: Vec<$ty>,)*
+        }
+    };
+}
+
+particle_fields! {
+    /// Position (m).
+    positions / position: Vec2,
+    /// Velocity (m/s).
+    velocities / velocity: Vec2,
+    /// Acceleration of the last force evaluation (m/s²).
+    accelerations / acceleration: Vec2,
+    /// Density of the last density evaluation (kg/m³).
+    densities / density: f32,
+    /// Pressure of the last density evaluation (Pa).
+    pressures / pressure: f32,
+    /// Stable id.
+    ids / id: u32,
+}
+
+fn filter<T: Copy>(v: &mut Vec<T>, keep: &[bool]) {
+    let mut k = 0;
+    v.retain(|_| {
+        k += 1;
+        keep[k - 1]
+    });
+}
+
+fn gather<T: Copy + Send + Sync>(v: &mut Vec<T>, order: &[u32], scratch: &mut Vec<T>) {
+    sph_spatial::permute(v, order, scratch);
+    std::mem::swap(v, scratch);
 }
 
 impl Particles {
@@ -59,6 +126,8 @@ impl Particles {
         &self.ids
     }
 
+    /// Appends a particle at rest density and zero pressure whose
+    /// acceleration is `gravity` until the next evaluation.
     pub(crate) fn push(
         &mut self,
         position: Vec2,
@@ -67,29 +136,44 @@ impl Particles {
         gravity: Vec2,
         rest_density: f32,
     ) {
-        self.positions.push(position);
-        self.velocities.push(velocity);
-        self.accelerations.push(gravity);
-        self.densities.push(rest_density);
-        self.pressures.push(0.0);
-        self.ids.push(id);
+        self.push_particle(Particle {
+            position,
+            velocity,
+            acceleration: gravity,
+            density: rest_density,
+            pressure: 0.0,
+            id,
+        });
     }
+}
 
-    /// Keeps the particles for which `keep[i]` is true, in order.
-    pub(crate) fn retain(&mut self, keep: &[bool]) {
-        fn filter<T: Copy>(v: &mut Vec<T>, keep: &[bool]) {
-            let mut k = 0;
-            v.retain(|_| {
-                k += 1;
-                keep[k - 1]
-            });
+#[cfg(test)]
+mod field_tests {
+    use super::*;
+
+    #[test]
+    fn push_retain_and_permute_keep_every_field_together() {
+        let mut p = Particles::default();
+        for k in 0..5u32 {
+            p.push(
+                Vec2::splat(k as f32),
+                Vec2::new(0.0, k as f32),
+                k,
+                Vec2::NEG_Y,
+                1000.0 + k as f32,
+            );
         }
-        filter(&mut self.positions, keep);
-        filter(&mut self.velocities, keep);
-        filter(&mut self.accelerations, keep);
-        filter(&mut self.densities, keep);
-        filter(&mut self.pressures, keep);
-        filter(&mut self.ids, keep);
+        assert!(p.is_consistent());
+        let mut scratch = PermuteScratch::default();
+        p.permute(&[4, 2, 0, 1, 3], &mut scratch);
+        assert!(p.is_consistent());
+        assert_eq!(p.ids, [4, 2, 0, 1, 3]);
+        assert_eq!(p.densities, [1004.0, 1002.0, 1000.0, 1001.0, 1003.0]);
+        assert_eq!(p.positions[0], Vec2::splat(4.0));
+        p.retain(&[true, false, true, false, true]);
+        assert!(p.is_consistent());
+        assert_eq!(p.ids, [4, 0, 3]);
+        assert_eq!(p.velocities[2], Vec2::new(0.0, 3.0));
     }
 }
 

@@ -31,6 +31,11 @@ const PARALLEL_MIN: usize = 16_384;
 /// Candidates tested per SIMD step.
 const LANES: usize = 4;
 
+/// Entries past the end of the sorted position copies ([`Grid::slot_x`]), so
+/// that a caller's pair loop may load up to this many lanes past a span's end
+/// (it must mask them: their values are arbitrary finite numbers).
+pub const SLOT_PADDING: usize = 7;
+
 /// Capacity of a query's hit buffer (a power of two, so a mask replaces the
 /// bounds check); the buffer is flushed to the callback when nearly full.
 const HITS: usize = 64;
@@ -499,8 +504,8 @@ impl Grid {
             return Err(self.classify(index, positions[index]));
         }
         self.sorted_idx.resize(n, 0);
-        self.sorted_x.resize(n + LANES - 1, 0.0);
-        self.sorted_y.resize(n + LANES - 1, 0.0);
+        self.sorted_x.resize(n + SLOT_PADDING, 0.0);
+        self.sorted_y.resize(n + SLOT_PADDING, 0.0);
         if parallel {
             self.scatter_parallel(positions);
         } else {
@@ -824,6 +829,209 @@ impl Grid {
         let g = &self.geom;
         let q = g.wrap(p);
         Some((g.ax.cell(q.x), g.ay.cell(q.y)))
+    }
+}
+
+/// A contiguous run of slots `start .. end` whose positions are to be read
+/// shifted by `shift` (a multiple of the period on periodic axes, else zero).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SlotSpan {
+    /// First slot.
+    pub start: u32,
+    /// One past the last slot.
+    pub end: u32,
+    /// Added to each position of the span (periodic image), so the
+    /// separation from a point `x` is `x - (x_j + shift)`.
+    pub shift: Vec2,
+}
+
+/// The slot spans covering the 3 x 3 cells around one cell: at most three
+/// rows, each split in two where a periodic x axis wraps.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct CellSpans {
+    spans: [SlotSpan; 6],
+    len: usize,
+}
+
+impl CellSpans {
+    /// The spans, rows bottom to top, each row left to right.
+    #[inline]
+    pub fn as_slice(&self) -> &[SlotSpan] {
+        &self.spans[..self.len]
+    }
+}
+
+impl Grid {
+    /// The sorted x coordinates by slot (wrapped on periodic axes), followed
+    /// by [`SLOT_PADDING`] finite padding entries.
+    pub fn slot_x(&self) -> &[f32] {
+        &self.sorted_x[..self.n + SLOT_PADDING]
+    }
+
+    /// The sorted y coordinates by slot, padded like [`Grid::slot_x`].
+    pub fn slot_y(&self) -> &[f32] {
+        &self.sorted_y[..self.n + SLOT_PADDING]
+    }
+
+    /// The original index of the particle in each slot (the last rebuild's
+    /// stable counting-sort order: row-major cells, ascending index inside a
+    /// cell).
+    pub fn slot_indices(&self) -> &[u32] {
+        &self.sorted_idx[..self.n]
+    }
+
+    /// `true` if every particle already sits at its own slot (the positions
+    /// given to the last rebuild were in slot order).
+    pub fn is_in_slot_order(&self) -> bool {
+        self.sorted_idx[..self.n]
+            .iter()
+            .enumerate()
+            .all(|(s, &i)| s == i as usize)
+    }
+
+    /// Declares that the caller has permuted its particle arrays into slot
+    /// order (`new[s] = old[slot_indices()[s]]`): from now on every query
+    /// reports slot numbers as indices. Cells and positions are unchanged.
+    pub fn renumber_to_slots(&mut self) {
+        for (s, i) in self.sorted_idx[..self.n].iter_mut().enumerate() {
+            *i = s as u32;
+        }
+    }
+
+    /// Whether [`Grid::cell_spans`] covers every neighbour within
+    /// `cell_size`: periodic axes need at least 3 cells (with 2, the cells
+    /// either side of a cell are the same cell and a span list would visit
+    /// it twice).
+    pub fn supports_cell_spans(&self) -> bool {
+        let g = &self.geom;
+        (!g.ax.periodic || g.ax.n >= 3) && (!g.ay.periodic || g.ay.n >= 3)
+    }
+
+    /// The slot spans of the 3 x 3 cells around the cell of slot `slot`
+    /// (clamped at the borders of non-periodic axes; wrapped, with the period
+    /// as `shift`, on periodic ones). Every particle within `cell_size` of
+    /// the slot's particle lies in one of them (up to rounding at exactly the
+    /// cell size), each particle at most once when
+    /// [`Grid::supports_cell_spans`] holds.
+    ///
+    /// # Panics
+    /// If `slot >= self.len()`.
+    #[inline]
+    pub fn cell_spans(&self, slot: usize) -> CellSpans {
+        let g = &self.geom;
+        let (cx, cy) = (
+            g.ax.cell(self.sorted_x[slot]),
+            g.ay.cell(self.sorted_y[slot]),
+        );
+        self.spans_of_cell(cx, cy)
+    }
+
+    /// `true` if some particle may lie within `radius` of `point`: a cheap
+    /// test on cell counts only (no positions are read) over exactly the
+    /// cells [`Grid::for_each_neighbor_of_point`] would scan, so `false`
+    /// guarantees that query reports nothing.
+    #[inline]
+    pub fn may_have_neighbors(&self, point: Vec2, radius: f32) -> bool {
+        if self.n == 0 || radius.is_nan() || radius <= 0.0 || !point.is_finite() {
+            return false;
+        }
+        let g = &self.geom;
+        let x = g.wrap(point);
+        let sx = g.ax.segments(x.x, radius);
+        let sy = g.ay.segments(x.y, radius);
+        let nx = g.ax.n as usize;
+        for ys in sy.as_slice() {
+            for cy in ys.a as usize..=ys.b as usize {
+                let row = cy * nx;
+                for xs in sx.as_slice() {
+                    if self.cell_start[row + xs.a as usize]
+                        < self.cell_start[row + xs.b as usize + 1]
+                    {
+                        return true;
+                    }
+                }
+            }
+        }
+        false
+    }
+
+    /// The cell `(cx, cy)` of slot `slot` (as the last rebuild sorted it).
+    ///
+    /// # Panics
+    /// If `slot >= self.len()`.
+    #[inline]
+    pub fn slot_cell(&self, slot: usize) -> (u32, u32) {
+        let g = &self.geom;
+        (
+            g.ax.cell(self.sorted_x[slot]),
+            g.ay.cell(self.sorted_y[slot]),
+        )
+    }
+
+    /// `true` if any of the 3 x 3 cells around `(cx, cy)` (clamped, or
+    /// wrapped on periodic axes) holds a particle. Reads cell counts only.
+    #[inline]
+    pub fn block_occupied(&self, cx: u32, cy: u32) -> bool {
+        self.spans_of_cell(cx, cy).len > 0
+    }
+
+    /// [`Grid::cell_spans`] for a cell given by its coordinates.
+    #[inline]
+    pub fn spans_of_cell(&self, cx: u32, cy: u32) -> CellSpans {
+        let g = &self.geom;
+        let (nx, ny) = (g.ax.n as i64, g.ay.n as i64);
+        // Column runs of the row: (first cell, last cell, x shift).
+        let mut cols = [(0i64, 0i64, 0.0f32); 2];
+        let mut ncols = 1;
+        let (cx, cy) = (i64::from(cx), i64::from(cy));
+        if g.ax.periodic {
+            if cx == 0 {
+                cols[0] = (nx - 1, nx - 1, -g.ax.extent);
+                cols[1] = (0, 1, 0.0);
+                ncols = 2;
+            } else if cx == nx - 1 {
+                cols[0] = (cx - 1, nx - 1, 0.0);
+                cols[1] = (0, 0, g.ax.extent);
+                ncols = 2;
+            } else {
+                cols[0] = (cx - 1, cx + 1, 0.0);
+            }
+        } else {
+            cols[0] = ((cx - 1).max(0), (cx + 1).min(nx - 1), 0.0);
+        }
+        let mut out = CellSpans::default();
+        for dy in -1..=1 {
+            let (row, sy) = if g.ay.periodic {
+                let r = cy + dy;
+                if r < 0 {
+                    (ny - 1, -g.ay.extent)
+                } else if r >= ny {
+                    (0, g.ay.extent)
+                } else {
+                    (r, 0.0)
+                }
+            } else {
+                let r = cy + dy;
+                if r < 0 || r >= ny {
+                    continue;
+                }
+                (r, 0.0)
+            };
+            for &(a, b, sx) in &cols[..ncols] {
+                let base = (row * nx) as usize;
+                let start = self.cell_start[base + a as usize];
+                let end = self.cell_start[base + b as usize + 1];
+                if start < end {
+                    out.spans[out.len] = SlotSpan {
+                        start,
+                        end,
+                        shift: Vec2::new(sx, sy),
+                    };
+                    out.len += 1;
+                }
+            }
+        }
+        out
     }
 }
 

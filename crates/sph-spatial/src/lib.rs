@@ -67,6 +67,6 @@ mod permute;
 pub use config::{CellOrder, GridConfig, OutOfBounds, Periodic};
 pub use error::SpatialError;
 pub use glam::Vec2;
-pub use grid::{Grid, MAX_PARTICLES};
+pub use grid::{CellSpans, Grid, MAX_PARTICLES, SLOT_PADDING, SlotSpan};
 pub use lists::NeighborLists;
 pub use permute::permute;

@@ -478,6 +478,24 @@ impl Boundaries {
             });
     }
 
+    /// `false` only if no wall particle lies within `radius` of `point`
+    /// (a test on the wall grid's cell counts; see
+    /// [`Grid::may_have_neighbors`]).
+    #[inline]
+    pub(crate) fn may_be_near(&self, point: Vec2, radius: f32) -> bool {
+        self.grid.may_have_neighbors(point, radius)
+    }
+
+    /// `false` if no wall particle lies in the 3 × 3 cells around cell
+    /// `(cx, cy)` of the fluid grid (the wall grid has the same cells). A
+    /// wall particle within h of a fluid particle lies there, unless rounding
+    /// puts a pair at distance just under h two cells apart, where the kernel
+    /// weight is ~0; the collision layer only acts far closer to a wall.
+    #[inline]
+    pub(crate) fn block_may_be_near(&self, cx: u32, cy: u32) -> bool {
+        self.grid.block_occupied(cx, cy)
+    }
+
     /// The wall model.
     pub fn model(&self) -> WallModel {
         self.model

@@ -1,0 +1,356 @@
+//! Eight `f32` lanes, two ways: [`F8`], a plain array whose every operation
+//! is a lane-by-lane loop (portable; what the baseline x86-64 build and other
+//! targets run), and `avx::Avx8`, one AVX register (what the passes run when
+//! the CPU has AVX2 and FMA, chosen at run time).
+//!
+//! Both give the same bits: every operation is IEEE-exact lane by lane
+//! (`+ − × ÷ √`; `max`/`min` as `a > b ? a : b`, which is what `maxps` does),
+//! no `a·b + c` is fused, and [`Lanes::sum`] adds lane 0 to lane 7 in order.
+//! Relying on the compiler to vectorise [`F8`] alone was measured and
+//! rejected: the force pass came out scalar (60 % of a 2.5 M particle-steps/s
+//! step). The pair formulas of [`crate::pairs`] are generic over [`Real`], so
+//! the scalar reference, [`F8`] and the AVX lanes run the very same formulas.
+
+use core::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
+
+/// Lanes per [`F8`].
+pub const LANES: usize = 8;
+
+/// Eight `f32` lanes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(32))]
+pub struct F8(pub [f32; LANES]);
+
+/// The arithmetic the pair formulas need: `f32` (one pair) or [`F8`] (eight).
+pub trait Real:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + AddAssign
+{
+    /// Every lane `v`.
+    fn splat(v: f32) -> Self;
+    /// Lane-wise square root.
+    fn sqrt(self) -> Self;
+    /// Lane-wise `if self > other { self } else { other }` (`maxps`).
+    fn max(self, other: Self) -> Self;
+    /// Lane-wise `if self < other { self } else { other }` (`minps`).
+    fn min(self, other: Self) -> Self;
+}
+
+/// [`Real`] lanes that the passes load from slices and reduce.
+pub(crate) trait Lanes: Real {
+    /// Lanes `v[j .. j + LANES]`.
+    ///
+    /// # Panics
+    /// If `v` has fewer than `j + LANES` entries (the pass buffers are padded).
+    fn load(v: &[f32], j: usize) -> Self;
+    /// `1` in the lanes `l < valid`, `0` in the rest.
+    fn mask(valid: usize) -> Self;
+    /// The lanes as an array.
+    fn to_array(self) -> [f32; LANES];
+    /// The lanes added in a fixed order, lane 0 first.
+    #[inline(always)]
+    fn sum(self) -> f32 {
+        let mut s = 0.0;
+        for a in self.to_array() {
+            s += a;
+        }
+        s
+    }
+}
+
+/// The lane indices as floats, for [`Lanes::mask`].
+const INDEX: [f32; LANES] = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
+
+impl Real for f32 {
+    #[inline(always)]
+    fn splat(v: f32) -> Self {
+        v
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f32::sqrt(self)
+    }
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        if self > other { self } else { other }
+    }
+    #[inline(always)]
+    fn min(self, other: Self) -> Self {
+        if self < other { self } else { other }
+    }
+}
+
+macro_rules! lanewise {
+    ($trait:ident, $method:ident, $op:tt) => {
+        impl $trait for F8 {
+            type Output = F8;
+            #[inline(always)]
+            fn $method(self, rhs: F8) -> F8 {
+                let mut out = [0.0; LANES];
+                for l in 0..LANES {
+                    out[l] = self.0[l] $op rhs.0[l];
+                }
+                F8(out)
+            }
+        }
+    };
+}
+
+lanewise!(Add, add, +);
+lanewise!(Sub, sub, -);
+lanewise!(Mul, mul, *);
+lanewise!(Div, div, /);
+
+impl Neg for F8 {
+    type Output = F8;
+    #[inline(always)]
+    fn neg(self) -> F8 {
+        F8::splat(0.0) - self
+    }
+}
+
+impl AddAssign for F8 {
+    #[inline(always)]
+    fn add_assign(&mut self, rhs: F8) {
+        *self = *self + rhs;
+    }
+}
+
+impl Lanes for F8 {
+    #[inline(always)]
+    fn load(v: &[f32], j: usize) -> F8 {
+        let a: &[f32; LANES] = v[j..j + LANES]
+            .first_chunk::<LANES>()
+            .expect("a slice of LANES entries");
+        F8(*a)
+    }
+    #[inline(always)]
+    fn mask(valid: usize) -> F8 {
+        let v = valid.min(LANES) as f32;
+        let mut out = [0.0; LANES];
+        for l in 0..LANES {
+            out[l] = if INDEX[l] < v { 1.0 } else { 0.0 };
+        }
+        F8(out)
+    }
+    #[inline(always)]
+    fn to_array(self) -> [f32; LANES] {
+        self.0
+    }
+}
+
+impl Real for F8 {
+    #[inline(always)]
+    fn splat(v: f32) -> Self {
+        F8([v; LANES])
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        let mut out = [0.0; LANES];
+        for l in 0..LANES {
+            out[l] = self.0[l].sqrt();
+        }
+        F8(out)
+    }
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        let mut out = [0.0; LANES];
+        for l in 0..LANES {
+            out[l] = Real::max(self.0[l], other.0[l]);
+        }
+        F8(out)
+    }
+    #[inline(always)]
+    fn min(self, other: Self) -> Self {
+        let mut out = [0.0; LANES];
+        for l in 0..LANES {
+            out[l] = Real::min(self.0[l], other.0[l]);
+        }
+        F8(out)
+    }
+}
+
+/// The AVX lanes. Only the passes' AVX entry points construct them, and
+/// those run only after `is_x86_feature_detected!` found AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code)]
+pub(crate) mod avx {
+    use core::arch::x86_64::{
+        __m256, _CMP_LT_OQ, _mm256_add_ps, _mm256_and_ps, _mm256_cmp_ps, _mm256_div_ps,
+        _mm256_loadu_ps, _mm256_max_ps, _mm256_min_ps, _mm256_mul_ps, _mm256_set1_ps,
+        _mm256_sqrt_ps, _mm256_storeu_ps, _mm256_sub_ps,
+    };
+    use core::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
+
+    use super::{INDEX, LANES, Lanes, Real};
+
+    /// Eight lanes in one AVX register.
+    ///
+    /// Every method is `#[inline(always)]` and calls an AVX intrinsic: it is
+    /// sound only inside a function compiled with AVX enabled, running on a
+    /// CPU that has it, which is where the passes use it (and nowhere else:
+    /// the type is private to the crate).
+    #[derive(Clone, Copy, Debug)]
+    pub(crate) struct Avx8(__m256);
+
+    macro_rules! op {
+        ($trait:ident, $method:ident, $intrinsic:ident) => {
+            impl $trait for Avx8 {
+                type Output = Avx8;
+                #[inline(always)]
+                fn $method(self, rhs: Avx8) -> Avx8 {
+                    // SAFETY: see the type: only reached from AVX-enabled code.
+                    Avx8(unsafe { $intrinsic(self.0, rhs.0) })
+                }
+            }
+        };
+    }
+
+    op!(Add, add, _mm256_add_ps);
+    op!(Sub, sub, _mm256_sub_ps);
+    op!(Mul, mul, _mm256_mul_ps);
+    op!(Div, div, _mm256_div_ps);
+
+    impl Neg for Avx8 {
+        type Output = Avx8;
+        #[inline(always)]
+        fn neg(self) -> Avx8 {
+            Avx8::splat(0.0) - self
+        }
+    }
+
+    impl AddAssign for Avx8 {
+        #[inline(always)]
+        fn add_assign(&mut self, rhs: Avx8) {
+            *self = *self + rhs;
+        }
+    }
+
+    impl Real for Avx8 {
+        #[inline(always)]
+        fn splat(v: f32) -> Self {
+            // SAFETY: see the type.
+            Avx8(unsafe { _mm256_set1_ps(v) })
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            // SAFETY: see the type.
+            Avx8(unsafe { _mm256_sqrt_ps(self.0) })
+        }
+        #[inline(always)]
+        fn max(self, other: Self) -> Self {
+            // SAFETY: see the type. `maxps(a, b)` is `a > b ? a : b`.
+            Avx8(unsafe { _mm256_max_ps(self.0, other.0) })
+        }
+        #[inline(always)]
+        fn min(self, other: Self) -> Self {
+            // SAFETY: see the type. `minps(a, b)` is `a < b ? a : b`.
+            Avx8(unsafe { _mm256_min_ps(self.0, other.0) })
+        }
+    }
+
+    impl Lanes for Avx8 {
+        #[inline(always)]
+        fn load(v: &[f32], j: usize) -> Self {
+            let a: &[f32; LANES] = v[j..j + LANES]
+                .first_chunk::<LANES>()
+                .expect("a slice of LANES entries");
+            // SAFETY: see the type; `a` is 8 readable f32s (unaligned load).
+            Avx8(unsafe { _mm256_loadu_ps(a.as_ptr()) })
+        }
+        #[inline(always)]
+        fn mask(valid: usize) -> Self {
+            let v = Avx8::splat(valid.min(LANES) as f32);
+            // SAFETY: see the type; INDEX is 8 readable f32s. Lanes with
+            // index < valid keep all bits of 1.0, the others none.
+            Avx8(unsafe {
+                let index = _mm256_loadu_ps(INDEX.as_ptr());
+                _mm256_and_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(index, v.0), _mm256_set1_ps(1.0))
+            })
+        }
+        #[inline(always)]
+        fn to_array(self) -> [f32; LANES] {
+            let mut out = [0.0f32; LANES];
+            // SAFETY: see the type; `out` is 8 writable f32s.
+            unsafe { _mm256_storeu_ps(out.as_mut_ptr(), self.0) };
+            out
+        }
+    }
+
+    /// Whether this CPU runs the AVX passes (AVX2 and FMA, as the passes are
+    /// compiled with both enabled). `std` caches the answer.
+    #[inline]
+    pub(crate) fn available() -> bool {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lanes_match_scalar_arithmetic() {
+        let a = F8([1.0, -2.0, 3.5, 0.0, 9.0, 1e-3, -7.0, 2.0]);
+        let b = F8([0.5, 4.0, -1.0, 2.0, 3.0, 1e3, 7.0, -2.0]);
+        for l in 0..LANES {
+            let (x, y) = (a.0[l], b.0[l]);
+            assert_eq!((a + b).0[l], x + y);
+            assert_eq!((a * b).0[l], x * y);
+            assert_eq!((a / b).0[l], x / y);
+            assert_eq!((a - b).0[l], x - y);
+            assert_eq!(a.max(b).0[l], Real::max(x, y));
+            assert_eq!(a.min(b).0[l], Real::min(x, y));
+        }
+        assert_eq!(F8::mask(3).0, [1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        assert_eq!(F8::mask(0).0, [0.0; 8]);
+        assert_eq!(F8::mask(100).0, [1.0; 8]);
+        assert_eq!(F8::splat(1.0).sum(), 8.0);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx_lanes_give_the_same_bits_as_portable_lanes() {
+        if !avx::available() {
+            eprintln!("skipped: this CPU has no AVX2 + FMA");
+            return;
+        }
+        // SAFETY: AVX2 and FMA were detected just above.
+        #[allow(unsafe_code)]
+        let got = unsafe { avx_ops() };
+        assert_eq!(got, portable_ops());
+    }
+
+    /// A mix of every operation, on lanes of type `L`.
+    #[inline(always)]
+    fn ops<L: Lanes>() -> [f32; 8] {
+        let v = [
+            1.0f32, -2.0, 3.5, 0.0, 9.0, 1e-3, -7.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+        ];
+        let w = [
+            0.5f32, 4.0, -1.0, 2.0, 3.0, 1e3, 7.0, -2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+        ];
+        let (a, b) = (L::load(&v, 0), L::load(&w, 0));
+        let x =
+            (a * b + a / b - b).max(L::splat(0.25)).min(a) + (a * a + b * b).sqrt() * L::mask(5);
+        let mut out = x.to_array();
+        out[7] = x.sum() + (-x).sum();
+        out
+    }
+
+    fn portable_ops() -> [f32; 8] {
+        ops::<F8>()
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[allow(unsafe_code)]
+    #[target_feature(enable = "avx,avx2,fma")]
+    unsafe fn avx_ops() -> [f32; 8] {
+        ops::<avx::Avx8>()
+    }
+}

@@ -1,0 +1,601 @@
+//! The fluid–fluid pair loops of the CPU backend, laid out for SIMD.
+//!
+//! Particles sit in the grid's slot order (row-major cells), so the 3 × 3
+//! cells around a particle are at most three contiguous slot spans per row
+//! ([`Grid::cell_spans`]). Each span is read [`LANES`] candidates at a time
+//! with plain loads from structure-of-arrays buffers; every lane evaluates the
+//! shared pair formulas of [`crate::pairs`] and keeps its own running sum, and
+//! the lanes are added in a fixed order at the end. No neighbour list is built
+//! and no `r < h` branch is taken: out-of-range lanes get `t = 0`, lanes past a
+//! span's end are masked the same way.
+//!
+//! The lanes are [`F8`], plain Rust that the compiler vectorises; each pass is
+//! compiled twice (baseline x86-64 and AVX2 + FMA) and the best one the CPU
+//! supports is chosen at run time (`multiversion`). Rust never contracts
+//! `a * b + c` into an FMA on its own, so both versions give the same bits,
+//! and since each particle's sum has a fixed order the result does not depend
+//! on the thread count either.
+//!
+//! Which formulas a pass uses is fixed by its type parameters: the density
+//! kernel, the pressure-gradient kernel, the pressure form and three
+//! switches (artificial viscosity, transport velocity, XSPH). The solver picks
+//! one instantiation per run ([`FluidForcePass`]), so no pair loop tests a
+//! setting of the run.
+
+use glam::Vec2;
+use sph_spatial::{CellSpans, Grid};
+
+use crate::lanes::{F8, LANES, Lanes};
+use crate::pairs::{
+    DensityShape, GradientShape, MullerForm, PairConstants, Poly6Shape, PressureShape, SpikyShape,
+    SymmetricForm, Wendland, artificial_viscosity, support_fraction, viscosity_laplacian,
+    xsph_weight,
+};
+use crate::params::{DensityKernel, FluidParameters, PressureForce, PressureKernel};
+
+const _: () = assert!(sph_spatial::SLOT_PADDING + 1 >= LANES);
+
+/// Fluid density sums `Σ_j W_ij` (self included; not yet times the mass)
+/// for the slots `first .. first + out.len()`.
+pub(crate) fn fluid_density<K: DensityShape>(
+    grid: &Grid,
+    c: &PairConstants,
+    first: usize,
+    out: &mut [f32],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::lanes::avx::available() {
+        // SAFETY: AVX2 and FMA were detected.
+        #[allow(unsafe_code)]
+        unsafe {
+            fluid_density_avx::<K>(grid, c, first, out)
+        };
+        return;
+    }
+    fluid_density_impl::<F8, K>(grid, c, first, out);
+}
+
+/// [`fluid_density_impl`] compiled with AVX2 and FMA, on AVX lanes.
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code)]
+#[target_feature(enable = "avx,avx2,fma")]
+unsafe fn fluid_density_avx<K: DensityShape>(
+    grid: &Grid,
+    c: &PairConstants,
+    first: usize,
+    out: &mut [f32],
+) {
+    fluid_density_impl::<crate::lanes::avx::Avx8, K>(grid, c, first, out);
+}
+
+#[inline(always)]
+fn fluid_density_impl<L: Lanes, K: DensityShape>(
+    grid: &Grid,
+    c: &PairConstants,
+    first: usize,
+    out: &mut [f32],
+) {
+    let (xs, ys) = (grid.slot_x(), grid.slot_y());
+    // Slots are sorted by cell: consecutive particles mostly share their spans.
+    let mut cached = ((u32::MAX, u32::MAX), CellSpans::default());
+    for (k, out) in out.iter_mut().enumerate() {
+        let i = first + k;
+        let (xi, yi) = (xs[i], ys[i]);
+        let cell = grid.slot_cell(i);
+        if cell != cached.0 {
+            cached = (cell, grid.spans_of_cell(cell.0, cell.1));
+        }
+        let mut acc = L::splat(0.0);
+        for span in cached.1.as_slice() {
+            let (px, py) = (L::splat(xi - span.shift.x), L::splat(yi - span.shift.y));
+            let (mut j, end) = (span.start as usize, span.end as usize);
+            while j < end {
+                let mask = L::mask(end - j);
+                let (dx, dy) = (px - L::load(xs, j), py - L::load(ys, j));
+                let r2 = dx * dx + dy * dy;
+                let t = if K::NEEDS_R {
+                    support_fraction(r2.sqrt(), c) * mask
+                } else {
+                    mask
+                };
+                acc += K::weight(r2, t, mask, c);
+                j += LANES;
+            }
+        }
+        *out = acc.sum();
+    }
+}
+
+/// What the fluid force pass reads, all in slot order and padded by
+/// [`sph_spatial::SLOT_PADDING`] finite entries (positions come from the grid).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct FluidInputs<'a> {
+    pub grid: &'a Grid,
+    pub velocity_x: &'a [f32],
+    pub velocity_y: &'a [f32],
+    /// The pressure form's per-particle term ([`PressureShape::term`]).
+    pub pressure_term: &'a [f32],
+    pub inv_density: &'a [f32],
+    pub density: &'a [f32],
+    pub constants: PairConstants,
+    /// Smoothing length `h/2` (artificial viscosity).
+    pub smoothing: f32,
+}
+
+/// Per-particle constants of the combination `a = body + m(−P + ν V + α c0 Π)`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct FluidCoefficients {
+    pub body: Vec2,
+    pub mass: f32,
+    /// `μ` times the lattice calibration (Pa·s).
+    pub viscosity: f32,
+    /// `α c0` (m/s).
+    pub artificial: f32,
+    /// XSPH `ε`.
+    pub xsph: f32,
+    /// Transport background pressure `p_b` (Pa).
+    pub background: f32,
+}
+
+/// The outputs of the fluid force pass for one range of slots. `drift` and
+/// `shift` are empty unless the pass computes them.
+pub(crate) struct FluidOutputs<'a> {
+    pub acceleration: &'a mut [Vec2],
+    pub drift: &'a mut [Vec2],
+    pub shift: &'a mut [Vec2],
+}
+
+/// A fluid force pass: fills accelerations (body force, fluid pressure,
+/// viscosity and artificial viscosity), and the XSPH drift and transport
+/// shift when on, for slots `first ..` of the outputs' length.
+pub(crate) type FluidForcePass = fn(&FluidInputs<'_>, &FluidCoefficients, usize, FluidOutputs<'_>);
+
+/// A fluid density pass ([`fluid_density`] for one kernel).
+pub(crate) type FluidDensityPass = fn(&Grid, &PairConstants, usize, &mut [f32]);
+
+/// The density pass for the run's density kernel.
+pub(crate) fn select_density_pass(p: &FluidParameters) -> FluidDensityPass {
+    match p.density_kernel {
+        DensityKernel::WendlandC2 => fluid_density::<Wendland>,
+        DensityKernel::Poly6 => fluid_density::<Poly6Shape>,
+    }
+}
+
+/// The force pass for the run's settings: matched once, here.
+pub(crate) fn select_force_pass(p: &FluidParameters) -> FluidForcePass {
+    match (p.pressure_kernel, p.density_kernel) {
+        (PressureKernel::Spiky, _) => with_gradient::<SpikyShape>(p),
+        (PressureKernel::Density, DensityKernel::WendlandC2) => with_gradient::<Wendland>(p),
+        (PressureKernel::Density, DensityKernel::Poly6) => with_gradient::<Poly6Shape>(p),
+    }
+}
+
+fn with_gradient<G: GradientShape>(p: &FluidParameters) -> FluidForcePass {
+    match p.pressure_force {
+        PressureForce::Symmetric => with_form::<G, SymmetricForm>(p),
+        PressureForce::Muller2003 => with_form::<G, MullerForm>(p),
+    }
+}
+
+fn with_form<G: GradientShape, P: PressureShape>(p: &FluidParameters) -> FluidForcePass {
+    let av = p.artificial_viscosity > 0.0;
+    let tvf = p.transport_pressure > 0.0;
+    let xsph = p.xsph > 0.0;
+    match (av, tvf, xsph) {
+        (false, false, false) => fluid_forces::<G, P, false, false, false>,
+        (false, false, true) => fluid_forces::<G, P, false, false, true>,
+        (false, true, false) => fluid_forces::<G, P, false, true, false>,
+        (false, true, true) => fluid_forces::<G, P, false, true, true>,
+        (true, false, false) => fluid_forces::<G, P, true, false, false>,
+        (true, false, true) => fluid_forces::<G, P, true, false, true>,
+        (true, true, false) => fluid_forces::<G, P, true, true, false>,
+        (true, true, true) => fluid_forces::<G, P, true, true, true>,
+    }
+}
+
+/// The pressure-form term of a particle, for filling
+/// [`FluidInputs::pressure_term`].
+pub(crate) fn pressure_term(form: PressureForce, pressure: f32, inv_density: f32) -> f32 {
+    match form {
+        PressureForce::Symmetric => SymmetricForm::term(pressure, inv_density),
+        PressureForce::Muller2003 => MullerForm::term(pressure, inv_density),
+    }
+}
+
+/// The fluid sums of one particle.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct FluidSums {
+    /// `Σ s_ij ∇W_ij` (pressure form scalar times the gradient).
+    pub pressure: Vec2,
+    /// `Σ ∇²W_ij (v_j − v_i)/ρ_j`.
+    pub viscous: Vec2,
+    /// `Σ 2 μ_ij/(ρ_i + ρ_j) ∇W_ij`.
+    pub artificial: Vec2,
+    /// `Σ (1/ρ_i² + 1/ρ_j²) ∇W_ij`.
+    pub shift: Vec2,
+    /// `Σ 2 W_ij/(ρ_i + ρ_j) (v_j − v_i)`.
+    pub xsph: Vec2,
+}
+
+fn fluid_forces<
+    G: GradientShape,
+    P: PressureShape,
+    const AV: bool,
+    const TVF: bool,
+    const XSPH: bool,
+>(
+    inputs: &FluidInputs<'_>,
+    k: &FluidCoefficients,
+    first: usize,
+    out: FluidOutputs<'_>,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::lanes::avx::available() {
+        // SAFETY: AVX2 and FMA were detected.
+        #[allow(unsafe_code)]
+        unsafe {
+            fluid_forces_avx::<G, P, AV, TVF, XSPH>(inputs, k, first, out)
+        };
+        return;
+    }
+    fluid_forces_impl::<F8, G, P, AV, TVF, XSPH>(inputs, k, first, out);
+}
+
+/// [`fluid_forces_impl`] compiled with AVX2 and FMA, on AVX lanes.
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code)]
+#[target_feature(enable = "avx,avx2,fma")]
+unsafe fn fluid_forces_avx<
+    G: GradientShape,
+    P: PressureShape,
+    const AV: bool,
+    const TVF: bool,
+    const XSPH: bool,
+>(
+    inputs: &FluidInputs<'_>,
+    k: &FluidCoefficients,
+    first: usize,
+    out: FluidOutputs<'_>,
+) {
+    fluid_forces_impl::<crate::lanes::avx::Avx8, G, P, AV, TVF, XSPH>(inputs, k, first, out);
+}
+
+#[inline(always)]
+fn fluid_forces_impl<
+    L: Lanes,
+    G: GradientShape,
+    P: PressureShape,
+    const AV: bool,
+    const TVF: bool,
+    const XSPH: bool,
+>(
+    inputs: &FluidInputs<'_>,
+    k: &FluidCoefficients,
+    first: usize,
+    out: FluidOutputs<'_>,
+) {
+    let grid = inputs.grid;
+    let mut cached = ((u32::MAX, u32::MAX), CellSpans::default());
+    for s in 0..out.acceleration.len() {
+        let i = first + s;
+        let cell = grid.slot_cell(i);
+        if cell != cached.0 {
+            cached = (cell, grid.spans_of_cell(cell.0, cell.1));
+        }
+        let sums = fluid_sums::<L, G, P, AV, TVF, XSPH>(inputs, i, &cached.1);
+        let inv_rho_i = inputs.inv_density[i];
+        out.acceleration[s] = k.body
+            + k.mass
+                * (-P::finish(inv_rho_i) * sums.pressure
+                    + (k.viscosity * inv_rho_i) * sums.viscous
+                    + k.artificial * sums.artificial);
+        if XSPH {
+            out.drift[s] = (k.xsph * k.mass) * sums.xsph;
+        }
+        if TVF {
+            out.shift[s] = (-k.background * k.mass) * sums.shift;
+        }
+    }
+}
+
+/// The sums of slot `i` over its fluid neighbours, lane by lane.
+#[inline(always)]
+pub(crate) fn fluid_sums<
+    L: Lanes,
+    G: GradientShape,
+    P: PressureShape,
+    const AV: bool,
+    const TVF: bool,
+    const XSPH: bool,
+>(
+    inputs: &FluidInputs<'_>,
+    i: usize,
+    spans: &CellSpans,
+) -> FluidSums {
+    let grid = inputs.grid;
+    let c = &inputs.constants;
+    let (xs, ys) = (grid.slot_x(), grid.slot_y());
+    let (vxs, vys) = (inputs.velocity_x, inputs.velocity_y);
+    let (terms, inv_rhos, rhos) = (inputs.pressure_term, inputs.inv_density, inputs.density);
+    let (vxi, vyi) = (L::splat(vxs[i]), L::splat(vys[i]));
+    let (term_i, inv_rho_i, rho_i) = (L::splat(terms[i]), L::splat(inv_rhos[i]), L::splat(rhos[i]));
+    let inv_rho_i2 = inv_rho_i * inv_rho_i;
+    let smoothing = inputs.smoothing;
+    let zero = L::splat(0.0);
+    let (mut px, mut py, mut vx, mut vy) = (zero, zero, zero, zero);
+    let (mut ax, mut ay, mut sx, mut sy, mut xx, mut xy) = (zero, zero, zero, zero, zero, zero);
+    for span in spans.as_slice() {
+        let (qx, qy) = (
+            L::splat(xs[i] - span.shift.x),
+            L::splat(ys[i] - span.shift.y),
+        );
+        let (mut j, end) = (span.start as usize, span.end as usize);
+        while j < end {
+            let mask = L::mask(end - j);
+            let (dx, dy) = (qx - L::load(xs, j), qy - L::load(ys, j));
+            let r2 = dx * dx + dy * dy;
+            let r = r2.sqrt();
+            let t = support_fraction(r, c) * mask;
+            let grad = G::factor(r2, r, t, mask, c);
+            let (dvx, dvy) = (L::load(vxs, j) - vxi, L::load(vys, j) - vyi);
+            let inv_rho_j = L::load(inv_rhos, j);
+            let s = P::pair(term_i, L::load(terms, j), inv_rho_j) * grad;
+            px += s * dx;
+            py += s * dy;
+            let lap = viscosity_laplacian(t, c) * inv_rho_j;
+            vx += lap * dvx;
+            vy += lap * dvy;
+            if AV || XSPH {
+                let density_sum = rho_i + L::load(rhos, j);
+                if AV {
+                    // (v_i − v_j)·(x_i − x_j)
+                    let approach = -(dvx * dx + dvy * dy);
+                    let a = artificial_viscosity(approach, r2, smoothing, density_sum) * grad;
+                    ax += a * dx;
+                    ay += a * dy;
+                }
+                if XSPH {
+                    let w = xsph_weight(r2, mask, density_sum, c);
+                    xx += w * dvx;
+                    xy += w * dvy;
+                }
+            }
+            if TVF {
+                let b = (inv_rho_i2 + inv_rho_j * inv_rho_j) * grad;
+                sx += b * dx;
+                sy += b * dy;
+            }
+            j += LANES;
+        }
+    }
+    let v = |x: L, y: L| Vec2::new(x.sum(), y.sum());
+    FluidSums {
+        pressure: v(px, py),
+        viscous: v(vx, vy),
+        artificial: v(ax, ay),
+        shift: v(sx, sy),
+        xsph: v(xx, xy),
+    }
+}
+
+/// What the wall force pass reads besides the fluid inputs.
+#[derive(Clone, Copy)]
+pub(crate) struct WallInputs<'a> {
+    pub boundaries: &'a crate::boundary::Boundaries,
+    pub positions: &'a [Vec2],
+    pub velocities: &'a [Vec2],
+    pub near_wall: &'a [bool],
+    /// Rest density ρ0 (kg/m³).
+    pub rest_density: f32,
+    /// The wall term's viscosity calibration (Akinci sheet; 1 for dummy layers).
+    pub viscous_scale: f32,
+}
+
+/// A wall force pass: adds the wall particles' pressure, viscosity,
+/// artificial viscosity and transport shift to the outputs of the fluid pass
+/// for the slots `first ..` that are near a wall.
+pub(crate) type WallForcePass =
+    fn(&FluidInputs<'_>, &WallInputs<'_>, &FluidCoefficients, usize, FluidOutputs<'_>);
+
+/// The wall force pass for the run's settings and wall model.
+pub(crate) fn select_wall_pass(p: &FluidParameters) -> WallForcePass {
+    match (p.pressure_kernel, p.density_kernel) {
+        (PressureKernel::Spiky, _) => wall_with_gradient::<SpikyShape>(p),
+        (PressureKernel::Density, DensityKernel::WendlandC2) => wall_with_gradient::<Wendland>(p),
+        (PressureKernel::Density, DensityKernel::Poly6) => wall_with_gradient::<Poly6Shape>(p),
+    }
+}
+
+fn wall_with_gradient<G: GradientShape>(p: &FluidParameters) -> WallForcePass {
+    match p.pressure_force {
+        PressureForce::Symmetric => wall_with_form::<G, SymmetricForm>(p),
+        PressureForce::Muller2003 => wall_with_form::<G, MullerForm>(p),
+    }
+}
+
+fn wall_with_form<G: GradientShape, P: PressureShape>(p: &FluidParameters) -> WallForcePass {
+    use crate::boundary::WallModel;
+    let av = p.artificial_viscosity > 0.0;
+    let tvf = p.transport_pressure > 0.0;
+    match (p.wall_model, av, tvf) {
+        (WallModel::Dummy, false, false) => wall_forces::<G, P, DummyLayers, false, false>,
+        (WallModel::Dummy, false, true) => wall_forces::<G, P, DummyLayers, false, true>,
+        (WallModel::Dummy, true, false) => wall_forces::<G, P, DummyLayers, true, false>,
+        (WallModel::Dummy, true, true) => wall_forces::<G, P, DummyLayers, true, true>,
+        (WallModel::Akinci, false, false) => wall_forces::<G, P, AkinciSheet, false, false>,
+        (WallModel::Akinci, false, true) => wall_forces::<G, P, AkinciSheet, false, true>,
+        (WallModel::Akinci, true, false) => wall_forces::<G, P, AkinciSheet, true, false>,
+        (WallModel::Akinci, true, true) => wall_forces::<G, P, AkinciSheet, true, true>,
+    }
+}
+
+/// What one wall particle adds to a fluid particle's sums.
+trait WallForm: Copy + Send + Sync + 'static {
+    /// Adds wall particle `w` (at separation `r`, distance `d`, pressure
+    /// gradient `grad · r`, viscosity Laplacian `lap`) to `sums`.
+    fn add<P: PressureShape, const AV: bool, const TVF: bool>(
+        sums: &mut WallSums,
+        wall: &WallParticle<'_>,
+        i: &ParticleTerms,
+    );
+    /// The factor applied to the summed pressure term once per particle.
+    fn finish<P: PressureShape>(inv_density_i: f32) -> f32;
+}
+
+/// One wall particle as seen from a fluid particle.
+pub(crate) struct WallParticle<'a> {
+    pub boundaries: &'a crate::boundary::Boundaries,
+    pub index: usize,
+    pub r: Vec2,
+    pub d: f32,
+    pub grad: f32,
+    pub lap: f32,
+    pub volume: f32,
+    pub velocity: Vec2,
+    pub no_slip: f32,
+    pub smoothing: f32,
+}
+
+/// A fluid particle's own terms, as the wall forms need them.
+pub(crate) struct ParticleTerms {
+    pub velocity: Vec2,
+    pub term: f32,
+    pub p_over_rho2: f32,
+    pub inv_density: f32,
+    pub density: f32,
+    pub rest_density: f32,
+}
+
+/// The wall sums of one particle (each term already carries the wall
+/// particle's mass or volume).
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct WallSums {
+    pub pressure: Vec2,
+    pub viscous: Vec2,
+    pub artificial: Vec2,
+    pub shift: Vec2,
+}
+
+/// Dummy particles (Adami, Hu & Adams 2012): mass `ρ0 V_w`, the extrapolated
+/// `p_w`, `ρ_w` in the fluid's own pressure form, the ghost velocity in the
+/// viscosity.
+#[derive(Clone, Copy, Debug)]
+struct DummyLayers;
+
+/// Akinci et al. (2012) sheet: `a = −ρ0 ψ_b (p_i/ρ_i²) ∇W`, the gradient of
+/// the wall's share of the density times `p/ρ²`, so walls are conservative
+/// (a mirrored symmetric form doubles it and pumps energy into the fluid).
+#[derive(Clone, Copy, Debug)]
+struct AkinciSheet;
+
+impl WallForm for DummyLayers {
+    #[inline(always)]
+    fn add<P: PressureShape, const AV: bool, const TVF: bool>(
+        sums: &mut WallSums,
+        w: &WallParticle<'_>,
+        i: &ParticleTerms,
+    ) {
+        let m_w = i.rest_density * w.volume;
+        let (p_w, rho_w) = (
+            w.boundaries.pressures[w.index],
+            w.boundaries.densities[w.index],
+        );
+        let inv_rho_w = 1.0 / rho_w;
+        let term_w = P::term(p_w, inv_rho_w);
+        sums.pressure += (m_w * P::pair(i.term, term_w, inv_rho_w) * w.grad) * w.r;
+        if TVF {
+            sums.shift +=
+                (m_w * (i.inv_density * i.inv_density + inv_rho_w * inv_rho_w) * w.grad) * w.r;
+        }
+        sums.viscous +=
+            (m_w * inv_rho_w * w.lap) * (w.boundaries.ghost_velocities[w.index] - i.velocity);
+        if AV {
+            let approach = (i.velocity - w.velocity).dot(w.r);
+            let a = artificial_viscosity(approach, w.d * w.d, w.smoothing, i.density + rho_w);
+            sums.artificial += (m_w * a * w.grad) * w.r;
+        }
+    }
+    #[inline(always)]
+    fn finish<P: PressureShape>(inv_density_i: f32) -> f32 {
+        P::finish(inv_density_i)
+    }
+}
+
+impl WallForm for AkinciSheet {
+    #[inline(always)]
+    fn add<P: PressureShape, const AV: bool, const TVF: bool>(
+        sums: &mut WallSums,
+        w: &WallParticle<'_>,
+        i: &ParticleTerms,
+    ) {
+        let m_w = i.rest_density * w.volume;
+        sums.pressure += (m_w * i.p_over_rho2 * w.grad) * w.r;
+        sums.viscous += (w.no_slip * w.volume * w.lap) * (w.velocity - i.velocity);
+        if AV {
+            let approach = (i.velocity - w.velocity).dot(w.r);
+            let s = w.smoothing;
+            // μ_ib/ρ_i: the sheet has no density of its own.
+            let mu = s * approach.min(0.0) / (w.d * w.d + 0.01 * s * s);
+            sums.artificial += (m_w * mu * i.inv_density * w.grad) * w.r;
+        }
+    }
+    #[inline(always)]
+    fn finish<P: PressureShape>(_inv_density_i: f32) -> f32 {
+        1.0
+    }
+}
+
+fn wall_forces<G: GradientShape, P: PressureShape, W: WallForm, const AV: bool, const TVF: bool>(
+    fluid: &FluidInputs<'_>,
+    walls: &WallInputs<'_>,
+    k: &FluidCoefficients,
+    first: usize,
+    out: FluidOutputs<'_>,
+) {
+    let c = &fluid.constants;
+    let b = walls.boundaries;
+    for s in 0..out.acceleration.len() {
+        let i = first + s;
+        if !walls.near_wall[i] {
+            continue;
+        }
+        let inv_rho_i = fluid.inv_density[i];
+        let terms = ParticleTerms {
+            velocity: walls.velocities[i],
+            term: fluid.pressure_term[i],
+            p_over_rho2: P::pressure_over_density2(fluid.pressure_term[i], inv_rho_i),
+            inv_density: inv_rho_i,
+            density: fluid.density[i],
+            rest_density: walls.rest_density,
+        };
+        let mut sums = WallSums::default();
+        b.for_each_near(
+            walls.positions[i],
+            |index, r, d, volume, velocity, no_slip| {
+                if d <= 0.0 {
+                    return;
+                }
+                let t = support_fraction(d, c);
+                let wall = WallParticle {
+                    boundaries: b,
+                    index,
+                    r,
+                    d,
+                    grad: G::factor(d * d, d, t, 1.0, c),
+                    lap: viscosity_laplacian(t, c),
+                    volume,
+                    velocity,
+                    no_slip,
+                    smoothing: fluid.smoothing,
+                };
+                W::add::<P, AV, TVF>(&mut sums, &wall, &terms);
+            },
+        );
+        out.acceleration[s] += -W::finish::<P>(inv_rho_i) * sums.pressure
+            + (k.viscosity * inv_rho_i * walls.viscous_scale) * sums.viscous
+            + k.artificial * sums.artificial;
+        if TVF {
+            out.shift[s] += -k.background * sums.shift;
+        }
+    }
+}
