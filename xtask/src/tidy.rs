@@ -1,5 +1,6 @@
-//! House rules as ordinary tests ("tidy"): the layering of `DESIGN.md`, a
-//! `//!` header on every source file, no placeholders.
+//! House rules as ordinary tests ("tidy"): the layering of `ARCHITECTURE.md`, a
+//! `//!` header on every source file, no placeholders, no citations of documents
+//! outside the repository.
 
 #[cfg(test)]
 mod tests {
@@ -8,9 +9,9 @@ mod tests {
 
     use crate::root;
 
-    /// The allowed dependency edges of DESIGN.md (normal `[dependencies]` only;
-    /// dev-dependencies are free). A crate missing here is a new crate: add it
-    /// to this table and to ARCHITECTURE.md together.
+    /// The allowed dependency edges (the layering of ARCHITECTURE.md; normal
+    /// `[dependencies]` only; dev-dependencies are free). A crate missing here
+    /// is a new crate: add it to this table and to ARCHITECTURE.md together.
     const ALLOWED: &[(&str, &[&str])] = &[
         ("sph-kernels", &[]),
         ("sph-spatial", &["glam", "rayon"]),
@@ -98,7 +99,7 @@ mod tests {
             for dependency in dependencies(&manifest) {
                 assert!(
                     allowed.contains(&dependency.as_str()),
-                    "`{name}` depends on `{dependency}`, which DESIGN.md does not allow (allowed: {allowed:?})"
+                    "`{name}` depends on `{dependency}`, which the layering of ARCHITECTURE.md does not allow (allowed: {allowed:?})"
                 );
             }
             checked += 1;

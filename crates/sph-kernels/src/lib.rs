@@ -40,7 +40,7 @@
 //!         density += mass * kernel.value_from_squared(r2);
 //!     }
 //! }
-//! // The lattice sum of poly6 at h/dx = 2 is 1.0146 ρ0 (PHYSICS.md §3).
+//! // The lattice sum of poly6 at h/dx = 2 is 1.0146 ρ0 (docs/physics.md § Errata, E6).
 //! assert!((density / 1000.0 - 1.0146).abs() < 1e-3);
 //! ```
 

@@ -3,7 +3,7 @@
 //! Every kernel is written as `W(r, h) = σ_D / h^D · f(q)` with `q = r/h` and
 //! support radius `h` (W = 0 for r ≥ h), so one dimensionless shape `f` and one
 //! normalisation constant `σ_D` per dimension describe it completely. The
-//! constants are the corrected ones of `PHYSICS.md` §2; the tests re-derive
+//! constants are the corrected ones of `docs/physics.md` § Kernels; the tests re-derive
 //! every one of them by quadrature.
 
 use core::f64::consts::PI;
@@ -144,8 +144,8 @@ impl KernelShape for Spiky {
 /// `W = 10/(3π h²) (−r³/(2h³) + r²/h² + h/(2r) − 1)` in 2D, `15/(2π h³) (…)` in 3D.
 /// W itself is singular (but integrable) at `r = 0`.
 ///
-/// Laplacian form used by the force (PHYSICS.md §2, erratum to the paper's
-/// Eq. 22): `∇²W = 40/(π h⁵) (h − r)` in 2D, `45/(π h⁶) (h − r)` in 3D. The 3D
+/// Laplacian form used by the force (`docs/physics.md` § Errata, E2: the
+/// paper's Eq. 22): `∇²W = 40/(π h⁵) (h − r)` in 2D, `45/(π h⁶) (h − r)` in 3D. The 3D
 /// form is the exact Laplacian; the 2D one is the linear form with second
 /// moment 4 (the exact 2D Laplacian is singular at 0 and is not used).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

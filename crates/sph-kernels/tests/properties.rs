@@ -207,7 +207,7 @@ macro_rules! kernel_properties {
 kernel_properties!(in_f64, f64, 1e-10);
 kernel_properties!(in_f32, f32, 2e-5);
 
-/// Closed forms exactly as PHYSICS.md §2 writes them, one row per formula:
+/// Closed forms exactly as `docs/physics.md` § Kernels writes them, one row per formula:
 /// `(name, kernel function, formula, scale)`, compared at random (h, r) to
 /// 1e-12 of the formula's natural scale (its constant over the power of h),
 /// since the viscosity polynomial cancels near q = 1.

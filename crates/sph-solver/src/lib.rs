@@ -1,5 +1,5 @@
 //! A weakly compressible 2D SPH liquid after Müller, Charypar & Gross (2003),
-//! with the corrections of `PHYSICS.md` and particle walls that never leak.
+//! with the corrections of `docs/physics.md` (§ Errata) and particle walls that never leak.
 //!
 //! - Density by Wendland C2 (default) or poly6 ([`DensityKernel`]; self
 //!   included), pressure by a linear or Tait equation of state, pressure force

@@ -1,4 +1,4 @@
-//! Boundaries (PHYSICS.md §5): walls sampled with particles that take part in
+//! Boundaries (`docs/physics.md` § Walls): walls sampled with particles that take part in
 //! density, pressure and viscosity, and the collision safety net with
 //! Newton's law of restitution.
 //!
