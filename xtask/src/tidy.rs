@@ -110,7 +110,9 @@ mod tests {
         );
     }
 
-    fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    /// Every file under `dir` whose name ends in one of `endings`, skipping
+    /// `target` and hidden directories (build outputs, not sources).
+    fn files_ending_in(dir: &Path, endings: &[&str], out: &mut Vec<PathBuf>) {
         for entry in
             fs::read_dir(dir).unwrap_or_else(|e| panic!("{} is unreadable: {e}", dir.display()))
         {
@@ -118,12 +120,16 @@ mod tests {
             let name = path.file_name().unwrap().to_string_lossy();
             if path.is_dir() {
                 if name != "target" && !name.starts_with('.') {
-                    rust_files(&path, out);
+                    files_ending_in(&path, endings, out);
                 }
-            } else if name.ends_with(".rs") {
+            } else if endings.iter().any(|ending| name.ends_with(ending)) {
                 out.push(path);
             }
         }
+    }
+
+    fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+        files_ending_in(dir, &[".rs"], out);
     }
 
     #[test]
@@ -162,5 +168,67 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// Files that still cite documents outside the repository, to be fixed by
+    /// the core rebuild (others are rewriting them): remove an entry once its
+    /// citations point at `docs/physics.md` or ARCHITECTURE.md.
+    const CITES_OUTSIDE_DOCUMENTS: &[&str] = &["crates/sph-solver/src/params.rs"];
+
+    /// A clone of the repository has only its own documents: sources and docs
+    /// cite `docs/physics.md` and ARCHITECTURE.md, never the briefing documents
+    /// beside the checkout. (Citations of the heart's design document are not
+    /// checked yet.)
+    #[test]
+    fn no_citation_of_documents_outside_the_repository() {
+        let root = root();
+        let mut files = Vec::new();
+        for top in ["crates", "xtask", "tests", "docs"] {
+            if root.join(top).is_dir() {
+                files_ending_in(&root.join(top), &[".rs", ".md", ".toml"], &mut files);
+            }
+        }
+        for top in ["README.md", "ARCHITECTURE.md", "BENCHMARKS.md"] {
+            if root.join(top).is_file() {
+                files.push(root.join(top));
+            }
+        }
+        assert!(
+            files.len() > 5,
+            "found only {} files: is the walk broken?",
+            files.len()
+        );
+        // Spelled in pieces so this file does not trip its own check.
+        let banned = [
+            concat!("../", "shared/"),
+            concat!("PHYSICS", ".md"),
+            concat!("DESIGN", ".md"),
+        ];
+        let mut offenders = Vec::new();
+        for file in files {
+            let relative = file
+                .strip_prefix(&root)
+                .expect("files lie under the root")
+                .components()
+                .map(|c| c.as_os_str().to_string_lossy())
+                .collect::<Vec<_>>()
+                .join("/");
+            if CITES_OUTSIDE_DOCUMENTS.contains(&relative.as_str()) {
+                continue;
+            }
+            let text = fs::read_to_string(&file).expect("file is readable");
+            for (number, line) in text.lines().enumerate() {
+                for pattern in banned {
+                    if line.contains(pattern) {
+                        offenders.push(format!("{relative}:{}: `{pattern}`", number + 1));
+                    }
+                }
+            }
+        }
+        assert!(
+            offenders.is_empty(),
+            "cite docs/physics.md (with a § that exists) or ARCHITECTURE.md instead:\n{}",
+            offenders.join("\n")
+        );
     }
 }
