@@ -5,11 +5,13 @@
 //!
 //! Both give the same bits: every operation is IEEE-exact lane by lane
 //! (`+ − × ÷ √`; `max`/`min` as `a > b ? a : b`, which is what `maxps` does),
-//! no `a·b + c` is fused, and [`Lanes::sum`] adds lane 0 to lane 7 in order.
+//! no `a·b + c` is fused, and [`Lanes::sum`] adds the lanes in one fixed tree.
 //! Relying on the compiler to vectorise [`F8`] alone was measured and
 //! rejected: the force pass came out scalar (60 % of a 2.5 M particle-steps/s
 //! step). The pair formulas of [`crate::pairs`] are generic over [`Real`], so
 //! the scalar reference, [`F8`] and the AVX lanes run the very same formulas.
+//! (The tree sum makes the compiler build [`F8`] code from 2-lane vectors;
+//! that is the fallback path only, for CPUs without AVX2.)
 
 use core::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
 
@@ -52,14 +54,14 @@ pub(crate) trait Lanes: Real {
     fn mask(valid: usize) -> Self;
     /// The lanes as an array.
     fn to_array(self) -> [f32; LANES];
-    /// The lanes added in a fixed order, lane 0 first.
+    /// The lanes added in a fixed tree order: `a_l + a_(l+4)`, then
+    /// `b_l + b_(l+2)`, then `c_0 + c_1` (what two AVX shuffles and adds do).
     #[inline(always)]
     fn sum(self) -> f32 {
-        let mut s = 0.0;
-        for a in self.to_array() {
-            s += a;
-        }
-        s
+        let a = self.to_array();
+        let b = [a[0] + a[4], a[1] + a[5], a[2] + a[6], a[3] + a[7]];
+        let c = [b[0] + b[2], b[1] + b[3]];
+        c[0] + c[1]
     }
 }
 
@@ -183,7 +185,9 @@ pub(crate) mod avx {
     use core::arch::x86_64::{
         __m256, _CMP_LT_OQ, _mm256_add_ps, _mm256_and_ps, _mm256_cmp_ps, _mm256_div_ps,
         _mm256_loadu_ps, _mm256_max_ps, _mm256_min_ps, _mm256_mul_ps, _mm256_set1_ps,
-        _mm256_sqrt_ps, _mm256_storeu_ps, _mm256_sub_ps,
+        _mm256_sqrt_ps, _mm256_storeu_ps, _mm256_sub_ps, _mm_add_ps, _mm_add_ss,
+        _mm_cvtss_f32, _mm_movehl_ps, _mm_shuffle_ps, _mm256_castps256_ps128,
+        _mm256_extractf128_ps,
     };
     use core::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
 
@@ -274,6 +278,15 @@ pub(crate) mod avx {
             })
         }
         #[inline(always)]
+        fn sum(self) -> f32 {
+            // SAFETY: see the type. The tree of `Lanes::sum`, in registers.
+            unsafe {
+                let b = _mm_add_ps(_mm256_castps256_ps128(self.0), _mm256_extractf128_ps::<1>(self.0));
+                let c = _mm_add_ps(b, _mm_movehl_ps(b, b));
+                _mm_cvtss_f32(_mm_add_ss(c, _mm_shuffle_ps::<0b01>(c, c)))
+            }
+        }
+        #[inline(always)]
         fn to_array(self) -> [f32; LANES] {
             let mut out = [0.0f32; LANES];
             // SAFETY: see the type; `out` is 8 writable f32s.
@@ -339,6 +352,7 @@ mod tests {
         let x =
             (a * b + a / b - b).max(L::splat(0.25)).min(a) + (a * a + b * b).sqrt() * L::mask(5);
         let mut out = x.to_array();
+        out[6] = (x * L::splat(1.37)).sum();
         out[7] = x.sum() + (-x).sum();
         out
     }

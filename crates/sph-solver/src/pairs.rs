@@ -233,9 +233,10 @@ impl PressureShape for MullerForm {
 /// `s` the smoothing length `h/2`. Multiplied by `α c0 m ∇W` by the caller.
 #[inline(always)]
 pub fn artificial_viscosity<T: Real>(approach: T, r2: T, smoothing: f32, density_sum: T) -> T {
-    let s = T::splat(smoothing);
-    let mu = s * approach.min(T::splat(0.0)) / (r2 + T::splat(0.01 * smoothing * smoothing));
-    T::splat(2.0) * mu / density_sum
+    // One division: 2 s min(v·r, 0) / ((r² + 0.01 s²)(ρ_i + ρ_j)).
+    let s = T::splat(2.0 * smoothing);
+    s * approach.min(T::splat(0.0))
+        / ((r2 + T::splat(0.01 * smoothing * smoothing)) * density_sum)
 }
 
 /// XSPH weight of one pair: `2 W_poly6(r)/(ρ_i + ρ_j)`.
