@@ -17,6 +17,10 @@ use std::fmt;
 
 use serde::Deserialize;
 use serde::de::DeserializeOwned;
+use sph_solver::{
+    DensityKernel, EquationOfStateKind, Integrator, Preset, PressureForce, PressureKernel,
+    WallModel,
+};
 use toml::{Table, Value};
 
 /// A user-input error: exit code 2, message shown as is.
@@ -299,11 +303,15 @@ impl Default for HeartScene {
 }
 
 /// `[fluid]`: every field is optional; an absent one keeps the scene's default.
+///
+/// The method fields are the solver's own enums, named as their serde derive
+/// spells them (`"wendland_c2"`, `"velocity_verlet"`, …): an unknown name is
+/// rejected with the list of known ones.
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct FluidSection {
-    /// `"water"` (the corrected model, default) or `"paper"` (Müller 2003 as written).
-    pub preset: Option<String>,
+    /// The method choices of a preset ([`Preset`]; `paper` = Müller 2003 as written).
+    pub preset: Option<Preset>,
     /// Particle spacing dx (m).
     pub dx: Option<f32>,
     /// h/dx.
@@ -316,28 +324,28 @@ pub struct FluidSection {
     pub dynamic_viscosity: Option<f32>,
     /// Gravity [gx, gy] (m/s²).
     pub gravity: Option<[f32; 2]>,
-    /// `"tait"` or `"linear"`.
-    pub equation_of_state: Option<String>,
+    /// The equation of state ([`EquationOfStateKind`]; Tait with `gamma`).
+    pub equation_of_state: Option<EquationOfStateKind>,
     /// Tait exponent γ.
     pub gamma: Option<f32>,
     /// Clamp negative pressure to zero.
     pub clamp_negative_pressure: Option<bool>,
-    /// `"symmetric"` or `"muller2003"`.
-    pub pressure_force: Option<String>,
-    /// `"density"` (the density kernel's gradient) or `"spiky"`.
-    pub pressure_kernel: Option<String>,
-    /// `"wendland_c2"` (default) or `"poly6"` (the paper's).
-    pub density_kernel: Option<String>,
-    /// `"dummy"` (multi-layer dummy particles, default) or `"akinci"` (one sheet).
-    pub wall_model: Option<String>,
+    /// The pressure-force form ([`PressureForce`]).
+    pub pressure_force: Option<PressureForce>,
+    /// Whose gradient the pressure force uses ([`PressureKernel`]).
+    pub pressure_kernel: Option<PressureKernel>,
+    /// The density kernel ([`DensityKernel`]).
+    pub density_kernel: Option<DensityKernel>,
+    /// How walls take part ([`WallModel`]).
+    pub wall_model: Option<WallModel>,
     /// Background pressure of the transport-velocity correction (Pa; 0 = off).
     pub transport_pressure: Option<f32>,
     /// Monaghan α.
     pub artificial_viscosity: Option<f32>,
     /// XSPH ε.
     pub xsph: Option<f32>,
-    /// `"symplectic_euler"` or `"velocity_verlet"`.
-    pub integrator: Option<String>,
+    /// The time integrator ([`Integrator`]).
+    pub integrator: Option<Integrator>,
     /// Blow-up threshold on ρ/ρ0.
     pub max_density_ratio: Option<f32>,
     /// `[fluid.time_step]`.
@@ -799,33 +807,8 @@ fn check(file: &SceneFile) -> anyhow::Result<()> {
     if let Some(ratio) = fluid.support_ratio {
         within("fluid.support_ratio", ratio.into(), 1.2, 5.0)?;
     }
-    if let Some(preset) = &fluid.preset {
-        one_of("fluid.preset", preset, &["water", "paper"])?;
-    }
-    if let Some(eos) = &fluid.equation_of_state {
-        one_of("fluid.equation_of_state", eos, &["tait", "linear"])?;
-    }
-    if let Some(force) = &fluid.pressure_force {
-        one_of("fluid.pressure_force", force, &["symmetric", "muller2003"])?;
-    }
-    if let Some(kernel) = &fluid.pressure_kernel {
-        one_of("fluid.pressure_kernel", kernel, &["density", "spiky"])?;
-    }
-    if let Some(kernel) = &fluid.density_kernel {
-        one_of("fluid.density_kernel", kernel, &["wendland_c2", "poly6"])?;
-    }
-    if let Some(model) = &fluid.wall_model {
-        one_of("fluid.wall_model", model, &["dummy", "akinci"])?;
-    }
     if let Some(p) = fluid.transport_pressure {
         within("fluid.transport_pressure", p.into(), 0.0, 1e12)?;
-    }
-    if let Some(integrator) = &fluid.integrator {
-        one_of(
-            "fluid.integrator",
-            integrator,
-            &["symplectic_euler", "velocity_verlet"],
-        )?;
     }
     let b = &file.boundary;
     for (path, value) in [
@@ -930,5 +913,44 @@ mod tests {
         assert!(e.contains("invalid TOML") && e.contains("line 1"), "{e}");
         let e = error("[scene]\nkind = \"dam_break\"\n", &["scene.nope=1"]);
         assert!(e.contains("`scene.nope` (set by --set)"), "{e}");
+    }
+
+    #[test]
+    fn method_names_are_the_solver_enums() {
+        let file = load(
+            "[scene]\nkind = \"dam_break\"\n[fluid]\npreset = \"paper\"\nintegrator = \"velocity_verlet\"\ndensity_kernel = \"wendland_c2\"\npressure_force = \"muller2003\"\n",
+            "t",
+            &["fluid.wall_model=dummy".into(), "fluid.equation_of_state=linear".into()],
+        )
+        .expect("valid");
+        let f = &file.fluid;
+        assert_eq!(f.preset, Some(Preset::Paper));
+        assert_eq!(f.integrator, Some(Integrator::VelocityVerlet));
+        assert_eq!(f.density_kernel, Some(DensityKernel::WendlandC2));
+        assert_eq!(f.pressure_force, Some(PressureForce::Muller2003));
+        assert_eq!(f.wall_model, Some(WallModel::Dummy));
+        assert_eq!(f.equation_of_state, Some(EquationOfStateKind::Linear));
+        // An unknown name: serde's message, with the dotted path and where it is.
+        let e = error(
+            "[scene]\nkind = \"dam_break\"\n[fluid]\nintegrator = \"euler\"\n",
+            &[],
+        );
+        assert!(
+            e.contains("`fluid.integrator` (line 4): unknown variant `euler`, expected `symplectic_euler` or `velocity_verlet`"),
+            "{e}"
+        );
+        let e = error(
+            "[scene]\nkind = \"dam_break\"\n",
+            &["fluid.density_kernel=cubic"],
+        );
+        assert!(
+            e.contains("`fluid.density_kernel` (set by --set): unknown variant `cubic`, expected `poly6` or `wendland_c2`"),
+            "{e}"
+        );
+        let e = error("[scene]\nkind = \"dam_break\"\n", &["fluid.preset=fast"]);
+        assert!(
+            e.contains("unknown variant `fast`, expected `water` or `paper`"),
+            "{e}"
+        );
     }
 }

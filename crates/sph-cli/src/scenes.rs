@@ -2,12 +2,8 @@
 //! and the step from a checked [`SceneFile`] to a solver [`Scene`].
 
 use glam::Vec2;
-use sph_solver::boundary::WallModel;
 use sph_solver::scene::{self, Container, DamBreak};
-use sph_solver::{
-    DensityKernel, EquationOfState, FluidParameters, Integrator, PressureForce, PressureKernel,
-    Scene, TimeStep,
-};
+use sph_solver::{EquationOfState, FluidParameters, Preset, Scene, TimeStep};
 
 use crate::config::{SceneFile, SceneKind, input_error};
 
@@ -188,16 +184,20 @@ pub fn build(file: &SceneFile) -> anyhow::Result<Scene> {
             "the scene has no fluid particles: its water region is smaller than `fluid.dx` = {dx} m"
         )));
     }
-    if file.fluid.preset.as_deref() == Some("paper") {
-        // The paper's model choices; the scene keeps its own c0, μ, g and step.
-        let paper = FluidParameters::paper(dx);
-        let fluid = &mut scene.fluid;
-        fluid.equation_of_state = paper.equation_of_state;
-        fluid.pressure_force = paper.pressure_force;
-        fluid.pressure_kernel = paper.pressure_kernel;
-        fluid.density_kernel = paper.density_kernel;
-        fluid.clamp_negative_pressure = paper.clamp_negative_pressure;
-        fluid.max_density_ratio = paper.max_density_ratio;
+    match file.fluid.preset {
+        // The scene builders start from the water model.
+        None | Some(Preset::Water) => {}
+        Some(preset @ Preset::Paper) => {
+            // Its model choices; the scene keeps its own c0, μ, g and step.
+            let chosen = preset.parameters(dx);
+            let fluid = &mut scene.fluid;
+            fluid.equation_of_state = chosen.equation_of_state;
+            fluid.pressure_force = chosen.pressure_force;
+            fluid.pressure_kernel = chosen.pressure_kernel;
+            fluid.density_kernel = chosen.density_kernel;
+            fluid.clamp_negative_pressure = chosen.clamp_negative_pressure;
+            fluid.max_density_ratio = chosen.max_density_ratio;
+        }
     }
     apply_fluid(&mut scene.fluid, file);
     let b = &file.boundary;
@@ -215,7 +215,7 @@ pub fn build(file: &SceneFile) -> anyhow::Result<Scene> {
     Ok(scene)
 }
 
-/// Every given `[fluid]` field onto `fluid` (the strings were checked).
+/// Every given `[fluid]` field onto `fluid`.
 fn apply_fluid(fluid: &mut FluidParameters, file: &SceneFile) {
     let f = &file.fluid;
     let set = |target: &mut f32, value: Option<f32>| {
@@ -236,39 +236,27 @@ fn apply_fluid(fluid: &mut FluidParameters, file: &SceneFile) {
     if let Some(clamp) = f.clamp_negative_pressure {
         fluid.clamp_negative_pressure = clamp;
     }
-    match f.equation_of_state.as_deref() {
-        Some("linear") => fluid.equation_of_state = EquationOfState::Linear,
-        Some("tait") => fluid.equation_of_state = EquationOfState::Tait { gamma: 7.0 },
-        _ => {}
+    if let Some(kind) = f.equation_of_state {
+        fluid.equation_of_state = kind.with_defaults();
     }
     if let (Some(gamma), EquationOfState::Tait { .. }) = (f.gamma, fluid.equation_of_state) {
         fluid.equation_of_state = EquationOfState::Tait { gamma };
     }
-    match f.pressure_force.as_deref() {
-        Some("symmetric") => fluid.pressure_force = PressureForce::Symmetric,
-        Some("muller2003") => fluid.pressure_force = PressureForce::Muller2003,
-        _ => {}
+    if let Some(force) = f.pressure_force {
+        fluid.pressure_force = force;
     }
-    match f.pressure_kernel.as_deref() {
-        Some("density") => fluid.pressure_kernel = PressureKernel::Density,
-        Some("spiky") => fluid.pressure_kernel = PressureKernel::Spiky,
-        _ => {}
+    if let Some(kernel) = f.pressure_kernel {
+        fluid.pressure_kernel = kernel;
     }
-    match f.density_kernel.as_deref() {
-        Some("wendland_c2") => fluid.density_kernel = DensityKernel::WendlandC2,
-        Some("poly6") => fluid.density_kernel = DensityKernel::Poly6,
-        _ => {}
+    if let Some(kernel) = f.density_kernel {
+        fluid.density_kernel = kernel;
     }
-    match f.wall_model.as_deref() {
-        Some("dummy") => fluid.wall_model = WallModel::Dummy,
-        Some("akinci") => fluid.wall_model = WallModel::Akinci,
-        _ => {}
+    if let Some(model) = f.wall_model {
+        fluid.wall_model = model;
     }
     set(&mut fluid.transport_pressure, f.transport_pressure);
-    match f.integrator.as_deref() {
-        Some("symplectic_euler") => fluid.integrator = Integrator::SymplecticEuler,
-        Some("velocity_verlet") => fluid.integrator = Integrator::VelocityVerlet,
-        _ => {}
+    if let Some(integrator) = f.integrator {
+        fluid.integrator = integrator;
     }
     let t = &f.time_step;
     if let Some(dt) = t.fixed {
@@ -337,6 +325,40 @@ mod tests {
         assert_eq!(scene.fluid.equation_of_state, EquationOfState::Linear);
         assert_eq!(scene.fluid.time_step, TimeStep::Fixed(1e-4));
         assert!(scene.walls.iter().all(|w| w.restitution == 0.9));
+    }
+
+    /// The comments of `scenes/dam_break.toml` list every method name the
+    /// solver's enums accept (and only those).
+    #[test]
+    fn the_scene_file_comments_list_the_enum_names() {
+        use sph_solver::{
+            DensityKernel, EquationOfStateKind, Integrator, PressureForce, PressureKernel,
+            WallModel, variant_names,
+        };
+        let text = built_in("dam_break").expect("built in").toml;
+        for (field, names) in [
+            ("preset", variant_names::<Preset>()),
+            ("equation_of_state", variant_names::<EquationOfStateKind>()),
+            ("pressure_force", variant_names::<PressureForce>()),
+            ("pressure_kernel", variant_names::<PressureKernel>()),
+            ("density_kernel", variant_names::<DensityKernel>()),
+            ("wall_model", variant_names::<WallModel>()),
+            ("integrator", variant_names::<Integrator>()),
+        ] {
+            let line = text
+                .lines()
+                .find(|l| {
+                    l.trim_start_matches(['#', ' '])
+                        .starts_with(&format!("{field} ="))
+                })
+                .unwrap_or_else(|| panic!("no `{field}` line"));
+            let mut quoted: Vec<&str> = line.split('"').skip(1).step_by(2).collect();
+            quoted.sort_unstable();
+            quoted.dedup();
+            let mut expected = names.to_vec();
+            expected.sort_unstable();
+            assert_eq!(quoted, expected, "{line}");
+        }
     }
 
     #[test]

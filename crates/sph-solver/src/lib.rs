@@ -39,6 +39,7 @@
 pub mod boundary;
 mod error;
 mod hold;
+mod names;
 mod openings;
 mod params;
 pub mod scene;
@@ -49,10 +50,11 @@ pub use boundary::WallModel;
 pub use error::SolverError;
 pub use glam::Vec2;
 pub use hold::Hold;
+pub use names::{variant_name, variant_names};
 pub use openings::{Counters, Inflow, Outflow};
 pub use params::{
-    DensityKernel, EquationOfState, FluidParameters, Integrator, PressureForce, PressureKernel,
-    TimeStep, TimeStepLimit,
+    DensityKernel, EquationOfState, EquationOfStateKind, FluidParameters, Integrator, Preset,
+    PressureForce, PressureKernel, TimeStep, TimeStepLimit,
 };
 pub use scene::{Domain, Scene};
 pub use solver::{InflowSnapshot, PhaseTimes, Solver, SolverSnapshot, WallSnapshot};

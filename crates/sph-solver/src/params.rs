@@ -6,13 +6,18 @@
 //! pressures are in Pa.
 
 use glam::Vec2;
+use serde::{Deserialize, Serialize};
 use sph_kernels::{Kernel, Poly6, WendlandC2};
 
 use crate::boundary::WallModel;
 use crate::error::{SolverError, invalid};
 
 /// Equation of state `p(ρ)` (PHYSICS.md §3).
-#[derive(Clone, Copy, Debug, PartialEq)]
+///
+/// Serialized as `"linear"` or `{ tait = { gamma = 7.0 } }`; a scene file
+/// names it by [`EquationOfStateKind`] and gives γ on its own.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum EquationOfState {
     /// `p = K (ρ − ρ0)` with `K = c0²` (the paper's Eq. 14).
     Linear,
@@ -23,8 +28,40 @@ pub enum EquationOfState {
     },
 }
 
+impl EquationOfState {
+    /// Its name without its constant.
+    pub fn kind(&self) -> EquationOfStateKind {
+        match self {
+            Self::Linear => EquationOfStateKind::Linear,
+            Self::Tait { .. } => EquationOfStateKind::Tait,
+        }
+    }
+}
+
+/// An equation of state by name (`"linear"`, `"tait"`), without its
+/// constant: what a scene file's `fluid.equation_of_state` holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EquationOfStateKind {
+    /// [`EquationOfState::Linear`].
+    Linear,
+    /// [`EquationOfState::Tait`].
+    Tait,
+}
+
+impl EquationOfStateKind {
+    /// The equation with its default constant (Tait: γ = 7, water).
+    pub fn with_defaults(self) -> EquationOfState {
+        match self {
+            Self::Linear => EquationOfState::Linear,
+            Self::Tait => EquationOfState::Tait { gamma: 7.0 },
+        }
+    }
+}
+
 /// How pressure becomes a force (PHYSICS.md §3).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum PressureForce {
     /// Monaghan's symmetric form `a_i = −Σ m_j (p_i/ρ_i² + p_j/ρ_j²) ∇W_ij`:
     /// conserves momentum exactly and gives 0.89–0.99 of ∇p. The default.
@@ -52,7 +89,8 @@ pub enum PressureForce {
 /// the whole column bouncing; the hydrostatic scene uses h/dx = 3). The
 /// corrected default is the density kernel's own gradient, the only
 /// conservative choice; the `paper` preset keeps spiky.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum PressureKernel {
     /// The gradient of the density kernel ([`DensityKernel`]): the force is the exact
     /// gradient of the SPH internal energy, so pressure forces conserve energy.
@@ -73,7 +111,8 @@ pub enum PressureKernel {
 /// spot in a settled tank), and at h/dx = 2 tension does the same (the
 /// Taylor–Green vortex). Wendland C2 peaks at h/4 and has a positive Fourier
 /// transform (Dehnen & Aly 2012): no pairing at any h/dx used here.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum DensityKernel {
     /// Müller's poly6 `4/(π h⁸)(h² − r²)³` (the paper's density kernel).
     Poly6,
@@ -82,7 +121,8 @@ pub enum DensityKernel {
 }
 
 /// Time integrator (PHYSICS.md §6).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Integrator {
     /// Semi-implicit (symplectic) Euler: `v += dt a; x += dt v`. The default.
     SymplecticEuler,
@@ -91,7 +131,8 @@ pub enum Integrator {
 }
 
 /// Which limit set a step's `dt` (reported in every [`StepStats`](crate::StepStats)).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum TimeStepLimit {
     /// Acoustic CFL `λ_c ℓ/(c0 + |v|max)`.
     SoundSpeed,
@@ -106,15 +147,9 @@ pub enum TimeStepLimit {
 }
 
 impl TimeStepLimit {
-    /// Lower-case name for tables and CSV files.
+    /// Lower-case name for tables and CSV files (the serde name).
     pub fn name(self) -> &'static str {
-        match self {
-            Self::SoundSpeed => "sound_speed",
-            Self::Force => "force",
-            Self::Viscosity => "viscosity",
-            Self::Maximum => "maximum",
-            Self::Fixed => "fixed",
-        }
+        crate::names::variant_name(&self).expect("a unit variant")
     }
 }
 
@@ -122,7 +157,8 @@ impl TimeStepLimit {
 ///
 /// The limits use the smoothing length `ℓ = h/2` (half the support radius),
 /// the length the classical coefficients were written for.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum TimeStep {
     /// `dt = min(λ_c ℓ/(c0 + |v|max), λ_f √(ℓ/|a|max), λ_ν ℓ² ρ0/μ, max)`.
     Adaptive {
@@ -149,6 +185,27 @@ impl TimeStep {
             force: 0.25,
             viscous: 0.125,
             max,
+        }
+    }
+}
+
+/// A named set of method choices: the scene file's `fluid.preset`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Preset {
+    /// [`FluidParameters::water`]: the corrected model. The default.
+    #[default]
+    Water,
+    /// [`FluidParameters::paper`]: Müller et al. (2003) as written.
+    Paper,
+}
+
+impl Preset {
+    /// The preset's parameters at particle spacing `dx`.
+    pub fn parameters(self, particle_spacing: f32) -> FluidParameters {
+        match self {
+            Self::Water => FluidParameters::water(particle_spacing),
+            Self::Paper => FluidParameters::paper(particle_spacing),
         }
     }
 }

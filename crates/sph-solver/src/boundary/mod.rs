@@ -72,7 +72,8 @@ struct Anchor {
 }
 
 /// How walls take part in density, pressure and viscosity.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum WallModel {
     /// Layers of dummy particles filling the solid to the kernel depth, their
     /// pressure extrapolated from the fluid and their velocity mirrored for
