@@ -57,6 +57,7 @@ mod tests {
                 "anyhow",
                 "ctrlc",
                 "crc32fast",
+                "postcard",
                 "winit",
             ],
         ),

@@ -2,7 +2,7 @@
 //! checksum, holding the solver's [`SolverSnapshot`] and the runner's own
 //! progress, so that `sph resume` continues bit for bit.
 //!
-//! Layout (little-endian):
+//! Layout (header little-endian):
 //!
 //! | bytes | field |
 //! |---|---|
@@ -10,22 +10,29 @@
 //! | 4 | format version (`u32`, [`FORMAT_VERSION`]) |
 //! | 8 | payload length (`u64`) |
 //! | 4 | CRC-32 of the payload |
-//! | … | payload: program version, scene checksum, [`Progress`], snapshot |
+//! | … | payload: the [`Checkpoint`] in postcard's format |
 //!
-//! Every array is a `u64` length followed by its elements.
+//! The payload is the serde encoding of [`Checkpoint`] (program version,
+//! scene checksum, [`Progress`], snapshot) by [postcard](https://postcard.jamesmunns.com/wire-format)
+//! 1.x: integers as varints, floats as their little-endian IEEE bits (so the
+//! state comes back exactly), sequences and strings as a varint length and
+//! their elements, fields in declaration order. Any change to those types
+//! changes the format: bump [`FORMAT_VERSION`] with it.
+//!
+//! Versions: 1–2 were hand-written field by field; 3 is postcard.
 
-use glam::Vec2;
-use sph_solver::{Counters, Hold, InflowSnapshot, SolverSnapshot, WallSnapshot};
+use serde::{Deserialize, Serialize};
+use sph_solver::SolverSnapshot;
 
 use crate::config::input_error;
 
 const MAGIC: &[u8; 8] = b"SPH2DCKP";
 /// The format version; a file of another version is refused.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 const HEADER: usize = 8 + 4 + 8 + 4;
 
 /// The runner's progress at the checkpoint.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Progress {
     /// Frames written so far.
     pub frames: u64,
@@ -51,8 +58,8 @@ pub struct Progress {
     pub initial_mass: f64,
 }
 
-/// A decoded checkpoint.
-#[derive(Clone, Debug, PartialEq)]
+/// A decoded checkpoint: the payload of the file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Checkpoint {
     /// The `sph` version that wrote it.
     pub program_version: String,
@@ -69,177 +76,11 @@ pub fn scene_checksum(text: &str) -> u32 {
     crc32fast::hash(text.as_bytes())
 }
 
-struct Writer(Vec<u8>);
-
-impl Writer {
-    fn u32(&mut self, v: u32) {
-        self.0.extend_from_slice(&v.to_le_bytes());
-    }
-    fn u64(&mut self, v: u64) {
-        self.0.extend_from_slice(&v.to_le_bytes());
-    }
-    fn f32(&mut self, v: f32) {
-        self.0.extend_from_slice(&v.to_le_bytes());
-    }
-    fn f64(&mut self, v: f64) {
-        self.0.extend_from_slice(&v.to_le_bytes());
-    }
-    fn bool(&mut self, v: bool) {
-        self.0.push(u8::from(v));
-    }
-    fn len(&mut self, n: usize) {
-        self.u64(n as u64);
-    }
-    fn vec2s(&mut self, v: &[Vec2]) {
-        self.len(v.len());
-        for x in v {
-            self.f32(x.x);
-            self.f32(x.y);
-        }
-    }
-    fn f32s(&mut self, v: &[f32]) {
-        self.len(v.len());
-        for &x in v {
-            self.f32(x);
-        }
-    }
-    fn u32s(&mut self, v: &[u32]) {
-        self.len(v.len());
-        for &x in v {
-            self.u32(x);
-        }
-    }
-}
-
-struct Reader<'a> {
-    bytes: &'a [u8],
-    at: usize,
-}
-
-type Read<T> = Result<T, String>;
-
-impl Reader<'_> {
-    fn take(&mut self, n: usize) -> Read<&[u8]> {
-        let end = self.at.checked_add(n).filter(|&e| e <= self.bytes.len());
-        let end = end.ok_or_else(|| "the payload ends early".to_string())?;
-        let slice = &self.bytes[self.at..end];
-        self.at = end;
-        Ok(slice)
-    }
-    fn array<const N: usize>(&mut self) -> Read<[u8; N]> {
-        let mut out = [0; N];
-        out.copy_from_slice(self.take(N)?);
-        Ok(out)
-    }
-    fn u32(&mut self) -> Read<u32> {
-        Ok(u32::from_le_bytes(self.array()?))
-    }
-    fn u64(&mut self) -> Read<u64> {
-        Ok(u64::from_le_bytes(self.array()?))
-    }
-    fn f32(&mut self) -> Read<f32> {
-        Ok(f32::from_le_bytes(self.array()?))
-    }
-    fn f64(&mut self) -> Read<f64> {
-        Ok(f64::from_le_bytes(self.array()?))
-    }
-    fn bool(&mut self) -> Read<bool> {
-        match self.take(1)?[0] {
-            0 => Ok(false),
-            1 => Ok(true),
-            other => Err(format!("a flag byte is {other}")),
-        }
-    }
-    /// A length, checked against the bytes left (`element` bytes each).
-    fn len(&mut self, element: usize) -> Read<usize> {
-        let n = self.u64()?;
-        let left = (self.bytes.len() - self.at) as u64;
-        if n.saturating_mul(element as u64) > left {
-            return Err(format!("an array of {n} elements does not fit in the file"));
-        }
-        Ok(n as usize)
-    }
-    fn vec2s(&mut self) -> Read<Vec<Vec2>> {
-        let n = self.len(8)?;
-        (0..n)
-            .map(|_| Ok(Vec2::new(self.f32()?, self.f32()?)))
-            .collect()
-    }
-    fn f32s(&mut self) -> Read<Vec<f32>> {
-        let n = self.len(4)?;
-        (0..n).map(|_| self.f32()).collect()
-    }
-    fn u32s(&mut self) -> Read<Vec<u32>> {
-        let n = self.len(4)?;
-        (0..n).map(|_| self.u32()).collect()
-    }
-}
-
 /// Encodes a checkpoint.
 pub fn encode(checkpoint: &Checkpoint) -> Vec<u8> {
-    let mut w = Writer(Vec::new());
-    let version = checkpoint.program_version.as_bytes();
-    w.len(version.len());
-    w.0.extend_from_slice(version);
-    w.u32(checkpoint.scene_checksum);
-    let p = &checkpoint.progress;
-    w.u64(p.frames);
-    w.f64(p.next_frame);
-    w.u64(p.diagnostics_rows);
-    w.f64(p.next_diagnostics);
-    w.f64(p.next_checkpoint);
-    w.f64(p.wall_seconds);
-    w.f64(p.dt_min);
-    w.f64(p.dt_max);
-    w.u64(p.dt_count);
-    w.f64(p.dt_sum);
-    w.f64(p.initial_mass);
-    let s = &checkpoint.snapshot;
-    w.f64(s.time);
-    w.u64(s.steps);
-    w.u32(s.next_id);
-    w.u64(s.counters.created);
-    w.u64(s.counters.removed);
-    w.bool(s.accelerations_valid);
-    w.f32(s.max_density_error);
-    w.bool(s.warned_fixed_step);
-    w.vec2s(&s.positions);
-    w.vec2s(&s.velocities);
-    w.vec2s(&s.accelerations);
-    w.f32s(&s.densities);
-    w.f32s(&s.pressures);
-    w.u32s(&s.ids);
-    w.vec2s(&s.drift);
-    w.vec2s(&s.shift);
-    w.len(s.walls.len());
-    for wall in &s.walls {
-        w.vec2s(&wall.vertices);
-        w.vec2s(&wall.velocities);
-        w.vec2s(&wall.accelerations);
-        w.bool(wall.state_time.is_some());
-        w.f64(wall.state_time.unwrap_or(0.0));
-    }
-    w.len(s.outflows_open.len());
-    for &open in &s.outflows_open {
-        w.bool(open);
-    }
-    w.len(s.inflows.len());
-    for inflow in &s.inflows {
-        w.bool(inflow.open);
-        w.f32(inflow.travelled);
-        w.f32(inflow.velocity.x);
-        w.f32(inflow.velocity.y);
-    }
-    w.len(s.holds.len());
-    for hold in &s.holds {
-        for v in [hold.min, hold.max, hold.velocity] {
-            w.f32(v.x);
-            w.f32(v.y);
-        }
-        w.bool(hold.active);
-        w.bool(hold.impermeable);
-    }
-    let payload = w.0;
+    // postcard fails only on what it cannot represent (sequences of unknown
+    // length, `serialize_*` errors of custom impls); these types have none.
+    let payload = postcard::to_stdvec(checkpoint).expect("a checkpoint is plain data");
     let mut out = Vec::with_capacity(HEADER + payload.len());
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
@@ -258,8 +99,13 @@ pub fn decode(bytes: &[u8], source: &str) -> anyhow::Result<Checkpoint> {
     }
     let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
     if version != FORMAT_VERSION {
+        let writer = if version < FORMAT_VERSION {
+            "an older"
+        } else {
+            "a newer"
+        };
         return Err(bad(format!(
-            "format version {version}, this sph reads version {FORMAT_VERSION}"
+            "it is checkpoint format version {version}, written by {writer} sph; this sph reads only format version {FORMAT_VERSION} (run the scene again, or resume it with the sph that wrote it)"
         )));
     }
     let length = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes"));
@@ -276,128 +122,21 @@ pub fn decode(bytes: &[u8], source: &str) -> anyhow::Result<Checkpoint> {
             "the checksum does not match (the file is corrupted)".into()
         ));
     }
-    decode_payload(payload).map_err(bad)
-}
-
-fn decode_payload(payload: &[u8]) -> Read<Checkpoint> {
-    let mut r = Reader {
-        bytes: payload,
-        at: 0,
-    };
-    let n = r.len(1)?;
-    let program_version = String::from_utf8(r.take(n)?.to_vec())
-        .map_err(|_| "the program version is not UTF-8".to_string())?;
-    let scene_checksum = r.u32()?;
-    let progress = Progress {
-        frames: r.u64()?,
-        next_frame: r.f64()?,
-        diagnostics_rows: r.u64()?,
-        next_diagnostics: r.f64()?,
-        next_checkpoint: r.f64()?,
-        wall_seconds: r.f64()?,
-        dt_min: r.f64()?,
-        dt_max: r.f64()?,
-        dt_count: r.u64()?,
-        dt_sum: r.f64()?,
-        initial_mass: r.f64()?,
-    };
-    let time = r.f64()?;
-    let steps = r.u64()?;
-    let next_id = r.u32()?;
-    let counters = Counters {
-        created: r.u64()?,
-        removed: r.u64()?,
-    };
-    let accelerations_valid = r.bool()?;
-    let max_density_error = r.f32()?;
-    let warned_fixed_step = r.bool()?;
-    let positions = r.vec2s()?;
-    let velocities = r.vec2s()?;
-    let accelerations = r.vec2s()?;
-    let densities = r.f32s()?;
-    let pressures = r.f32s()?;
-    let ids = r.u32s()?;
-    let drift = r.vec2s()?;
-    let shift = r.vec2s()?;
-    let walls = (0..r.len(33)?)
-        .map(|_| {
-            let vertices = r.vec2s()?;
-            let velocities = r.vec2s()?;
-            let accelerations = r.vec2s()?;
-            let has_time = r.bool()?;
-            let time = r.f64()?;
-            Ok(WallSnapshot {
-                vertices,
-                velocities,
-                accelerations,
-                state_time: has_time.then_some(time),
-            })
-        })
-        .collect::<Read<Vec<_>>>()?;
-    let outflows_open = (0..r.len(1)?).map(|_| r.bool()).collect::<Read<Vec<_>>>()?;
-    let inflows = (0..r.len(13)?)
-        .map(|_| {
-            Ok(InflowSnapshot {
-                open: r.bool()?,
-                travelled: r.f32()?,
-                velocity: Vec2::new(r.f32()?, r.f32()?),
-            })
-        })
-        .collect::<Read<Vec<_>>>()?;
-    let holds = (0..r.len(26)?)
-        .map(|_| {
-            let mut v = [Vec2::ZERO; 3];
-            for x in &mut v {
-                *x = Vec2::new(r.f32()?, r.f32()?);
-            }
-            Ok(Hold {
-                min: v[0],
-                max: v[1],
-                velocity: v[2],
-                active: r.bool()?,
-                impermeable: r.bool()?,
-            })
-        })
-        .collect::<Read<Vec<_>>>()?;
-    if r.at != payload.len() {
-        return Err(format!(
+    match postcard::take_from_bytes::<Checkpoint>(payload) {
+        Ok((checkpoint, [])) => Ok(checkpoint),
+        Ok((_, rest)) => Err(bad(format!(
             "{} bytes are left over after the state",
-            payload.len() - r.at
-        ));
+            rest.len()
+        ))),
+        Err(e) => Err(bad(format!("the payload does not decode: {e}"))),
     }
-    Ok(Checkpoint {
-        program_version,
-        scene_checksum,
-        progress,
-        snapshot: SolverSnapshot {
-            time,
-            steps,
-            next_id,
-            counters,
-            accelerations_valid,
-            max_density_error,
-            warned_fixed_step,
-            positions,
-            velocities,
-            accelerations,
-            densities,
-            pressures,
-            ids,
-            drift,
-            shift,
-            walls,
-            outflows_open,
-            inflows,
-            holds,
-        },
-    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use sph_solver::Solver;
     use sph_solver::scene::piston;
+    use sph_solver::{Hold, Solver, Vec2};
 
     fn sample() -> Checkpoint {
         let mut scene = piston(1.0, 0.2, 0.6, 0.5, 0.2, 0.05);
@@ -444,10 +183,57 @@ mod tests {
         let mut other = bytes.clone();
         other[8] = 9;
         let e = decode(&other, "c").expect_err("version").to_string();
-        assert!(e.contains("format version 9"), "{e}");
+        assert!(
+            e.contains("format version 9") && e.contains("a newer sph"),
+            "{e}"
+        );
+        let mut older = bytes.clone();
+        older[8..12].copy_from_slice(&2u32.to_le_bytes());
+        let e = decode(&older, "c").expect_err("version").to_string();
+        assert!(
+            e.contains("format version 2, written by an older sph")
+                && e.contains(&format!("reads only format version {FORMAT_VERSION}")),
+            "{e}"
+        );
         let e = decode(b"hello world, this is not a checkpoint", "c")
             .expect_err("foreign")
             .to_string();
         assert!(e.contains("header"), "{e}");
+    }
+
+    /// A payload that passes the checksum but is not a checkpoint (a
+    /// damaged writer, not a damaged disk) is refused, not a panic.
+    #[test]
+    fn a_payload_of_the_wrong_shape_is_refused() {
+        let wrap = |payload: &[u8]| {
+            let mut out = Vec::new();
+            out.extend_from_slice(MAGIC);
+            out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+            out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+            out.extend_from_slice(&crc32fast::hash(payload).to_le_bytes());
+            out.extend_from_slice(payload);
+            out
+        };
+        let e = decode(&wrap(&[3, b'a', b'b']), "c")
+            .expect_err("short")
+            .to_string();
+        assert!(e.contains("does not decode"), "{e}");
+        let mut payload = postcard::to_stdvec(&sample()).expect("encodes");
+        payload.extend_from_slice(&[0, 0]);
+        let e = decode(&wrap(&payload), "c").expect_err("long").to_string();
+        assert!(e.contains("2 bytes are left over"), "{e}");
+    }
+
+    /// Floats come back by their bits, NaN payloads and signed zeros included.
+    #[test]
+    fn floats_round_trip_bit_for_bit() {
+        let mut checkpoint = sample();
+        checkpoint.snapshot.densities[0] = f32::from_bits(0x7fc0_1234);
+        checkpoint.snapshot.pressures[0] = -0.0;
+        checkpoint.progress.dt_min = f64::INFINITY;
+        let back = decode(&encode(&checkpoint), "c").expect("decodes");
+        assert_eq!(back.snapshot.densities[0].to_bits(), 0x7fc0_1234);
+        assert_eq!(back.snapshot.pressures[0].to_bits(), (-0.0f32).to_bits());
+        assert_eq!(back.progress.dt_min, f64::INFINITY);
     }
 }

@@ -19,7 +19,7 @@ use glam::Vec2;
 use crate::error::{SolverError, invalid};
 
 /// An axis-aligned box whose particles move at `velocity` while `active`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Hold {
     /// Lower corner (m).
     pub min: Vec2,

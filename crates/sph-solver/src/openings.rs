@@ -196,7 +196,7 @@ impl Inflow {
 }
 
 /// Particle bookkeeping: every change of the particle count is counted here.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Counters {
     /// Particles created by inflows since the start.
     pub created: u64,

@@ -7,8 +7,13 @@
 //! depends on it), ids, counters, the opening and hold states, wall vertices, and the
 //! flags of the Verlet integrator and the once-only warnings. Scratch buffers,
 //! grids and neighbour lists are rebuilt every step and are not.
+//!
+//! The snapshot types derive `Serialize`/`Deserialize` (vectors as `[x, y]`
+//! pairs of `f32`); a binary serde format that stores floats by their bits
+//! (the runner's checkpoint uses postcard) round-trips them exactly.
 
 use glam::Vec2;
+use serde::{Deserialize, Serialize};
 
 use super::Solver;
 use crate::error::SolverError;
@@ -17,7 +22,7 @@ use crate::openings::Counters;
 use crate::state::Particles;
 
 /// One wall's moving state.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct WallSnapshot {
     /// Vertex positions (m).
     pub vertices: Vec<Vec2>,
@@ -30,7 +35,7 @@ pub struct WallSnapshot {
 }
 
 /// One inflow's state.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct InflowSnapshot {
     /// Whether it emits.
     pub open: bool,
@@ -41,7 +46,7 @@ pub struct InflowSnapshot {
 }
 
 /// The evolving state of a solver (see the module docs).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SolverSnapshot {
     /// Simulated time (s).
     pub time: f64,
