@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use glam::Vec2;
-use sph_heart::{HeartParameters, HeartSimulation, SphParameters};
+use sph_heart::{HeartError, HeartParameters, HeartSimulation, SphParameters};
 use sph_render::{Range, Rect};
 use sph_solver::{Solver, StepStats};
 
@@ -67,8 +67,15 @@ impl Heart {
             warmup_beats: scene.warmup_beats,
             ..defaults
         };
-        let simulation = HeartSimulation::new(HeartParameters::default(), sph)
-            .map_err(|e| input_error(format!("invalid heart scene: {e}")))?;
+        let simulation = HeartSimulation::new(HeartParameters::default(), sph).map_err(|e| {
+            input_error(match &e {
+                HeartError::Solver(solver) => format!(
+                    "invalid heart scene: SPH solver: {}",
+                    crate::scenes::solver_message(solver)
+                ),
+                other => format!("invalid heart scene: {other}"),
+            })
+        })?;
         Ok(Self {
             beats: scene.beats,
             mitral_open: simulation.model().valves_open().0,

@@ -80,7 +80,7 @@ impl Plain {
         let expected_speed = scene.expected_speed;
         let rest_density = scene.fluid.rest_density;
         let solver = Solver::new(scene)
-            .map_err(|e| input_error(scenes::file_names(&format!("invalid scene: {e}"))))?;
+            .map_err(|e| input_error(format!("invalid scene: {}", scenes::solver_message(&e))))?;
         Ok(Self {
             solver,
             domain,
@@ -103,7 +103,7 @@ impl Simulation for Plain {
     fn restore(&mut self, snapshot: &sph_solver::SolverSnapshot) -> anyhow::Result<()> {
         self.solver
             .restore(snapshot)
-            .map_err(|e| input_error(format!("{e}")))
+            .map_err(|e| input_error(scenes::solver_message(&e)))
     }
     fn world(&self) -> Rect {
         let margin = Vec2::splat(self.solver.parameters().particle_spacing);

@@ -3,7 +3,9 @@
 
 use glam::Vec2;
 use sph_solver::scene::{self, Container, DamBreak};
-use sph_solver::{EquationOfState, FluidParameters, Preset, Scene, TimeStep};
+use sph_solver::{
+    EquationOfState, Field, FluidParameters, Owner, Preset, Scene, SolverError, TimeStep,
+};
 
 use crate::config::{SceneFile, SceneKind, input_error};
 
@@ -277,12 +279,65 @@ fn apply_fluid(fluid: &mut FluidParameters, file: &SceneFile) {
     }
 }
 
-/// The solver's messages name `fluid.particle_spacing` and
-/// `fluid.equation_of_state.gamma`; the scene file calls them `fluid.dx` and `fluid.gamma`.
-pub fn file_names(message: &str) -> String {
-    message
-        .replace("fluid.particle_spacing", "fluid.dx")
-        .replace("fluid.equation_of_state.gamma", "fluid.gamma")
+/// The scene-file path that sets each solver field: one row for every field
+/// the solver validates that a scene file sets ([`apply_fluid`], the
+/// `[boundary]` section, the channel scenes' body force).
+const FILE_PATHS: &[(Field, &str)] = &[
+    (Field::fluid("rest_density"), "fluid.rest_density"),
+    (Field::fluid("sound_speed"), "fluid.sound_speed"),
+    (Field::fluid("particle_spacing"), "fluid.dx"),
+    (Field::fluid("support_ratio"), "fluid.support_ratio"),
+    (Field::fluid("dynamic_viscosity"), "fluid.dynamic_viscosity"),
+    (Field::fluid("gravity"), "fluid.gravity"),
+    (Field::fluid("equation_of_state.gamma"), "fluid.gamma"),
+    (
+        Field::fluid("artificial_viscosity"),
+        "fluid.artificial_viscosity",
+    ),
+    (Field::fluid("xsph"), "fluid.xsph"),
+    (
+        Field::fluid("transport_pressure"),
+        "fluid.transport_pressure",
+    ),
+    (Field::fluid("max_density_ratio"), "fluid.max_density_ratio"),
+    (Field::fluid("wall_model"), "fluid.wall_model"),
+    (Field::fluid("time_step.courant"), "fluid.time_step.courant"),
+    (Field::fluid("time_step.force"), "fluid.time_step.force"),
+    (Field::fluid("time_step.viscous"), "fluid.time_step.viscous"),
+    (Field::fluid("time_step.max"), "fluid.time_step.max"),
+    (Field::fluid("time_step.fixed"), "fluid.time_step.fixed"),
+    (
+        Field::new(Owner::Wall, "restitution"),
+        "boundary.restitution",
+    ),
+    (Field::new(Owner::Wall, "friction"), "boundary.friction"),
+    (Field::new(Owner::Wall, "no_slip"), "boundary.no_slip"),
+    (Field::scene("body_force"), "scene.body_force"),
+];
+
+/// The scene-file path of a solver field, or the solver's own name for it
+/// (`Wall::motion`) where no scene-file field sets it.
+pub fn file_path(field: Field) -> String {
+    FILE_PATHS
+        .iter()
+        .find(|(f, _)| *f == field)
+        .map_or_else(|| field.to_string(), |(_, path)| (*path).to_string())
+}
+
+/// A solver error in the scene file's terms: an invalid parameter named by
+/// its scene-file path ([`file_path`]), anything else as the solver says it.
+pub fn solver_message(error: &SolverError) -> String {
+    match error {
+        SolverError::InvalidParameter {
+            field,
+            value,
+            allowed,
+        } => format!(
+            "invalid parameter `{}` = {value}: allowed {allowed}",
+            file_path(*field)
+        ),
+        other => other.to_string(),
+    }
 }
 
 #[cfg(test)]
@@ -325,6 +380,113 @@ mod tests {
         assert_eq!(scene.fluid.equation_of_state, EquationOfState::Linear);
         assert_eq!(scene.fluid.time_step, TimeStep::Fixed(1e-4));
         assert!(scene.walls.iter().all(|w| w.restitution == 0.9));
+    }
+
+    /// Every field the solver validates is reported under the scene-file
+    /// path that sets it, never under the solver's own name.
+    #[test]
+    fn solver_errors_name_the_scene_file_path() {
+        type Edit = fn(&mut Scene);
+        let cases: &[(Edit, &str)] = &[
+            (|s| s.fluid.rest_density = 0.0, "`fluid.rest_density` = 0"),
+            (|s| s.fluid.sound_speed = -1.0, "`fluid.sound_speed` = -1"),
+            (
+                |s| s.fluid.sound_speed = 1.0,
+                "`fluid.sound_speed` = 1: allowed ≥ 3 ×",
+            ),
+            (|s| s.fluid.particle_spacing = 0.0, "`fluid.dx` = 0"),
+            (|s| s.fluid.support_ratio = 9.0, "`fluid.support_ratio` = 9"),
+            (
+                |s| s.fluid.dynamic_viscosity = -1.0,
+                "`fluid.dynamic_viscosity` = -1",
+            ),
+            (
+                |s| s.fluid.gravity.x = f32::NAN,
+                "`fluid.gravity` = [NaN, -9.81]",
+            ),
+            (
+                |s| s.fluid.equation_of_state = EquationOfState::Tait { gamma: 20.0 },
+                "`fluid.gamma` = 20",
+            ),
+            (
+                |s| s.fluid.artificial_viscosity = 2.0,
+                "`fluid.artificial_viscosity` = 2",
+            ),
+            (|s| s.fluid.xsph = 0.7, "`fluid.xsph` = 0.7"),
+            (
+                |s| s.fluid.transport_pressure = -1.0,
+                "`fluid.transport_pressure` = -1",
+            ),
+            (
+                |s| s.fluid.max_density_ratio = 1.0,
+                "`fluid.max_density_ratio` = 1",
+            ),
+            (
+                |s| s.fluid.wall_model = sph_solver::WallModel::Akinci,
+                "`fluid.wall_model` = akinci: allowed only with `density_kernel` = poly6",
+            ),
+            (
+                |s| s.fluid.time_step = TimeStep::Fixed(0.0),
+                "`fluid.time_step.fixed` = 0",
+            ),
+            (
+                |s| s.walls[0].restitution = 2.0,
+                "`boundary.restitution` = 2",
+            ),
+            (|s| s.walls[0].friction = 2.0, "`boundary.friction` = 2"),
+            (|s| s.walls[0].no_slip = 2.0, "`boundary.no_slip` = 2"),
+            (
+                |s| s.body_force = Vec2::NAN,
+                "`scene.body_force` = [NaN, NaN]",
+            ),
+        ];
+        for courant in ["courant", "force", "viscous", "max"] {
+            let mut scene = DamBreak {
+                particle_spacing: 0.1,
+                ..DamBreak::default()
+            }
+            .build();
+            let TimeStep::Adaptive {
+                courant: c,
+                force,
+                viscous,
+                max,
+            } = &mut scene.fluid.time_step
+            else {
+                panic!("adaptive")
+            };
+            *match courant {
+                "courant" => c,
+                "force" => force,
+                "viscous" => viscous,
+                _ => max,
+            } = 0.0;
+            let e = crate::run::Plain::new(scene)
+                .err()
+                .expect("rejected")
+                .to_string();
+            assert!(
+                e.contains(&format!("`fluid.time_step.{courant}` = 0")),
+                "{e}"
+            );
+        }
+        for (edit, expected) in cases {
+            let mut scene = DamBreak {
+                particle_spacing: 0.1,
+                ..DamBreak::default()
+            }
+            .build();
+            edit(&mut scene);
+            let e = crate::run::Plain::new(scene)
+                .err()
+                .unwrap_or_else(|| panic!("{expected}: accepted"))
+                .to_string();
+            assert!(e.contains(expected), "expected `{expected}` in: {e}");
+            assert!(!e.contains("::"), "a solver name leaked: {e}");
+        }
+        // A field no scene file sets keeps the solver's name.
+        let field = Field::new(Owner::Wall, "motion");
+        assert_eq!(file_path(field), "Wall::motion");
     }
 
     /// The comments of `scenes/dam_break.toml` list every method name the

@@ -577,6 +577,34 @@ fn bad_input_gets_exit_code_2_and_a_message_naming_the_problem() {
                 "check".into(),
                 "dam_break".into(),
                 "--set".into(),
+                "fluid.integrator=euler".into(),
+            ],
+            "`fluid.integrator` (set by --set): unknown variant `euler`, expected `symplectic_euler` or `velocity_verlet`",
+        ),
+        (
+            vec![
+                "check".into(),
+                file(
+                    "kernel.toml",
+                    &format!("{dam}[fluid]\ndensity_kernel = \"cubic\"\n"),
+                ),
+            ],
+            "`fluid.density_kernel` (line 4): unknown variant `cubic`",
+        ),
+        (
+            vec![
+                "check".into(),
+                "dam_break".into(),
+                "--set".into(),
+                "fluid.gamma=20".into(),
+            ],
+            "invalid parameter `fluid.gamma` = 20: allowed a number in [1, 10]",
+        ),
+        (
+            vec![
+                "check".into(),
+                "dam_break".into(),
+                "--set".into(),
                 "output.renderer=metal".into(),
             ],
             "`output.renderer` = \"metal\" is not allowed",

@@ -1,8 +1,101 @@
 //! The one error type of the solver: invalid input at construction, loud
 //! failure during a step.
+//!
+//! Invalid input names the solver's own field ([`Field`]: the type that holds
+//! it and the field's name, `FluidParameters::sound_speed`); a front end that
+//! reads the input from somewhere else (the `sph` runner's scene files) maps
+//! each field to its own name for it.
+
+use std::fmt;
 
 use glam::Vec2;
 use sph_spatial::SpatialError;
+
+/// The type of the solver's input that holds a [`Field`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum Owner {
+    /// [`FluidParameters`](crate::FluidParameters).
+    FluidParameters,
+    /// [`Scene`](crate::Scene).
+    Scene,
+    /// A [`Wall`](crate::boundary::Wall) of the scene.
+    Wall,
+    /// An [`Inflow`](crate::Inflow) of the scene.
+    Inflow,
+    /// A [`Hold`](crate::Hold) of the scene.
+    Hold,
+    /// An argument of a [`Solver`](crate::Solver) method (the field is
+    /// `method.argument`).
+    Solver,
+}
+
+impl Owner {
+    /// The type's name, as in Rust.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::FluidParameters => "FluidParameters",
+            Self::Scene => "Scene",
+            Self::Wall => "Wall",
+            Self::Inflow => "Inflow",
+            Self::Hold => "Hold",
+            Self::Solver => "Solver",
+        }
+    }
+}
+
+/// A field of the solver's input: its owner and its name there, dotted into
+/// an enum variant's field where it has one (`time_step.fixed`,
+/// `time_step.courant`, `equation_of_state.gamma`). Displayed as
+/// `FluidParameters::sound_speed`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Field {
+    /// The type that holds it.
+    pub owner: Owner,
+    /// The field's name in that type.
+    pub name: &'static str,
+}
+
+impl Field {
+    /// The field `name` of `owner`.
+    pub const fn new(owner: Owner, name: &'static str) -> Self {
+        Self { owner, name }
+    }
+
+    /// A field of [`FluidParameters`](crate::FluidParameters).
+    pub const fn fluid(name: &'static str) -> Self {
+        Self::new(Owner::FluidParameters, name)
+    }
+
+    /// A field of [`Scene`](crate::Scene).
+    pub const fn scene(name: &'static str) -> Self {
+        Self::new(Owner::Scene, name)
+    }
+
+    /// A field named the older way, `prefix.name` with the prefix `fluid`,
+    /// `scene`, `wall`, `inflow` or `hold`; anything else is an argument of
+    /// a solver method named as written.
+    pub(crate) fn from_dotted(path: &'static str) -> Self {
+        let Some((prefix, name)) = path.split_once('.') else {
+            return Self::new(Owner::Solver, path);
+        };
+        let owner = match prefix {
+            "fluid" => Owner::FluidParameters,
+            "scene" => Owner::Scene,
+            "wall" => Owner::Wall,
+            "inflow" => Owner::Inflow,
+            "hold" => Owner::Hold,
+            _ => return Self::new(Owner::Solver, path),
+        };
+        Self::new(owner, name)
+    }
+}
+
+impl fmt::Display for Field {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}::{}", self.owner.name(), self.name)
+    }
+}
 
 /// Everything that can go wrong in `sph-solver`.
 ///
@@ -15,8 +108,8 @@ pub enum SolverError {
     /// A parameter is outside its allowed range.
     #[error("invalid parameter `{field}` = {value}: allowed {allowed}")]
     InvalidParameter {
-        /// Dotted path of the field, e.g. `fluid.particle_spacing`.
-        field: &'static str,
+        /// The field, e.g. `FluidParameters::particle_spacing`.
+        field: Field,
         /// The rejected value, as written.
         value: String,
         /// The allowed range or set, in words.
@@ -52,7 +145,7 @@ pub enum SolverError {
         position: Vec2,
         /// `ρ/ρ0`.
         ratio: f32,
-        /// The bound `fluid.max_density_ratio`.
+        /// The bound [`FluidParameters::max_density_ratio`](crate::FluidParameters::max_density_ratio).
         max: f32,
     },
     /// A particle left the domain where no opening accounts for it.
@@ -92,8 +185,8 @@ pub enum SolverError {
 }
 
 /// Shorthand for an [`SolverError::InvalidParameter`].
-pub(crate) fn invalid(
-    field: &'static str,
+pub(crate) fn invalid_field(
+    field: Field,
     value: impl ToString,
     allowed: impl ToString,
 ) -> SolverError {
@@ -101,5 +194,42 @@ pub(crate) fn invalid(
         field,
         value: value.to_string(),
         allowed: allowed.to_string(),
+    }
+}
+
+/// [`invalid_field`] for a field named the older way, `"wall.restitution"`,
+/// `"scene.body_force"` ([`Field::from_dotted`]): the callers in `solver.rs`
+/// and `boundary/` still use it; new code names a [`Field`].
+pub(crate) fn invalid(
+    path: &'static str,
+    value: impl ToString,
+    allowed: impl ToString,
+) -> SolverError {
+    invalid_field(Field::from_dotted(path), value, allowed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Field, Owner, invalid};
+
+    #[test]
+    fn older_dotted_names_become_fields() {
+        assert_eq!(
+            Field::from_dotted("wall.restitution"),
+            Field::new(Owner::Wall, "restitution")
+        );
+        assert_eq!(
+            Field::from_dotted("scene.body_force"),
+            Field::scene("body_force")
+        );
+        assert_eq!(
+            Field::from_dotted("velocity factor"),
+            Field::new(Owner::Solver, "velocity factor")
+        );
+        let e = invalid("wall.motion.frequency", 1, "x").to_string();
+        assert_eq!(
+            e,
+            "invalid parameter `Wall::motion.frequency` = 1: allowed x"
+        );
     }
 }

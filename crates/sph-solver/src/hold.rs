@@ -16,7 +16,7 @@
 
 use glam::Vec2;
 
-use crate::error::{SolverError, invalid};
+use crate::error::{Field, Owner, SolverError, invalid_field};
 
 /// An axis-aligned box whose particles move at `velocity` while `active`.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -94,7 +94,11 @@ impl Hold {
             )));
         }
         if !self.velocity.is_finite() {
-            return Err(invalid("hold.velocity", self.velocity, "finite components"));
+            return Err(invalid_field(
+                Field::new(Owner::Hold, "velocity"),
+                self.velocity,
+                "finite components",
+            ));
         }
         Ok(())
     }

@@ -47,7 +47,7 @@ mod solver;
 mod state;
 
 pub use boundary::WallModel;
-pub use error::SolverError;
+pub use error::{Field, Owner, SolverError};
 pub use glam::Vec2;
 pub use hold::Hold;
 pub use names::{variant_name, variant_names};

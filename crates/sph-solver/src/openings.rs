@@ -6,7 +6,7 @@
 
 use glam::Vec2;
 
-use crate::error::{SolverError, invalid};
+use crate::error::{Field, Owner, SolverError, invalid_field};
 
 /// A region (axis-aligned box) where particles leave the simulation.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -185,8 +185,8 @@ impl Inflow {
         if self.velocity.dot(along.perp().normalize()).abs()
             <= 1e-6 * self.velocity.length().max(1e-30)
         {
-            return Err(invalid(
-                "inflow.velocity",
+            return Err(invalid_field(
+                Field::new(Owner::Inflow, "velocity"),
                 self.velocity,
                 "a velocity with a component across the emitting segment",
             ));

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use sph_kernels::{Kernel, Poly6, WendlandC2};
 
 use crate::boundary::WallModel;
-use crate::error::{SolverError, invalid};
+use crate::error::{Field, SolverError, invalid_field};
 
 /// Equation of state `p(ρ)` (PHYSICS.md §3).
 ///
@@ -385,48 +385,50 @@ impl FluidParameters {
                 Err(invalid(field, value, format!("a number in [{lo}, {hi}]")))
             }
         }
-        positive("fluid.rest_density", self.rest_density)?;
-        positive("fluid.sound_speed", self.sound_speed)?;
-        positive("fluid.particle_spacing", self.particle_spacing)?;
-        within("fluid.support_ratio", self.support_ratio, 1.2, 5.0)?;
+        // Every field named here is one of `FluidParameters`.
+        fn invalid(
+            field: &'static str,
+            value: impl ToString,
+            allowed: impl ToString,
+        ) -> SolverError {
+            invalid_field(Field::fluid(field), value, allowed)
+        }
+        positive("rest_density", self.rest_density)?;
+        positive("sound_speed", self.sound_speed)?;
+        positive("particle_spacing", self.particle_spacing)?;
+        within("support_ratio", self.support_ratio, 1.2, 5.0)?;
         if !(self.dynamic_viscosity.is_finite() && self.dynamic_viscosity >= 0.0) {
             return Err(invalid(
-                "fluid.dynamic_viscosity",
+                "dynamic_viscosity",
                 self.dynamic_viscosity,
                 "a finite number ≥ 0",
             ));
         }
         if !self.gravity.is_finite() {
-            return Err(invalid("fluid.gravity", self.gravity, "finite components"));
+            return Err(invalid("gravity", self.gravity, "finite components"));
         }
         if let EquationOfState::Tait { gamma } = self.equation_of_state {
-            within("fluid.equation_of_state.gamma", gamma, 1.0, 10.0)?;
+            within("equation_of_state.gamma", gamma, 1.0, 10.0)?;
         }
-        within(
-            "fluid.artificial_viscosity",
-            self.artificial_viscosity,
-            0.0,
-            1.0,
-        )?;
-        within("fluid.xsph", self.xsph, 0.0, 0.5)?;
+        within("artificial_viscosity", self.artificial_viscosity, 0.0, 1.0)?;
+        within("xsph", self.xsph, 0.0, 0.5)?;
         if !(self.transport_pressure.is_finite() && self.transport_pressure >= 0.0) {
             return Err(invalid(
-                "fluid.transport_pressure",
+                "transport_pressure",
                 self.transport_pressure,
                 "a finite number ≥ 0",
             ));
         }
-        within(
-            "fluid.max_density_ratio",
-            self.max_density_ratio,
-            1.01,
-            10.0,
-        )?;
+        within("max_density_ratio", self.max_density_ratio, 1.01, 10.0)?;
         if self.wall_model == WallModel::Akinci && self.density_kernel != DensityKernel::Poly6 {
+            use crate::names::variant_name;
             return Err(invalid(
-                "fluid.wall_model",
-                "Akinci",
-                "only with density_kernel = Poly6 (its wall calibration is poly6's)",
+                "wall_model",
+                variant_name(&self.wall_model).unwrap_or_default(),
+                format!(
+                    "only with `density_kernel` = {} (its wall calibration is poly6's)",
+                    variant_name(&DensityKernel::Poly6).unwrap_or_default()
+                ),
             ));
         }
         match self.time_step {
@@ -436,12 +438,12 @@ impl FluidParameters {
                 viscous,
                 max,
             } => {
-                within("fluid.time_step.courant", courant, 1e-3, 1.0)?;
-                within("fluid.time_step.force", force, 1e-3, 1.0)?;
-                within("fluid.time_step.viscous", viscous, 1e-3, 1.0)?;
-                positive("fluid.time_step.max", max)?;
+                within("time_step.courant", courant, 1e-3, 1.0)?;
+                within("time_step.force", force, 1e-3, 1.0)?;
+                within("time_step.viscous", viscous, 1e-3, 1.0)?;
+                positive("time_step.max", max)?;
             }
-            TimeStep::Fixed(dt) => positive("fluid.time_step.fixed", dt)?,
+            TimeStep::Fixed(dt) => positive("time_step.fixed", dt)?,
         }
         let mut warnings = Vec::new();
         if expected_speed.is_finite() && expected_speed > 0.0 {
@@ -449,7 +451,7 @@ impl FluidParameters {
             // Mach 1/10 (≈1 %) is the weakly compressible regime: warn between.
             if self.sound_speed < 3.0 * expected_speed {
                 return Err(invalid(
-                    "fluid.sound_speed",
+                    "sound_speed",
                     self.sound_speed,
                     format!(
                         "≥ 3 × the expected speed {expected_speed:.3} m/s, i.e. ≥ {:.3} m/s (10 × recommended)",

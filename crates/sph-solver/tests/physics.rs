@@ -324,57 +324,62 @@ fn invalid_parameters_are_rejected_with_messages() {
         (
             "spacing zero",
             |s| s.fluid.particle_spacing = 0.0,
-            "`fluid.particle_spacing` = 0",
+            "`FluidParameters::particle_spacing` = 0",
         ),
         (
             "spacing NaN",
             |s| s.fluid.particle_spacing = f32::NAN,
-            "`fluid.particle_spacing` = NaN",
+            "`FluidParameters::particle_spacing` = NaN",
         ),
         (
             "negative density",
             |s| s.fluid.rest_density = -1.0,
-            "`fluid.rest_density` = -1",
+            "`FluidParameters::rest_density` = -1",
         ),
         (
             "h/dx too small",
             |s| s.fluid.support_ratio = 1.0,
-            "`fluid.support_ratio` = 1: allowed a number in [1.2, 5]",
+            "`FluidParameters::support_ratio` = 1: allowed a number in [1.2, 5]",
         ),
         (
             "h/dx too large",
             |s| s.fluid.support_ratio = 8.0,
-            "`fluid.support_ratio` = 8",
+            "`FluidParameters::support_ratio` = 8",
         ),
         (
             "sound speed too low",
             |s| s.fluid.sound_speed = 5.0,
-            "`fluid.sound_speed` = 5: allowed ≥ 3 × the expected speed",
+            "`FluidParameters::sound_speed` = 5: allowed ≥ 3 × the expected speed",
         ),
         (
             "negative viscosity",
             |s| s.fluid.dynamic_viscosity = -1e-3,
-            "`fluid.dynamic_viscosity` = -0.001",
+            "`FluidParameters::dynamic_viscosity` = -0.001",
         ),
         (
             "xsph too large",
             |s| s.fluid.xsph = 0.9,
-            "`fluid.xsph` = 0.9",
+            "`FluidParameters::xsph` = 0.9",
         ),
         (
             "fixed dt zero",
             |s| s.fluid.time_step = TimeStep::Fixed(0.0),
-            "`fluid.time_step.fixed` = 0",
+            "`FluidParameters::time_step.fixed` = 0",
         ),
         (
             "restitution > 1",
             |s| s.walls[0].restitution = 1.5,
-            "`wall.restitution` = 1.5: allowed a number in [0, 1]",
+            "`Wall::restitution` = 1.5: allowed a number in [0, 1]",
         ),
         (
             "friction < 0",
             |s| s.walls[0].friction = -0.1,
-            "`wall.friction` = -0.1",
+            "`Wall::friction` = -0.1",
+        ),
+        (
+            "non-finite body force",
+            |s| s.body_force = Vec2::new(f32::NAN, 0.0),
+            "`Scene::body_force` = [NaN, 0]: allowed finite components",
         ),
         (
             "fluid outside walls",
@@ -395,12 +400,12 @@ fn invalid_parameters_are_rejected_with_messages() {
         (
             "Akinci walls with Wendland densities",
             |s| s.fluid.wall_model = WallModel::Akinci,
-            "`fluid.wall_model` = Akinci: allowed only with density_kernel = Poly6",
+            "`FluidParameters::wall_model` = akinci: allowed only with `density_kernel` = poly6",
         ),
         (
             "negative transport pressure",
             |s| s.fluid.transport_pressure = -1.0,
-            "`fluid.transport_pressure` = -1",
+            "`FluidParameters::transport_pressure` = -1",
         ),
         (
             "mismatched arrays",

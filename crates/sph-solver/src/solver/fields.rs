@@ -5,7 +5,7 @@ use rayon::prelude::*;
 use sph_spatial::Grid;
 
 use super::Solver;
-use crate::error::{SolverError, invalid};
+use crate::error::{Field, Owner, SolverError, invalid_field};
 
 impl Solver {
     /// Vorticity `ω = ∂v/∂x − ∂u/∂y` per particle (1/s), in particle order:
@@ -76,7 +76,11 @@ impl Solver {
     /// next step re-evaluates the forces (they depend on the velocities).
     pub fn scale_velocities(&mut self, factor: f32) -> Result<(), SolverError> {
         if !(factor.is_finite() && factor >= 0.0) {
-            return Err(invalid("velocity factor", factor, "a finite number ≥ 0"));
+            return Err(invalid_field(
+                Field::new(Owner::Solver, "scale_velocities.factor"),
+                factor,
+                "a finite number ≥ 0",
+            ));
         }
         self.particles
             .velocities
