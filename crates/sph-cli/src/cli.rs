@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 use crate::config::{self, InputError, SceneFile, input_error};
-use crate::run::{Options, Outcome, Simulation};
+use crate::run::{Options, Outcome, Scenario};
 use crate::{checkpoint, heart, output, run, scenes};
 
 /// Runs 2D SPH liquid scenes (Müller et al. 2003, corrected) and writes
@@ -138,7 +138,7 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
             scenes::check_memory(&file)?;
             set_threads(file.run.threads)?;
             let for_build = file.clone();
-            crate::view::view(file, move || simulation(&for_build))?;
+            crate::view::view(file, move || scenario(&for_build))?;
             Ok(ExitCode::SUCCESS)
         }
         Command::Scenes => {
@@ -186,11 +186,12 @@ fn read_scene(scene: &str) -> anyhow::Result<(String, String)> {
 /// Builds the scene: its particle count and the solver's fluid parameters.
 fn check_buildable(file: &SceneFile) -> anyhow::Result<(usize, sph_solver::FluidParameters)> {
     scenes::check_memory(file)?;
-    let sim = simulation(file)?;
-    Ok((sim.solver().particles().len(), *sim.solver().parameters()))
+    let sim = scenario(file)?;
+    let simulation = sim.simulation();
+    Ok((simulation.particles().len(), *simulation.parameters()))
 }
 
-fn simulation(file: &SceneFile) -> anyhow::Result<Box<dyn Simulation>> {
+fn scenario(file: &SceneFile) -> anyhow::Result<Box<dyn Scenario>> {
     Ok(match &file.kind {
         config::SceneKind::Heart(heart) => Box::new(heart::Heart::new(heart, file)?),
         _ => Box::new(run::Plain::new(scenes::build(file)?)?),
@@ -233,7 +234,7 @@ fn run_command(args: RunArgs) -> anyhow::Result<ExitCode> {
         .out
         .unwrap_or_else(|| PathBuf::from("out").join(file.kind.name()));
     let effective = effective_text(&file)?;
-    let mut sim = simulation(&file)?;
+    let mut sim = scenario(&file)?;
     run::prepare_directory(&out, &effective, args.force)?;
     let options = Options {
         out: out.clone(),
@@ -299,7 +300,7 @@ fn resume_command(
         return Err(input_error("--beats is for the heart scene"));
     }
     set_threads(file.run.threads)?;
-    let mut sim = simulation(&file)?;
+    let mut sim = scenario(&file)?;
     sim.restore(&checkpoint.snapshot)?;
     // An extended end time changes the effective scene: keep the run
     // directory's scene.toml and checkpoint in step.

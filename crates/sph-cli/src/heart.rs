@@ -8,19 +8,19 @@ use std::path::Path;
 use glam::Vec2;
 use sph_heart::{HeartError, HeartParameters, HeartSimulation, SphParameters};
 use sph_render::{Range, Rect};
-use sph_solver::{Solver, StepStats};
+use sph_solver::{Simulation, StepStats};
 
 use crate::config::{FluidSection, HeartScene, OutputSection, SceneFile, input_error};
 use crate::output::{self, Panel};
 use crate::render::{Frame, Renderer};
-use crate::run::Simulation;
+use crate::run::Scenario;
 
 /// Pa per mmHg.
 const PA_PER_MMHG: f64 = 133.322;
 
-/// The heart as a [`Simulation`].
+/// The heart as a [`Scenario`].
 pub struct Heart {
-    simulation: HeartSimulation,
+    heart: HeartSimulation,
     beats: usize,
     /// The flow at the largest aortic outflow so far (peak ejection).
     peak: Option<FlowSnapshot>,
@@ -67,7 +67,7 @@ impl Heart {
             warmup_beats: scene.warmup_beats,
             ..defaults
         };
-        let simulation = HeartSimulation::new(HeartParameters::default(), sph).map_err(|e| {
+        let heart = HeartSimulation::new(HeartParameters::default(), sph).map_err(|e| {
             input_error(match &e {
                 HeartError::Solver(solver) => format!(
                     "invalid heart scene: SPH solver: {}",
@@ -78,8 +78,8 @@ impl Heart {
         })?;
         Ok(Self {
             beats: scene.beats,
-            mitral_open: simulation.model().valves_open().0,
-            simulation,
+            mitral_open: heart.model().valves_open().0,
+            heart,
             peak: None,
             filling: None,
             end_diastole: None,
@@ -89,7 +89,7 @@ impl Heart {
 
 impl Heart {
     fn capture(&self, flow: f64) -> FlowSnapshot {
-        let solver = self.simulation.solver();
+        let solver = self.heart.solver();
         let particles = solver.particles();
         FlowSnapshot {
             time: solver.time(),
@@ -98,7 +98,7 @@ impl Heart {
             speed: particles.velocities().iter().map(|v| v.length()).collect(),
             vorticity: solver.vorticity(),
             pressure_mmhg: self
-                .simulation
+                .heart
                 .reported_pressures()
                 .iter()
                 .map(|p| (p / PA_PER_MMHG) as f32)
@@ -155,7 +155,7 @@ impl Heart {
                 walls: peak.walls.clone(),
                 wall_scalars: Vec::new(),
                 time: peak.time,
-                spacing: self.solver().parameters().particle_spacing,
+                spacing: self.heart.solver().parameters().particle_spacing,
             };
             let style = OutputSection {
                 width: 600,
@@ -192,21 +192,24 @@ fn reject_unused_fluid_fields(fluid: &FluidSection) -> anyhow::Result<()> {
     Ok(())
 }
 
-impl Simulation for Heart {
-    fn solver(&self) -> &Solver {
-        self.simulation.solver()
+/// The heart drives its walls, valve holds and inflows itself, so it keeps
+/// the concrete CPU [`Solver`](sph_solver::Solver) (through
+/// [`HeartSimulation::solver`]); the run loop sees it as a [`Simulation`].
+impl Scenario for Heart {
+    fn simulation(&self) -> &dyn Simulation {
+        self.heart.solver()
     }
 
     fn step(&mut self) -> anyhow::Result<StepStats> {
-        let stats = self.simulation.step()?;
-        let (mitral_flow, aortic_flow) = self.simulation.model().last_flows();
+        let stats = self.heart.step()?;
+        let (mitral_flow, aortic_flow) = self.heart.model().last_flows();
         if aortic_flow > 0.0 && self.peak.as_ref().is_none_or(|p| aortic_flow > p.flow) {
             self.peak = Some(self.capture(aortic_flow));
         }
         if mitral_flow > 0.0 && self.filling.as_ref().is_none_or(|p| mitral_flow > p.flow) {
             self.filling = Some(self.capture(mitral_flow));
         }
-        let mitral_open = self.simulation.model().valves_open().0;
+        let mitral_open = self.heart.model().valves_open().0;
         if self.mitral_open && !mitral_open {
             self.end_diastole = Some(self.capture(0.0));
         }
@@ -216,17 +219,17 @@ impl Simulation for Heart {
 
     /// After `heart.beats` beats, or at `run.end_time` of SPH time if that comes first.
     fn finished(&self, end_time: f64) -> bool {
-        self.simulation.beats().len() >= self.beats || self.solver().time() >= end_time
+        self.heart.beats().len() >= self.beats || self.heart.solver().time() >= end_time
     }
 
     fn fraction(&self, _end_time: f64) -> f64 {
         let period = 60.0 / 75.0;
-        let elapsed = self.simulation.model().time() - self.simulation.start_time();
+        let elapsed = self.heart.model().time() - self.heart.start_time();
         (elapsed / (period * self.beats as f64)).clamp(0.0, 0.999)
     }
 
     fn world(&self) -> Rect {
-        let polygon = self.simulation.container_polygon();
+        let polygon = self.heart.container_polygon();
         let (mut min, mut max) = (Vec2::splat(f32::MAX), Vec2::splat(f32::MIN));
         for p in &polygon {
             min = min.min(p.as_vec2());
@@ -251,17 +254,17 @@ impl Simulation for Heart {
     /// a fresh simulation replays the steps up to the checkpoint (the run is
     /// deterministic) and must then hold exactly the checkpoint's SPH state.
     fn restore(&mut self, snapshot: &sph_solver::SolverSnapshot) -> anyhow::Result<()> {
-        if self.solver().step_count() > snapshot.steps {
+        if self.heart.solver().step_count() > snapshot.steps {
             return Err(input_error("the checkpoint is older than this simulation"));
         }
         eprintln!(
             "resume: replaying {} steps of the heart to the checkpoint (its 0-D and cable state is rebuilt by replay)",
-            snapshot.steps - self.solver().step_count()
+            snapshot.steps - self.heart.solver().step_count()
         );
-        while self.solver().step_count() < snapshot.steps {
+        while self.heart.solver().step_count() < snapshot.steps {
             self.step()?;
         }
-        if self.solver().snapshot() != *snapshot {
+        if self.heart.solver().snapshot() != *snapshot {
             return Err(anyhow::anyhow!(
                 "replaying the heart did not reproduce the checkpoint's state (a different build or platform?)"
             ));
@@ -270,15 +273,15 @@ impl Simulation for Heart {
     }
 
     fn wall_scalars(&self) -> Vec<Option<Vec<f32>>> {
-        let v = self.simulation.model().electro().cable().v();
-        let walls = self.solver().boundaries().walls().len();
+        let v = self.heart.model().electro().cable().v();
+        let walls = self.heart.solver().boundaries().walls().len();
         let mut scalars = vec![None; walls];
         if let (Some(first), Some(last)) = (v.first(), v.last()) {
             let mut wall: Vec<f32> = Vec::with_capacity(v.len() + 2);
             wall.push(*first as f32);
             wall.extend(v.iter().map(|x| *x as f32));
             wall.push(*last as f32);
-            let ventricle = self.solver().boundaries().walls()[0].vertices().len();
+            let ventricle = self.heart.solver().boundaries().walls()[0].vertices().len();
             if wall.len() == ventricle {
                 scalars[0] = Some(wall);
             }
@@ -287,7 +290,7 @@ impl Simulation for Heart {
     }
 
     fn finish(&self, dir: &Path) -> anyhow::Result<()> {
-        let s = &self.simulation;
+        let s = &self.heart;
         output::atomic_write(&dir.join("timeseries.csv"), s.timeseries_csv().as_bytes())?;
         output::atomic_write(&dir.join("beats.csv"), s.beats_csv().as_bytes())?;
         output::atomic_write(
@@ -432,7 +435,7 @@ impl Simulation for Heart {
     }
 
     fn summary(&self) -> serde_json::Map<String, serde_json::Value> {
-        let s = &self.simulation;
+        let s = &self.heart;
         let beats: Vec<serde_json::Value> = s
             .beats()
             .iter()

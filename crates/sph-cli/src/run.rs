@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 use anyhow::Context as _;
 use glam::Vec2;
 use sph_render::{Range, Rect};
-use sph_solver::{Domain, Scene, Solver, StepStats};
+use sph_solver::{Domain, Scene, Simulation, Solver, SolverSnapshot, StepStats};
 
 use crate::checkpoint::{self, Checkpoint, Progress};
 use crate::config::{SceneFile, input_error};
@@ -21,19 +21,22 @@ use crate::output::{self, DiagnosticsRow, Panel, ParticleFrame};
 use crate::render::{Frame, Renderer};
 use crate::scenes;
 
-/// A simulation the loop can drive: the plain solver scenes and the heart.
-pub trait Simulation {
+/// A scene the loop can drive: the plain solver scenes and the heart. It
+/// steps a [`Simulation`] (any backend; the loop and the writers read the
+/// state only through that trait) and knows what the scene adds: how to
+/// frame it, colour ranges, when it ends, its own outputs.
+pub trait Scenario {
     /// The SPH state.
-    fn solver(&self) -> &Solver;
+    fn simulation(&self) -> &dyn Simulation;
     /// One step.
     fn step(&mut self) -> anyhow::Result<StepStats>;
     /// Whether the run is complete at `end_time`.
     fn finished(&self, end_time: f64) -> bool {
-        self.solver().time() >= end_time
+        self.simulation().time() >= end_time
     }
     /// Fraction done, for the progress bar.
     fn fraction(&self, end_time: f64) -> f64 {
-        (self.solver().time() / end_time).clamp(0.0, 1.0)
+        (self.simulation().time() / end_time).clamp(0.0, 1.0)
     }
     /// The world rectangle a frame shows.
     fn world(&self) -> Rect;
@@ -54,7 +57,7 @@ pub trait Simulation {
     }
     /// Puts the simulation into the state of a checkpoint taken from a run
     /// of the same scene.
-    fn restore(&mut self, snapshot: &sph_solver::SolverSnapshot) -> anyhow::Result<()>;
+    fn restore(&mut self, snapshot: &SolverSnapshot) -> anyhow::Result<()>;
     /// Writes scene-specific outputs at the end.
     fn finish(&self, _dir: &Path) -> anyhow::Result<()> {
         Ok(())
@@ -67,14 +70,15 @@ pub trait Simulation {
 
 /// A plain solver scene.
 pub struct Plain {
-    solver: Solver,
+    simulation: Box<dyn Simulation>,
     domain: Domain,
     expected_speed: f32,
     rest_density: f32,
 }
 
 impl Plain {
-    /// Builds the solver for `scene` (its errors are input errors).
+    /// Builds the CPU solver for `scene` (its errors are input errors, named
+    /// by their scene-file paths).
     pub fn new(scene: Scene) -> anyhow::Result<Self> {
         let domain = scene.domain;
         let expected_speed = scene.expected_speed;
@@ -82,7 +86,7 @@ impl Plain {
         let solver = Solver::new(scene)
             .map_err(|e| input_error(format!("invalid scene: {}", scenes::solver_message(&e))))?;
         Ok(Self {
-            solver,
+            simulation: Box::new(solver),
             domain,
             expected_speed,
             rest_density,
@@ -90,23 +94,23 @@ impl Plain {
     }
 }
 
-impl Simulation for Plain {
-    fn solver(&self) -> &Solver {
-        &self.solver
+impl Scenario for Plain {
+    fn simulation(&self) -> &dyn Simulation {
+        self.simulation.as_ref()
     }
     fn step(&mut self) -> anyhow::Result<StepStats> {
-        Ok(self.solver.step()?)
+        Ok(self.simulation.step()?)
     }
     fn push(&mut self, center: Vec2, radius: f32, delta_v: Vec2) {
-        self.solver.push_particles(center, radius, delta_v);
+        self.simulation.push_particles(center, radius, delta_v);
     }
-    fn restore(&mut self, snapshot: &sph_solver::SolverSnapshot) -> anyhow::Result<()> {
-        self.solver
+    fn restore(&mut self, snapshot: &SolverSnapshot) -> anyhow::Result<()> {
+        self.simulation
             .restore(snapshot)
             .map_err(|e| input_error(scenes::solver_message(&e)))
     }
     fn world(&self) -> Rect {
-        let margin = Vec2::splat(self.solver.parameters().particle_spacing);
+        let margin = Vec2::splat(self.simulation.parameters().particle_spacing);
         Rect::new(self.domain.min - margin, self.domain.max + margin)
     }
     fn domain(&self) -> (Vec2, Vec2) {
@@ -240,7 +244,7 @@ struct FrameEntry {
 /// Runs `sim` from its current state to the end of `file.run`, writing into
 /// `options.out`. `resumed` carries the checkpoint's progress (None for a new run).
 pub fn drive(
-    sim: &mut dyn Simulation,
+    sim: &mut dyn Scenario,
     file: &SceneFile,
     scene_text: &str,
     options: &Options,
@@ -276,7 +280,7 @@ pub fn drive(
         None => State {
             progress: Progress {
                 dt_min: f64::INFINITY,
-                initial_mass: sim.solver().total_mass(),
+                initial_mass: sim.simulation().total_mass(),
                 ..Progress::default()
             },
             diagnostics: Vec::new(),
@@ -294,7 +298,7 @@ pub fn drive(
         f64::INFINITY
     };
     let bar = ProgressDisplay::new(options.quiet);
-    if state.frames.is_empty() && out.fps > 0.0 && sim.solver().step_count() == 0 {
+    if state.frames.is_empty() && out.fps > 0.0 && sim.simulation().step_count() == 0 {
         write_frame(sim, file, dir, renderer.as_mut(), &mut state)?;
         state.progress.next_frame = frame_interval;
     }
@@ -313,23 +317,23 @@ pub fn drive(
                 write_tables(dir, &state)?;
                 return Ok(Outcome::Interrupted(format!(
                     "interrupted at t = {:.4} s; this scene cannot be resumed from a checkpoint yet, the tables so far are in {}",
-                    sim.solver().time(),
+                    sim.simulation().time(),
                     dir.display()
                 )));
             }
             save_checkpoint(sim, dir, scene_text, &state)?;
             return Ok(Outcome::Interrupted(format!(
                 "interrupted at t = {:.4} s (step {}); checkpoint written, continue with `sph resume {}`",
-                sim.solver().time(),
-                sim.solver().step_count(),
+                sim.simulation().time(),
+                sim.simulation().step_count(),
                 dir.display()
             )));
         }
         let stats = sim.step().with_context(|| {
             format!(
                 "the simulation failed at t = {:.5} s (step {}); smaller `fluid.time_step` limits, a smaller `fluid.dx` or a higher `fluid.sound_speed` may help",
-                sim.solver().time(),
-                sim.solver().step_count()
+                sim.simulation().time(),
+                sim.simulation().step_count()
             )
         })?;
         let dt = f64::from(stats.dt);
@@ -338,7 +342,7 @@ pub fn drive(
         p.dt_max = p.dt_max.max(dt);
         p.dt_sum += dt;
         p.dt_count += 1;
-        let time = sim.solver().time();
+        let time = sim.simulation().time();
         if time >= p.next_diagnostics {
             let row = diagnostics_row(sim, &stats);
             state.diagnostics.push(row);
@@ -374,7 +378,7 @@ pub fn drive(
         && state
             .diagnostics
             .last()
-            .is_none_or(|row| row.time < sim.solver().time())
+            .is_none_or(|row| row.time < sim.simulation().time())
     {
         state.diagnostics.push(diagnostics_row(sim, stats));
     }
@@ -390,43 +394,43 @@ pub fn drive(
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
     let p = &state.progress;
-    let solver = sim.solver();
+    let simulation = sim.simulation();
     let line = format!(
         "{}: {} particles, {} steps, {:.3} s simulated in {:.1} s wall, {:.3e} particle-steps/s, escaped {}",
         file.kind.name(),
-        solver.particles().len(),
-        solver.step_count(),
-        solver.time(),
+        simulation.particles().len(),
+        simulation.step_count(),
+        simulation.time(),
         p.wall_seconds,
-        particle_steps(&state.diagnostics, solver) / p.wall_seconds.max(1e-9),
+        particle_steps(&state.diagnostics, simulation) / p.wall_seconds.max(1e-9),
         escaped(sim)
     );
     Ok(Outcome::Completed(line))
 }
 
 /// Particle-steps taken (the mean particle count × steps).
-fn particle_steps(rows: &[DiagnosticsRow], solver: &Solver) -> f64 {
+fn particle_steps(rows: &[DiagnosticsRow], simulation: &dyn Simulation) -> f64 {
     let mean = if rows.is_empty() {
-        solver.particles().len() as f64
+        simulation.particles().len() as f64
     } else {
         rows.iter().map(|r| r.particles as f64).sum::<f64>() / rows.len() as f64
     };
-    mean * solver.step_count() as f64
+    mean * simulation.step_count() as f64
 }
 
-fn escaped(sim: &dyn Simulation) -> u64 {
+fn escaped(sim: &dyn Scenario) -> u64 {
     let (min, max) = sim.domain();
-    sim.solver()
+    sim.simulation()
         .particles()
-        .positions()
+        .positions
         .iter()
         .filter(|x| x.cmplt(min).any() || x.cmpgt(max).any() || !x.is_finite())
         .count() as u64
 }
 
-fn diagnostics_row(sim: &dyn Simulation, stats: &StepStats) -> DiagnosticsRow {
+fn diagnostics_row(sim: &dyn Scenario, stats: &StepStats) -> DiagnosticsRow {
     DiagnosticsRow {
-        time: sim.solver().time(),
+        time: sim.simulation().time(),
         dt: f64::from(stats.dt),
         limit: stats.limit.name().into(),
         kinetic: stats.kinetic_energy,
@@ -440,40 +444,34 @@ fn diagnostics_row(sim: &dyn Simulation, stats: &StepStats) -> DiagnosticsRow {
 }
 
 fn write_frame(
-    sim: &dyn Simulation,
+    sim: &dyn Scenario,
     file: &SceneFile,
     dir: &Path,
     renderer: Option<&mut Renderer>,
     state: &mut State,
 ) -> anyhow::Result<()> {
     let out = &file.output;
-    let solver = sim.solver();
-    let particles = solver.particles();
+    let simulation = sim.simulation();
+    let particles = simulation.particles();
     let index = state.frames.len() as u64;
     let mut files = Vec::new();
     if let Some(renderer) = renderer {
         let scalars: Option<Vec<f32>> = match out.color_by.as_str() {
-            "speed" => Some(particles.velocities().iter().map(|v| v.length()).collect()),
-            "density" => Some(particles.densities().to_vec()),
-            "pressure" => Some(particles.pressures().to_vec()),
-            "vorticity" => Some(solver.vorticity()),
+            "speed" => Some(particles.velocities.iter().map(|v| v.length()).collect()),
+            "density" => Some(particles.densities.to_vec()),
+            "pressure" => Some(particles.pressures.to_vec()),
+            "vorticity" => Some(simulation.vorticity()),
             _ => None,
         };
-        let walls = solver
-            .boundaries()
-            .walls()
-            .iter()
-            .map(|w| (w.vertices().to_vec(), w.is_closed()))
-            .collect();
         let frame = Frame {
             world: sim.world(),
-            positions: particles.positions(),
+            positions: particles.positions,
             scalars: scalars.as_deref(),
             range: sim.range(&out.color_by),
-            walls,
+            walls: wall_outlines(simulation),
             wall_scalars: sim.wall_scalars(),
-            time: solver.time(),
-            spacing: solver.parameters().particle_spacing,
+            time: simulation.time(),
+            spacing: simulation.parameters().particle_spacing,
         };
         let image = renderer.draw(&frame, out)?;
         let name = format!("frames/frame_{index:05}.png");
@@ -486,24 +484,24 @@ fn write_frame(
         files.push(name);
     }
     let vorticity = if out.particles == "vtk" {
-        solver.vorticity()
+        simulation.vorticity()
     } else {
         Vec::new()
     };
     let data = ParticleFrame {
-        positions: particles.positions(),
-        velocities: particles.velocities(),
-        densities: particles.densities(),
-        pressures: particles.pressures(),
+        positions: particles.positions,
+        velocities: particles.velocities,
+        densities: particles.densities,
+        pressures: particles.pressures,
         vorticity: &vorticity,
-        ids: particles.ids(),
+        ids: particles.ids,
     };
     match out.particles.as_str() {
         "vtk" => {
             let name = format!("particles/particles_{index:05}.vtp");
             output::atomic_write(
                 &dir.join(&name),
-                output::vtp(&data, solver.time()).as_bytes(),
+                output::vtp(&data, simulation.time()).as_bytes(),
             )?;
             files.push(name);
         }
@@ -516,10 +514,19 @@ fn write_frame(
     }
     state.frames.push(FrameEntry {
         frame: index,
-        time: solver.time(),
+        time: simulation.time(),
         files,
     });
     Ok(())
+}
+
+/// Every wall's vertices now and whether it is closed, for a [`Frame`].
+pub fn wall_outlines(simulation: &dyn Simulation) -> Vec<(Vec<Vec2>, bool)> {
+    simulation
+        .walls()
+        .iter()
+        .map(|w| (w.vertices.to_vec(), w.closed))
+        .collect()
 }
 
 /// Writes frames.csv, diagnostics.csv and particles.pvd.
@@ -552,7 +559,7 @@ fn write_tables(dir: &Path, state: &State) -> anyhow::Result<()> {
 }
 
 fn save_checkpoint(
-    sim: &dyn Simulation,
+    sim: &dyn Scenario,
     dir: &Path,
     scene_text: &str,
     state: &State,
@@ -566,7 +573,7 @@ fn save_checkpoint(
         program_version: env!("CARGO_PKG_VERSION").into(),
         scene_checksum: checkpoint::scene_checksum(scene_text),
         progress,
-        snapshot: sim.solver().snapshot(),
+        snapshot: sim.simulation().snapshot(),
     };
     output::atomic_write(&dir.join(CHECKPOINT_FILE), &checkpoint::encode(&checkpoint))
 }
@@ -729,34 +736,34 @@ fn mp4(dir: &Path, fps: f64) -> std::io::Result<bool> {
 }
 
 fn summary(
-    sim: &dyn Simulation,
+    sim: &dyn Scenario,
     file: &SceneFile,
     state: &State,
     renderer: Option<&Renderer>,
 ) -> serde_json::Value {
-    let solver = sim.solver();
+    let simulation = sim.simulation();
     let p = &state.progress;
-    let counters = solver.counters();
-    let mass = solver.total_mass();
+    let counters = simulation.counters();
+    let mass = simulation.total_mass();
     let state_checksum = crc32fast::hash(&checkpoint::encode(&Checkpoint {
         program_version: String::new(),
         scene_checksum: 0,
         progress: Progress::default(),
-        snapshot: solver.snapshot(),
+        snapshot: simulation.snapshot(),
     }));
     let mut map = serde_json::json!({
         "scene": file.kind.name(),
         "particles": {
-            "initial": solver.particles().len() as u64 + counters.removed - counters.created,
-            "final": solver.particles().len(),
+            "initial": simulation.particles().len() as u64 + counters.removed - counters.created,
+            "final": simulation.particles().len(),
             "created": counters.created,
             "removed": counters.removed,
-            "wall": solver.boundaries().particle_count(),
+            "wall": simulation.wall_particle_count(),
         },
-        "steps": solver.step_count(),
-        "simulated_time_s": solver.time(),
+        "steps": simulation.step_count(),
+        "simulated_time_s": simulation.time(),
         "wall_time_s": p.wall_seconds,
-        "particle_steps_per_second": particle_steps(&state.diagnostics, solver) / p.wall_seconds.max(1e-9),
+        "particle_steps_per_second": particle_steps(&state.diagnostics, simulation) / p.wall_seconds.max(1e-9),
         "dt_s": {
             "min": if p.dt_min.is_finite() { p.dt_min } else { 0.0 },
             "max": p.dt_max,
@@ -765,13 +772,13 @@ fn summary(
         "escaped": escaped(sim),
         // Relative to the initial mass plus what the openings added and removed.
         "mass_drift": if p.initial_mass > 0.0 {
-            let exchanged = f64::from(solver.particle_mass()) * (counters.created as f64 - counters.removed as f64);
+            let exchanged = f64::from(simulation.particle_mass()) * (counters.created as f64 - counters.removed as f64);
             (mass - p.initial_mass - exchanged) / p.initial_mass
         } else { 0.0 },
         "frames": state.frames.len(),
         "renderer": renderer.map_or("none".to_string(), Renderer::describe),
         "threads": rayon::current_num_threads(),
-        "warnings": solver.warnings(),
+        "warnings": simulation.warnings(),
         "state_checksum": format!("{state_checksum:08x}"),
     });
     if let serde_json::Value::Object(m) = &mut map {
@@ -808,7 +815,7 @@ impl ProgressDisplay {
         }
     }
 
-    fn update(&self, sim: &dyn Simulation, end_time: f64, started: Instant, before: f64) {
+    fn update(&self, sim: &dyn Scenario, end_time: f64, started: Instant, before: f64) {
         let now = Instant::now();
         let interval = if self.bar.is_some() {
             Duration::from_millis(100)
@@ -819,13 +826,13 @@ impl ProgressDisplay {
             return;
         }
         self.last.set(now);
-        let solver = sim.solver();
+        let simulation = sim.simulation();
         let elapsed = before + started.elapsed().as_secs_f64();
-        let rate = solver.step_count() as f64 / elapsed.max(1e-9);
+        let rate = simulation.step_count() as f64 / elapsed.max(1e-9);
         let message = format!(
             "t = {:.3} s, {} steps, {:.0} steps/s",
-            solver.time(),
-            solver.step_count(),
+            simulation.time(),
+            simulation.step_count(),
             rate
         );
         let fraction = sim.fraction(end_time);

@@ -22,7 +22,7 @@ use winit::window::{Window, WindowId};
 
 use crate::config::SceneFile;
 use crate::render::colormap;
-use crate::run::Simulation;
+use crate::run::Scenario;
 
 /// The colour fields `c` cycles through.
 pub const FIELDS: [&str; 5] = ["speed", "density", "pressure", "vorticity", "none"];
@@ -123,7 +123,7 @@ pub fn push_velocity(from: Vec2, to: Vec2, seconds: f32, limit: f32) -> Vec2 {
 /// Opens the window and runs until it is closed.
 pub fn view(
     file: SceneFile,
-    build: impl Fn() -> anyhow::Result<Box<dyn Simulation>> + 'static,
+    build: impl Fn() -> anyhow::Result<Box<dyn Scenario>> + 'static,
 ) -> anyhow::Result<()> {
     let context = GpuContext::new().context(
         "`sph view` draws with wgpu and found no adapter (on Linux without a GPU: apt-get install mesa-vulkan-drivers)",
@@ -163,12 +163,12 @@ struct WindowState {
     renderer: GpuRenderer,
 }
 
-type Builder = dyn Fn() -> anyhow::Result<Box<dyn Simulation>>;
+type Builder = dyn Fn() -> anyhow::Result<Box<dyn Scenario>>;
 
 struct App {
     file: SceneFile,
     build: Box<Builder>,
-    sim: Box<dyn Simulation>,
+    sim: Box<dyn Scenario>,
     controls: Controls,
     context: GpuContext,
     window: Option<WindowState>,
@@ -218,8 +218,8 @@ impl App {
             }
             return Ok(());
         }
-        let target = self.sim.solver().time() + 1.0 / 60.0;
-        while self.sim.solver().time() < target && start.elapsed() < budget {
+        let target = self.sim.simulation().time() + 1.0 / 60.0;
+        while self.sim.simulation().time() < target && start.elapsed() < budget {
             if self.sim.finished(self.file.run.end_time) {
                 self.controls.paused = true;
                 break;
@@ -233,39 +233,34 @@ impl App {
         let Some(state) = &mut self.window else {
             return Ok(());
         };
-        let solver = self.sim.solver();
-        let particles = solver.particles();
+        let simulation = self.sim.simulation();
+        let particles = simulation.particles();
         let field = self.controls.field();
         let scalars: Option<Vec<f32>> = match field {
-            "speed" => Some(particles.velocities().iter().map(|v| v.length()).collect()),
-            "density" => Some(particles.densities().to_vec()),
-            "pressure" => Some(particles.pressures().to_vec()),
-            "vorticity" => Some(solver.vorticity()),
+            "speed" => Some(particles.velocities.iter().map(|v| v.length()).collect()),
+            "density" => Some(particles.densities.to_vec()),
+            "pressure" => Some(particles.pressures.to_vec()),
+            "vorticity" => Some(simulation.vorticity()),
             _ => None,
         };
-        let wall_points: Vec<(Vec<Vec2>, bool)> = solver
-            .boundaries()
+        let walls: Vec<Wall<'_>> = simulation
             .walls()
             .iter()
-            .map(|w| (w.vertices().to_vec(), w.is_closed()))
-            .collect();
-        let walls: Vec<Wall<'_>> = wall_points
-            .iter()
-            .map(|(p, closed)| {
-                if *closed {
-                    Wall::polygon(p)
+            .map(|w| {
+                if w.closed {
+                    Wall::polygon(w.vertices)
                 } else {
-                    Wall::polyline(p)
+                    Wall::polyline(w.vertices)
                 }
             })
             .collect();
-        let mut scene = Scene::new(self.sim.world(), particles.positions())
+        let mut scene = Scene::new(self.sim.world(), particles.positions)
             .with_walls(&walls)
-            .with_time(solver.time());
+            .with_time(simulation.time());
         if let Some(s) = &scalars {
             scene = scene.with_scalars(s);
         }
-        let spacing = solver.parameters().particle_spacing;
+        let spacing = simulation.parameters().particle_spacing;
         let mut style = if self.controls.surface {
             Style::surface(spacing)
         } else {
@@ -309,7 +304,7 @@ impl App {
         state.window.set_title(&format!(
             "sph view — {} — t = {:.3} s — {} — {:.0} fps — [space] {} [s] step [r] reset [c] {field} [m] {} [drag] push [q] quit",
             self.file.kind.name(),
-            solver.time(),
+            simulation.time(),
             if self.controls.paused { "paused" } else { "running" },
             self.fps,
             if self.controls.paused { "run" } else { "pause" },

@@ -19,6 +19,10 @@
 //! - An adaptive time step that reports which limit bound it.
 //! - Parallel (rayon) per-particle gathers: bit-identical results for any
 //!   thread count.
+//! - What a front end needs of a simulation as the object-safe trait
+//!   [`Simulation`] (implemented by [`Solver`]), so other backends can plug in;
+//!   the method enums derive serde (`rename_all = "snake_case"`), their names
+//!   read back by [`variant_names`] and [`variant_name`].
 //!
 //! Units are SI; the solver is 2D, so mass is kg per metre of depth.
 //!
@@ -36,6 +40,7 @@
 //! # Ok::<(), sph_solver::SolverError>(())
 //! ```
 
+mod backend;
 pub mod boundary;
 mod error;
 mod hold;
@@ -46,6 +51,7 @@ pub mod scene;
 mod solver;
 mod state;
 
+pub use backend::{ParticlesView, Simulation, WallOutline};
 pub use boundary::WallModel;
 pub use error::{Field, Owner, SolverError};
 pub use glam::Vec2;
