@@ -78,10 +78,10 @@ struct RunArgs {
     #[arg(long, value_name = "N")]
     fps: Option<f64>,
     /// Frame renderer; same as `--set output.renderer=…`.
-    #[arg(long, value_parser = ["auto", "gpu", "cpu"])]
+    #[arg(long, value_parser = names::<config::RendererChoice>())]
     renderer: Option<String>,
     /// Per-frame particle data; same as `--set output.particles=…`.
-    #[arg(long, value_parser = ["vtk", "csv", "none"])]
+    #[arg(long, value_parser = names::<config::ParticleData>())]
     particles: Option<String>,
     /// Worker threads (0 = one per core; results do not depend on it).
     #[arg(long)]
@@ -92,6 +92,12 @@ struct RunArgs {
     /// No progress display.
     #[arg(long, short)]
     quiet: bool,
+}
+
+/// The names of a scene-file enum as clap's possible values (the serde
+/// names, so `--renderer` takes what `output.renderer` takes).
+fn names<T: serde::de::DeserializeOwned>() -> clap::builder::PossibleValuesParser {
+    clap::builder::PossibleValuesParser::new(sph_solver::variant_names::<T>().iter().copied())
 }
 
 /// Parses the command line, runs the command and returns the exit code.
@@ -176,7 +182,11 @@ fn read_scene(scene: &str) -> anyhow::Result<(String, String)> {
     let text = fs::read_to_string(path).map_err(|e| {
         input_error(format!(
             "cannot read scene file {scene}: {e} (built-in scenes: {})",
-            config::KINDS.join(", ")
+            scenes::BUILT_IN
+                .iter()
+                .map(|b| b.name)
+                .collect::<Vec<_>>()
+                .join(", ")
         ))
     })?;
     Ok((text, scene.to_string()))

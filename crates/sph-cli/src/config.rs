@@ -15,11 +15,11 @@
 
 use std::fmt;
 
-use serde::Deserialize;
 use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
 use sph_solver::{
     DensityKernel, EquationOfStateKind, Integrator, Preset, PressureForce, PressureKernel,
-    WallModel,
+    WallModel, variant_name, variant_names,
 };
 use toml::{Table, Value};
 
@@ -80,21 +80,165 @@ pub enum SceneKind {
     Heart(HeartScene),
 }
 
+/// A scene kind by name: what `[scene] kind` holds (its serde names).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Kind {
+    /// [`SceneKind::DamBreak`].
+    DamBreak,
+    /// [`SceneKind::HydrostaticTank`].
+    HydrostaticTank,
+    /// [`SceneKind::DropIntoPool`].
+    DropIntoPool,
+    /// [`SceneKind::Sloshing`].
+    Sloshing,
+    /// [`SceneKind::Piston`].
+    Piston,
+    /// [`SceneKind::Poiseuille`].
+    Poiseuille,
+    /// [`SceneKind::Couette`].
+    Couette,
+    /// [`SceneKind::TaylorGreen`].
+    TaylorGreen,
+    /// [`SceneKind::Heart`].
+    Heart,
+}
+
 impl SceneKind {
-    /// The `kind` string.
-    pub fn name(&self) -> &'static str {
+    /// Its kind, without the geometry.
+    pub fn kind(&self) -> Kind {
         match self {
-            Self::DamBreak(_) => "dam_break",
-            Self::HydrostaticTank(_) => "hydrostatic_tank",
-            Self::DropIntoPool(_) => "drop_into_pool",
-            Self::Sloshing(_) => "sloshing",
-            Self::Piston(_) => "piston",
-            Self::Poiseuille(_) => "poiseuille",
-            Self::Couette(_) => "couette",
-            Self::TaylorGreen(_) => "taylor_green",
-            Self::Heart(_) => "heart",
+            Self::DamBreak(_) => Kind::DamBreak,
+            Self::HydrostaticTank(_) => Kind::HydrostaticTank,
+            Self::DropIntoPool(_) => Kind::DropIntoPool,
+            Self::Sloshing(_) => Kind::Sloshing,
+            Self::Piston(_) => Kind::Piston,
+            Self::Poiseuille(_) => Kind::Poiseuille,
+            Self::Couette(_) => Kind::Couette,
+            Self::TaylorGreen(_) => Kind::TaylorGreen,
+            Self::Heart(_) => Kind::Heart,
         }
     }
+
+    /// The `kind` string.
+    pub fn name(&self) -> &'static str {
+        name(&self.kind())
+    }
+}
+
+/// The serde name of a scene-file enum value (`"dam_break"`, `"surface"`).
+pub fn name<T: Serialize>(value: &T) -> &'static str {
+    variant_name(value).unwrap_or_default()
+}
+
+/// The scene kinds, as written in `[scene] kind`.
+pub fn kinds() -> &'static [&'static str] {
+    variant_names::<Kind>()
+}
+
+/// `scene.container` of the sloshing scene.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContainerShape {
+    /// A circle of `radius`.
+    #[default]
+    Circle,
+    /// A regular polygon of `sides` with circumradius `radius`.
+    Polygon,
+}
+
+/// `output.mode`: how the particles are drawn.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DrawMode {
+    /// Discs coloured by `color_by`.
+    #[default]
+    Points,
+    /// The liquid look (kernel splat and threshold).
+    Surface,
+}
+
+/// A per-particle field to colour by (`output.color_by`, the viewer's `c` key).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ColorBy {
+    /// |v| (m/s).
+    #[default]
+    Speed,
+    /// ρ (kg/m³).
+    Density,
+    /// p (Pa).
+    Pressure,
+    /// ω (1/s).
+    Vorticity,
+    /// One colour.
+    None,
+}
+
+impl ColorBy {
+    /// The next field in declaration order (after `None`, `Speed` again).
+    pub fn next(self) -> Self {
+        match self {
+            Self::Speed => Self::Density,
+            Self::Density => Self::Pressure,
+            Self::Pressure => Self::Vorticity,
+            Self::Vorticity => Self::None,
+            Self::None => Self::Speed,
+        }
+    }
+}
+
+/// `output.colormap`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ColormapName {
+    /// [`sph_render::Colormap::Viridis`].
+    #[default]
+    Viridis,
+    /// [`sph_render::Colormap::Plasma`].
+    Plasma,
+    /// [`sph_render::Colormap::Coolwarm`] (diverging, for signed fields).
+    Coolwarm,
+    /// [`sph_render::Colormap::Grayscale`].
+    Grey,
+}
+
+impl ColormapName {
+    /// The renderer's colormap.
+    pub fn colormap(self) -> sph_render::Colormap {
+        match self {
+            Self::Viridis => sph_render::Colormap::Viridis,
+            Self::Plasma => sph_render::Colormap::Plasma,
+            Self::Coolwarm => sph_render::Colormap::Coolwarm,
+            Self::Grey => sph_render::Colormap::Grayscale,
+        }
+    }
+}
+
+/// `output.particles`: per-frame particle data.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ParticleData {
+    /// VTK XML PolyData (`.vtp`) with a `.pvd` collection.
+    #[default]
+    Vtk,
+    /// CSV.
+    Csv,
+    /// None.
+    None,
+}
+
+/// `output.renderer`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RendererChoice {
+    /// A hardware GPU if wgpu finds one, else the CPU renderer.
+    #[default]
+    Auto,
+    /// wgpu on whatever adapter there is (an error if none).
+    Gpu,
+    /// The CPU renderer.
+    Cpu,
 }
 
 /// `kind = "dam_break"`.
@@ -170,8 +314,8 @@ impl Default for DropScene {
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct SloshingScene {
-    /// `"circle"` or `"polygon"`.
-    pub container: String,
+    /// The container's shape.
+    pub container: ContainerShape,
     /// Number of sides of a polygon container (≥ 3).
     pub sides: u32,
     /// Radius (circumradius of a polygon) (m).
@@ -187,7 +331,7 @@ pub struct SloshingScene {
 impl Default for SloshingScene {
     fn default() -> Self {
         Self {
-            container: "circle".into(),
+            container: ContainerShape::Circle,
             sides: 7,
             radius: 0.5,
             fill: 0.45,
@@ -412,20 +556,20 @@ pub struct OutputSection {
     pub width: u32,
     /// Frame height (pixels).
     pub height: u32,
-    /// `"points"` (discs coloured by `color_by`) or `"surface"` (the liquid look).
-    pub mode: String,
-    /// The particle colour: `"speed"`, `"density"`, `"pressure"`, `"vorticity"` or `"none"`.
-    pub color_by: String,
-    /// `"viridis"`, `"plasma"`, `"coolwarm"` or `"grey"`.
-    pub colormap: String,
+    /// How particles are drawn.
+    pub mode: DrawMode,
+    /// The particle colour.
+    pub color_by: ColorBy,
+    /// The colormap.
+    pub colormap: ColormapName,
     /// Write PNG frames.
     pub frames: bool,
     /// Write `animation.gif` (and `animation.mp4` when ffmpeg is on PATH).
     pub animation: bool,
-    /// Per-frame particle data: `"vtk"`, `"csv"` or `"none"`.
-    pub particles: String,
-    /// `"auto"` (a real GPU if there is one, else the CPU renderer), `"gpu"` or `"cpu"`.
-    pub renderer: String,
+    /// Per-frame particle data.
+    pub particles: ParticleData,
+    /// The frame renderer.
+    pub renderer: RendererChoice,
     /// Diagnostics rows per simulated second.
     pub diagnostics_rate: f64,
 }
@@ -436,13 +580,13 @@ impl Default for OutputSection {
             fps: 30.0,
             width: 960,
             height: 540,
-            mode: "points".into(),
-            color_by: "speed".into(),
-            colormap: "viridis".into(),
+            mode: DrawMode::Points,
+            color_by: ColorBy::Speed,
+            colormap: ColormapName::Viridis,
             frames: true,
             animation: true,
-            particles: "vtk".into(),
-            renderer: "auto".into(),
+            particles: ParticleData::Vtk,
+            renderer: RendererChoice::Auto,
             diagnostics_rate: 200.0,
         }
     }
@@ -624,7 +768,7 @@ fn typed(table: &Table, context: &Context<'_>) -> anyhow::Result<SceneFile> {
             return Err(input_error(format!(
                 "{}: missing `[scene]` table with `kind = \"…\"` (one of {})",
                 context.source,
-                KINDS.join(", ")
+                kinds().join(", ")
             )));
         }
     };
@@ -639,33 +783,33 @@ fn typed(table: &Table, context: &Context<'_>) -> anyhow::Result<SceneFile> {
         None => {
             return Err(context.error(
                 "scene",
-                format!("missing field `kind` (one of {})", KINDS.join(", ")),
+                format!("missing field `kind` (one of {})", kinds().join(", ")),
             ));
         }
     };
     let scene = Value::Table(scene);
     let s = Some(&scene);
-    let kind = match kind.as_str() {
-        "dam_break" => SceneKind::DamBreak(section(s, "scene", context)?),
-        "hydrostatic_tank" => SceneKind::HydrostaticTank(section(s, "scene", context)?),
-        "drop_into_pool" => SceneKind::DropIntoPool(section(s, "scene", context)?),
-        "sloshing" => SceneKind::Sloshing(section(s, "scene", context)?),
-        "piston" => SceneKind::Piston(section(s, "scene", context)?),
-        "poiseuille" => SceneKind::Poiseuille(section(s, "scene", context)?),
-        "couette" => SceneKind::Couette(section(s, "scene", context)?),
-        "taylor_green" => SceneKind::TaylorGreen(section(s, "scene", context)?),
-        "heart" => {
+    let Ok(known) = Kind::deserialize(Value::String(kind.clone())) else {
+        return Err(context.error(
+            "scene.kind",
+            format!(
+                "unknown scene `{kind}`, expected one of {}",
+                kinds().join(", ")
+            ),
+        ));
+    };
+    let kind = match known {
+        Kind::DamBreak => SceneKind::DamBreak(section(s, "scene", context)?),
+        Kind::HydrostaticTank => SceneKind::HydrostaticTank(section(s, "scene", context)?),
+        Kind::DropIntoPool => SceneKind::DropIntoPool(section(s, "scene", context)?),
+        Kind::Sloshing => SceneKind::Sloshing(section(s, "scene", context)?),
+        Kind::Piston => SceneKind::Piston(section(s, "scene", context)?),
+        Kind::Poiseuille => SceneKind::Poiseuille(section(s, "scene", context)?),
+        Kind::Couette => SceneKind::Couette(section(s, "scene", context)?),
+        Kind::TaylorGreen => SceneKind::TaylorGreen(section(s, "scene", context)?),
+        Kind::Heart => {
             section::<NoFields>(s, "scene", context)?;
             SceneKind::Heart(section(table.get("heart"), "heart", context)?)
-        }
-        other => {
-            return Err(context.error(
-                "scene.kind",
-                format!(
-                    "unknown scene `{other}`, expected one of {}",
-                    KINDS.join(", ")
-                ),
-            ));
         }
     };
     if table.contains_key("heart") && !matches!(kind, SceneKind::Heart(_)) {
@@ -683,19 +827,6 @@ fn typed(table: &Table, context: &Context<'_>) -> anyhow::Result<SceneFile> {
         output: section(table.get("output"), "output", context)?,
     })
 }
-
-/// The scene kinds, as written in `[scene] kind`.
-pub const KINDS: [&str; 9] = [
-    "dam_break",
-    "hydrostatic_tank",
-    "drop_into_pool",
-    "sloshing",
-    "piston",
-    "poiseuille",
-    "couette",
-    "taylor_green",
-    "heart",
-];
 
 /// A range check: `Ok` if `value` is finite and in `lo..=hi`.
 pub(crate) fn within(path: &str, value: f64, lo: f64, hi: f64) -> anyhow::Result<()> {
@@ -715,21 +846,6 @@ pub(crate) fn positive(path: &str, value: f64) -> anyhow::Result<()> {
     } else {
         Err(input_error(format!(
             "`{path}` = {value} is out of range: it must be a finite number > 0"
-        )))
-    }
-}
-
-fn one_of(path: &str, value: &str, allowed: &[&str]) -> anyhow::Result<()> {
-    if allowed.contains(&value) {
-        Ok(())
-    } else {
-        Err(input_error(format!(
-            "`{path}` = \"{value}\" is not allowed: expected one of {}",
-            allowed
-                .iter()
-                .map(|a| format!("\"{a}\""))
-                .collect::<Vec<_>>()
-                .join(", ")
         )))
     }
 }
@@ -766,7 +882,6 @@ fn check(file: &SceneFile) -> anyhow::Result<()> {
             }
         }
         SceneKind::Sloshing(s) => {
-            one_of("scene.container", &s.container, &["circle", "polygon"])?;
             within("scene.sides", s.sides.into(), 3.0, 64.0)?;
             positive("scene.radius", s.radius.into())?;
             within("scene.fill", s.fill.into(), 0.01, 0.95)?;
@@ -828,19 +943,6 @@ fn check(file: &SceneFile) -> anyhow::Result<()> {
     within("output.fps", out.fps, 0.0, 1000.0)?;
     within("output.width", out.width.into(), 16.0, 8192.0)?;
     within("output.height", out.height.into(), 16.0, 8192.0)?;
-    one_of("output.mode", &out.mode, &["points", "surface"])?;
-    one_of(
-        "output.color_by",
-        &out.color_by,
-        &["speed", "density", "pressure", "vorticity", "none"],
-    )?;
-    one_of(
-        "output.colormap",
-        &out.colormap,
-        &["viridis", "plasma", "coolwarm", "grey"],
-    )?;
-    one_of("output.particles", &out.particles, &["vtk", "csv", "none"])?;
-    one_of("output.renderer", &out.renderer, &["auto", "gpu", "cpu"])?;
     within("output.diagnostics_rate", out.diagnostics_rate, 0.0, 1e6)?;
     Ok(())
 }
@@ -881,7 +983,7 @@ mod tests {
         assert_eq!(file.fluid.dx, Some(0.05));
         assert_eq!(file.fluid.time_step.fixed, Some(1e-4));
         assert_eq!(file.fluid.gravity, Some([0.0, -1.0]));
-        assert_eq!(file.output.renderer, "cpu");
+        assert_eq!(file.output.renderer, RendererChoice::Cpu);
         let SceneKind::DamBreak(scene) = file.kind else {
             panic!("dam break")
         };
@@ -952,5 +1054,54 @@ mod tests {
             e.contains("unknown variant `fast`, expected `water` or `paper`"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn output_and_scene_choices_are_enums_too() {
+        let file = load(
+            "[scene]\nkind = \"sloshing\"\ncontainer = \"polygon\"\n[output]\nmode = \"surface\"\ncolor_by = \"vorticity\"\ncolormap = \"grey\"\nparticles = \"csv\"\n",
+            "t",
+            &[],
+        )
+        .expect("valid");
+        assert_eq!(file.kind.kind(), Kind::Sloshing);
+        assert_eq!(file.kind.name(), "sloshing");
+        let SceneKind::Sloshing(sloshing) = &file.kind else {
+            panic!("sloshing")
+        };
+        assert_eq!(sloshing.container, ContainerShape::Polygon);
+        let out = &file.output;
+        assert_eq!(out.mode, DrawMode::Surface);
+        assert_eq!(out.color_by, ColorBy::Vorticity);
+        assert_eq!(out.colormap, ColormapName::Grey);
+        assert_eq!(out.particles, ParticleData::Csv);
+        let e = error(
+            "[scene]\nkind = \"dam_break\"\n[output]\ncolor_by = \"heat\"\n",
+            &[],
+        );
+        assert!(
+            e.contains("`output.color_by` (line 4): unknown variant `heat`, expected one of `speed`, `density`, `pressure`, `vorticity`, `none`"),
+            "{e}"
+        );
+        let e = error(
+            "[scene]\nkind = \"sloshing\"\ncontainer = \"square\"\n",
+            &[],
+        );
+        assert!(
+            e.contains("`scene.container` (line 3): unknown variant `square`, expected `circle` or `polygon`"),
+            "{e}"
+        );
+        assert_eq!(kinds().len(), 9);
+        assert_eq!(kinds()[0], "dam_break");
+        let mut field = ColorBy::Speed;
+        for name in variant_names::<ColorBy>() {
+            assert_eq!(
+                super::name(&field),
+                *name,
+                "next() walks the declaration order"
+            );
+            field = field.next();
+        }
+        assert_eq!(field, ColorBy::Speed);
     }
 }

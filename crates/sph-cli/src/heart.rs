@@ -10,7 +10,9 @@ use sph_heart::{HeartError, HeartParameters, HeartSimulation, SphParameters};
 use sph_render::{Range, Rect};
 use sph_solver::{Simulation, StepStats};
 
-use crate::config::{FluidSection, HeartScene, OutputSection, SceneFile, input_error};
+use crate::config::{
+    ColorBy, ColormapName, FluidSection, HeartScene, OutputSection, SceneFile, input_error,
+};
 use crate::output::{self, Panel};
 use crate::render::{Frame, Renderer};
 use crate::run::Scenario;
@@ -142,10 +144,20 @@ impl Heart {
                 "speed",
                 &peak.speed,
                 Range::Fixed { min: 0.0, max: 0.5 },
-                "viridis",
+                ColormapName::Viridis,
             ),
-            ("vorticity", &peak.vorticity, Range::Symmetric, "coolwarm"),
-            ("pressure", &peak.pressure_mmhg, Range::Auto, "plasma"),
+            (
+                "vorticity",
+                &peak.vorticity,
+                Range::Symmetric,
+                ColormapName::Coolwarm,
+            ),
+            (
+                "pressure",
+                &peak.pressure_mmhg,
+                Range::Auto,
+                ColormapName::Plasma,
+            ),
         ] {
             let frame = Frame {
                 world: self.world(),
@@ -160,7 +172,7 @@ impl Heart {
             let style = OutputSection {
                 width: 600,
                 height: 800,
-                colormap: colormap.into(),
+                colormap,
                 ..OutputSection::default()
             };
             let image = renderer.draw(&frame, &style)?;
@@ -243,10 +255,12 @@ impl Scenario for Heart {
         (Vec2::splat(-1.0), Vec2::splat(1.0))
     }
 
-    fn range(&self, field: &str) -> Range {
+    fn range(&self, field: ColorBy) -> Range {
         match field {
-            "speed" => Range::Fixed { min: 0.0, max: 0.5 },
-            _ => Range::Auto,
+            ColorBy::Speed => Range::Fixed { min: 0.0, max: 0.5 },
+            ColorBy::Density | ColorBy::Pressure | ColorBy::Vorticity | ColorBy::None => {
+                Range::Auto
+            }
         }
     }
 

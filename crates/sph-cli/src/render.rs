@@ -5,10 +5,10 @@
 use glam::Vec2;
 use sph_render::image::RgbaImage;
 use sph_render::{
-    Colormap, CpuRenderer, GpuContext, GpuOptions, GpuRenderer, Range, Rect, Scene, Style, Wall,
+    CpuRenderer, GpuContext, GpuOptions, GpuRenderer, Range, Rect, Scene, Style, Wall,
 };
 
-use crate::config::OutputSection;
+use crate::config::{DrawMode, OutputSection, RendererChoice};
 
 /// The renderer chosen for a run.
 pub enum Renderer {
@@ -19,22 +19,22 @@ pub enum Renderer {
 }
 
 impl Renderer {
-    /// `"auto"`: a hardware GPU if wgpu finds one, else the CPU renderer;
-    /// `"gpu"`: wgpu on whatever adapter there is (lavapipe included), an
-    /// error if none; `"cpu"`: the CPU renderer.
-    pub fn choose(choice: &str) -> anyhow::Result<Self> {
+    /// `auto`: a hardware GPU if wgpu finds one, else the CPU renderer;
+    /// `gpu`: wgpu on whatever adapter there is (lavapipe included), an
+    /// error if none; `cpu`: the CPU renderer.
+    pub fn choose(choice: RendererChoice) -> anyhow::Result<Self> {
         match choice {
-            "cpu" => Ok(Self::Cpu(CpuRenderer::new())),
-            "gpu" => {
+            RendererChoice::Cpu => Ok(Self::Cpu(CpuRenderer::new())),
+            RendererChoice::Gpu => {
                 let context = GpuContext::new()
                     .map_err(|e| anyhow::anyhow!("`output.renderer` = \"gpu\": {e}"))?;
                 let name = context.adapter_description();
                 Ok(Self::Gpu(Box::new(GpuRenderer::new(&context)), name))
             }
-            _ if !gpu_device_present() => Ok(Self::Cpu(CpuRenderer::new())),
+            RendererChoice::Auto if !gpu_device_present() => Ok(Self::Cpu(CpuRenderer::new())),
             // Hardware GPUs are behind the primary backends (Vulkan, Metal,
             // DX12); probing GL as well only finds llvmpipe and talks on stderr.
-            _ => match GpuContext::with_options(&GpuOptions {
+            RendererChoice::Auto => match GpuContext::with_options(&GpuOptions {
                 backends: Some(sph_render::wgpu::Backends::PRIMARY),
                 ..GpuOptions::default()
             }) {
@@ -84,12 +84,11 @@ impl Renderer {
         if let Some(scalars) = frame.scalars {
             scene = scene.with_scalars(scalars);
         }
-        let mut style = if output.mode == "surface" {
-            Style::surface(frame.spacing)
-        } else {
-            Style::points(0.5 * frame.spacing)
+        let mut style = match output.mode {
+            DrawMode::Surface => Style::surface(frame.spacing),
+            DrawMode::Points => Style::points(0.5 * frame.spacing),
         };
-        style.colormap = colormap(&output.colormap);
+        style.colormap = output.colormap.colormap();
         style.range = frame.range;
         // Membrane potentials of the FitzHugh–Nagumo cable span about −2..2.
         style.wall_range = Range::Fixed {
@@ -141,14 +140,4 @@ pub struct Frame<'a> {
     pub time: f64,
     /// Particle spacing (m), for the disc size and the surface kernel.
     pub spacing: f32,
-}
-
-/// The colormap named in the scene file.
-pub fn colormap(name: &str) -> Colormap {
-    match name {
-        "plasma" => Colormap::Plasma,
-        "coolwarm" => Colormap::Coolwarm,
-        "grey" => Colormap::Grayscale,
-        _ => Colormap::Viridis,
-    }
 }

@@ -16,7 +16,7 @@ use sph_render::{Range, Rect};
 use sph_solver::{Domain, Scene, Simulation, Solver, SolverSnapshot, StepStats};
 
 use crate::checkpoint::{self, Checkpoint, Progress};
-use crate::config::{SceneFile, input_error};
+use crate::config::{ColorBy, ParticleData, SceneFile, input_error};
 use crate::output::{self, DiagnosticsRow, Panel, ParticleFrame};
 use crate::render::{Frame, Renderer};
 use crate::scenes;
@@ -43,7 +43,7 @@ pub trait Scenario {
     /// The domain particles must stay in (for the `escaped` count).
     fn domain(&self) -> (Vec2, Vec2);
     /// The fixed colour range of a scalar field, where the scene knows one.
-    fn range(&self, field: &str) -> Range;
+    fn range(&self, field: ColorBy) -> Range;
     /// A scalar per vertex for each wall, where the scene colours its walls.
     fn wall_scalars(&self) -> Vec<Option<Vec<f32>>> {
         Vec::new()
@@ -116,18 +116,18 @@ impl Scenario for Plain {
     fn domain(&self) -> (Vec2, Vec2) {
         (self.domain.min, self.domain.max)
     }
-    fn range(&self, field: &str) -> Range {
+    fn range(&self, field: ColorBy) -> Range {
         match field {
-            "speed" if self.expected_speed > 0.0 => Range::Fixed {
+            ColorBy::Speed if self.expected_speed > 0.0 => Range::Fixed {
                 min: 0.0,
                 max: self.expected_speed,
             },
-            "density" => Range::Fixed {
+            ColorBy::Density => Range::Fixed {
                 min: 0.97 * self.rest_density,
                 max: 1.03 * self.rest_density,
             },
-            "vorticity" => Range::Symmetric,
-            _ => Range::Auto,
+            ColorBy::Vorticity => Range::Symmetric,
+            ColorBy::Speed | ColorBy::Pressure | ColorBy::None => Range::Auto,
         }
     }
 }
@@ -261,14 +261,14 @@ pub fn drive(
         let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
     }
     let mut renderer = if out.frames && out.fps > 0.0 {
-        Some(Renderer::choose(&out.renderer)?)
+        Some(Renderer::choose(out.renderer)?)
     } else {
         None
     };
     if out.frames && out.fps > 0.0 {
         fs::create_dir_all(dir.join("frames"))?;
     }
-    if out.particles != "none" && out.fps > 0.0 {
+    if out.particles != ParticleData::None && out.fps > 0.0 {
         fs::create_dir_all(dir.join("particles"))?;
     }
     let mut state = match resumed {
@@ -456,18 +456,12 @@ fn write_frame(
     let index = state.frames.len() as u64;
     let mut files = Vec::new();
     if let Some(renderer) = renderer {
-        let scalars: Option<Vec<f32>> = match out.color_by.as_str() {
-            "speed" => Some(particles.velocities.iter().map(|v| v.length()).collect()),
-            "density" => Some(particles.densities.to_vec()),
-            "pressure" => Some(particles.pressures.to_vec()),
-            "vorticity" => Some(simulation.vorticity()),
-            _ => None,
-        };
+        let scalars = scalar_field(simulation, out.color_by);
         let frame = Frame {
             world: sim.world(),
             positions: particles.positions,
             scalars: scalars.as_deref(),
-            range: sim.range(&out.color_by),
+            range: sim.range(out.color_by),
             walls: wall_outlines(simulation),
             wall_scalars: sim.wall_scalars(),
             time: simulation.time(),
@@ -483,7 +477,7 @@ fn write_frame(
         output::atomic_write(&dir.join(&name), &png)?;
         files.push(name);
     }
-    let vorticity = if out.particles == "vtk" {
+    let vorticity = if out.particles == ParticleData::Vtk {
         simulation.vorticity()
     } else {
         Vec::new()
@@ -496,8 +490,8 @@ fn write_frame(
         vorticity: &vorticity,
         ids: particles.ids,
     };
-    match out.particles.as_str() {
-        "vtk" => {
+    match out.particles {
+        ParticleData::Vtk => {
             let name = format!("particles/particles_{index:05}.vtp");
             output::atomic_write(
                 &dir.join(&name),
@@ -505,12 +499,12 @@ fn write_frame(
             )?;
             files.push(name);
         }
-        "csv" => {
+        ParticleData::Csv => {
             let name = format!("particles/particles_{index:05}.csv");
             output::atomic_write(&dir.join(&name), output::particle_csv(&data).as_bytes())?;
             files.push(name);
         }
-        _ => {}
+        ParticleData::None => {}
     }
     state.frames.push(FrameEntry {
         frame: index,
@@ -518,6 +512,18 @@ fn write_frame(
         files,
     });
     Ok(())
+}
+
+/// The per-particle values of `field` (`None` for one colour).
+pub fn scalar_field(simulation: &dyn Simulation, field: ColorBy) -> Option<Vec<f32>> {
+    let particles = simulation.particles();
+    match field {
+        ColorBy::Speed => Some(particles.velocities.iter().map(|v| v.length()).collect()),
+        ColorBy::Density => Some(particles.densities.to_vec()),
+        ColorBy::Pressure => Some(particles.pressures.to_vec()),
+        ColorBy::Vorticity => Some(simulation.vorticity()),
+        ColorBy::None => None,
+    }
 }
 
 /// Every wall's vertices now and whether it is closed, for a [`Frame`].

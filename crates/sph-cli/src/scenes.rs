@@ -7,7 +7,7 @@ use sph_solver::{
     EquationOfState, Field, FluidParameters, Owner, Preset, Scene, SolverError, TimeStep,
 };
 
-use crate::config::{SceneFile, SceneKind, input_error};
+use crate::config::{ContainerShape, SceneFile, SceneKind, input_error};
 
 /// A built-in scene: its name, one line about it and its scene file.
 pub struct BuiltIn {
@@ -156,13 +156,12 @@ pub fn build(file: &SceneFile) -> anyhow::Result<Scene> {
             scene::drop_into_pool(s.width, s.depth, s.radius, s.height, dx)
         }
         SceneKind::Sloshing(s) => {
-            let container = if s.container == "polygon" {
-                Container::Polygon {
+            let container = match s.container {
+                ContainerShape::Polygon => Container::Polygon {
                     sides: s.sides,
                     radius: s.radius,
-                }
-            } else {
-                Container::Circle { radius: s.radius }
+                },
+                ContainerShape::Circle => Container::Circle { radius: s.radius },
             };
             scene::sloshing(container, s.fill, s.amplitude, s.frequency, dx)
         }
@@ -489,37 +488,61 @@ mod tests {
         assert_eq!(file_path(field), "Wall::motion");
     }
 
-    /// The comments of `scenes/dam_break.toml` list every method name the
-    /// solver's enums accept (and only those).
+    /// The comments of the scene files list every name the enums accept
+    /// (and only those): the methods and output choices in
+    /// `scenes/dam_break.toml`, the container in `scenes/sloshing.toml`.
     #[test]
     fn the_scene_file_comments_list_the_enum_names() {
+        use crate::config::{ColorBy, ColormapName, DrawMode, ParticleData, RendererChoice};
         use sph_solver::{
             DensityKernel, EquationOfStateKind, Integrator, PressureForce, PressureKernel,
             WallModel, variant_names,
         };
-        let text = built_in("dam_break").expect("built in").toml;
-        for (field, names) in [
-            ("preset", variant_names::<Preset>()),
-            ("equation_of_state", variant_names::<EquationOfStateKind>()),
-            ("pressure_force", variant_names::<PressureForce>()),
-            ("pressure_kernel", variant_names::<PressureKernel>()),
-            ("density_kernel", variant_names::<DensityKernel>()),
-            ("wall_model", variant_names::<WallModel>()),
-            ("integrator", variant_names::<Integrator>()),
+        for (scene, field, names) in [
+            ("dam_break", "preset", variant_names::<Preset>()),
+            (
+                "dam_break",
+                "equation_of_state",
+                variant_names::<EquationOfStateKind>(),
+            ),
+            (
+                "dam_break",
+                "pressure_force",
+                variant_names::<PressureForce>(),
+            ),
+            (
+                "dam_break",
+                "pressure_kernel",
+                variant_names::<PressureKernel>(),
+            ),
+            (
+                "dam_break",
+                "density_kernel",
+                variant_names::<DensityKernel>(),
+            ),
+            ("dam_break", "wall_model", variant_names::<WallModel>()),
+            ("dam_break", "integrator", variant_names::<Integrator>()),
+            ("dam_break", "mode", variant_names::<DrawMode>()),
+            ("dam_break", "color_by", variant_names::<ColorBy>()),
+            ("dam_break", "colormap", variant_names::<ColormapName>()),
+            ("dam_break", "particles", variant_names::<ParticleData>()),
+            ("dam_break", "renderer", variant_names::<RendererChoice>()),
+            ("sloshing", "container", variant_names::<ContainerShape>()),
         ] {
+            let text = built_in(scene).expect("built in").toml;
             let line = text
                 .lines()
                 .find(|l| {
                     l.trim_start_matches(['#', ' '])
                         .starts_with(&format!("{field} ="))
                 })
-                .unwrap_or_else(|| panic!("no `{field}` line"));
+                .unwrap_or_else(|| panic!("{scene}: no `{field}` line"));
             let mut quoted: Vec<&str> = line.split('"').skip(1).step_by(2).collect();
             quoted.sort_unstable();
             quoted.dedup();
             let mut expected = names.to_vec();
             expected.sort_unstable();
-            assert_eq!(quoted, expected, "{line}");
+            assert_eq!(quoted, expected, "{scene}: {line}");
         }
     }
 

@@ -20,12 +20,8 @@ use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
 use winit::keyboard::{Key, NamedKey};
 use winit::window::{Window, WindowId};
 
-use crate::config::SceneFile;
-use crate::render::colormap;
-use crate::run::Scenario;
-
-/// The colour fields `c` cycles through.
-pub const FIELDS: [&str; 5] = ["speed", "density", "pressure", "vorticity", "none"];
+use crate::config::{self, ColorBy, ColormapName, DrawMode, SceneFile};
+use crate::run::{Scenario, scalar_field};
 
 /// What a key does.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -62,8 +58,8 @@ pub fn action_for(key: &str) -> Option<Action> {
 pub struct Controls {
     /// Stepping stopped.
     pub paused: bool,
-    /// Index into [`FIELDS`].
-    pub field: usize,
+    /// The colour field (`c` steps through [`ColorBy`] in order).
+    pub field: ColorBy,
     /// Liquid-surface look instead of discs.
     pub surface: bool,
     /// Steps requested while paused.
@@ -79,11 +75,8 @@ impl Controls {
     pub fn new(file: &SceneFile) -> Self {
         Self {
             paused: false,
-            field: FIELDS
-                .iter()
-                .position(|f| *f == file.output.color_by)
-                .unwrap_or(0),
-            surface: file.output.mode == "surface",
+            field: file.output.color_by,
+            surface: file.output.mode == DrawMode::Surface,
             pending_steps: 0,
             reset: false,
             quit: false,
@@ -99,15 +92,15 @@ impl Controls {
                 self.pending_steps += 1;
             }
             Action::Reset => self.reset = true,
-            Action::NextField => self.field = (self.field + 1) % FIELDS.len(),
+            Action::NextField => self.field = self.field.next(),
             Action::ToggleSurface => self.surface = !self.surface,
             Action::Quit => self.quit = true,
         }
     }
 
     /// The current colour field.
-    pub fn field(&self) -> &'static str {
-        FIELDS[self.field]
+    pub fn field(&self) -> ColorBy {
+        self.field
     }
 }
 
@@ -236,13 +229,7 @@ impl App {
         let simulation = self.sim.simulation();
         let particles = simulation.particles();
         let field = self.controls.field();
-        let scalars: Option<Vec<f32>> = match field {
-            "speed" => Some(particles.velocities.iter().map(|v| v.length()).collect()),
-            "density" => Some(particles.densities.to_vec()),
-            "pressure" => Some(particles.pressures.to_vec()),
-            "vorticity" => Some(simulation.vorticity()),
-            _ => None,
-        };
+        let scalars = scalar_field(simulation, field);
         let walls: Vec<Wall<'_>> = simulation
             .walls()
             .iter()
@@ -266,11 +253,12 @@ impl App {
         } else {
             Style::points(0.5 * spacing)
         };
-        style.colormap = colormap(if field == "vorticity" {
-            "coolwarm"
+        style.colormap = if field == ColorBy::Vorticity {
+            ColormapName::Coolwarm
         } else {
-            &self.file.output.colormap
-        });
+            self.file.output.colormap
+        }
+        .colormap();
         style.range = self.sim.range(field);
         if scalars.is_none() {
             style.color_bar = None;
@@ -302,13 +290,14 @@ impl App {
             self.fps_since = Instant::now();
         }
         state.window.set_title(&format!(
-            "sph view — {} — t = {:.3} s — {} — {:.0} fps — [space] {} [s] step [r] reset [c] {field} [m] {} [drag] push [q] quit",
+            "sph view — {} — t = {:.3} s — {} — {:.0} fps — [space] {} [s] step [r] reset [c] {} [m] {} [drag] push [q] quit",
             self.file.kind.name(),
             simulation.time(),
             if self.controls.paused { "paused" } else { "running" },
             self.fps,
             if self.controls.paused { "run" } else { "pause" },
-            if self.controls.surface { "points" } else { "surface" },
+            config::name(&field),
+            config::name(if self.controls.surface { &DrawMode::Points } else { &DrawMode::Surface }),
         ));
         Ok(())
     }
@@ -366,7 +355,7 @@ impl ApplicationHandler for App {
                     let seconds = self.last_frame.elapsed().as_secs_f32().max(1.0 / 240.0);
                     let world = self.sim.world();
                     let radius = 0.08 * world.size().max_element();
-                    let limit = 2.0 * self.sim.range("speed").resolve(&[]).1.max(1.0);
+                    let limit = 2.0 * self.sim.range(ColorBy::Speed).resolve(&[]).1.max(1.0);
                     self.sim
                         .push(b, radius, push_velocity(a, b, seconds, limit));
                 }
@@ -398,21 +387,21 @@ mod tests {
     fn keys_drive_the_controls() {
         let file = load("[scene]\nkind = \"dam_break\"\n", "t", &[]).expect("valid");
         let mut c = Controls::new(&file);
-        assert_eq!(c.field(), "speed");
+        assert_eq!(c.field(), ColorBy::Speed);
         assert!(!c.paused && !c.surface);
         for key in [" ", "c", "c", "m", "s", "ArrowRight"] {
             c.apply(action_for(key).expect("bound"));
         }
         assert!(c.paused, "a step pauses");
         assert_eq!(c.pending_steps, 2);
-        assert_eq!(c.field(), "pressure");
+        assert_eq!(c.field(), ColorBy::Pressure);
         assert!(c.surface);
         c.apply(action_for("r").unwrap());
         assert!(c.reset);
-        for _ in 0..FIELDS.len() {
+        for _ in 0..sph_solver::variant_names::<ColorBy>().len() {
             c.apply(Action::NextField);
         }
-        assert_eq!(c.field(), "pressure", "the fields cycle");
+        assert_eq!(c.field(), ColorBy::Pressure, "the fields cycle");
         assert_eq!(action_for("x"), None);
         c.apply(action_for("Escape").unwrap());
         assert!(c.quit);

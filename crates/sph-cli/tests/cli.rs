@@ -607,7 +607,7 @@ fn bad_input_gets_exit_code_2_and_a_message_naming_the_problem() {
                 "--set".into(),
                 "output.renderer=metal".into(),
             ],
-            "`output.renderer` = \"metal\" is not allowed",
+            "`output.renderer` (set by --set): unknown variant `metal`, expected one of `auto`, `gpu`, `cpu`",
         ),
         (
             vec![
