@@ -58,6 +58,7 @@ mod tests {
                 "anyhow",
                 "ctrlc",
                 "crc32fast",
+                "postcard",
                 "winit",
             ],
         ),

@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 use crate::config::{self, InputError, SceneFile, input_error};
-use crate::run::{Options, Outcome, Simulation};
+use crate::run::{Options, Outcome, Scenario};
 use crate::{checkpoint, heart, output, run, scenes};
 
 /// Runs 2D SPH liquid scenes (Müller et al. 2003, corrected) and writes
@@ -78,10 +78,10 @@ struct RunArgs {
     #[arg(long, value_name = "N")]
     fps: Option<f64>,
     /// Frame renderer; same as `--set output.renderer=…`.
-    #[arg(long, value_parser = ["auto", "gpu", "cpu"])]
+    #[arg(long, value_parser = names::<config::RendererChoice>())]
     renderer: Option<String>,
     /// Per-frame particle data; same as `--set output.particles=…`.
-    #[arg(long, value_parser = ["vtk", "csv", "none"])]
+    #[arg(long, value_parser = names::<config::ParticleData>())]
     particles: Option<String>,
     /// Worker threads (0 = one per core; results do not depend on it).
     #[arg(long)]
@@ -92,6 +92,12 @@ struct RunArgs {
     /// No progress display.
     #[arg(long, short)]
     quiet: bool,
+}
+
+/// The names of a scene-file enum as clap's possible values (the serde
+/// names, so `--renderer` takes what `output.renderer` takes).
+fn names<T: serde::de::DeserializeOwned>() -> clap::builder::PossibleValuesParser {
+    clap::builder::PossibleValuesParser::new(sph_solver::variant_names::<T>().iter().copied())
 }
 
 /// Parses the command line, runs the command and returns the exit code.
@@ -138,7 +144,7 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
             scenes::check_memory(&file)?;
             set_threads(file.run.threads)?;
             let for_build = file.clone();
-            crate::view::view(file, move || simulation(&for_build))?;
+            crate::view::view(file, move || scenario(&for_build))?;
             Ok(ExitCode::SUCCESS)
         }
         Command::Scenes => {
@@ -176,7 +182,11 @@ fn read_scene(scene: &str) -> anyhow::Result<(String, String)> {
     let text = fs::read_to_string(path).map_err(|e| {
         input_error(format!(
             "cannot read scene file {scene}: {e} (built-in scenes: {})",
-            config::KINDS.join(", ")
+            scenes::BUILT_IN
+                .iter()
+                .map(|b| b.name)
+                .collect::<Vec<_>>()
+                .join(", ")
         ))
     })?;
     Ok((text, scene.to_string()))
@@ -186,11 +196,12 @@ fn read_scene(scene: &str) -> anyhow::Result<(String, String)> {
 /// Builds the scene: its particle count and the solver's fluid parameters.
 fn check_buildable(file: &SceneFile) -> anyhow::Result<(usize, sph_solver::FluidParameters)> {
     scenes::check_memory(file)?;
-    let sim = simulation(file)?;
-    Ok((sim.solver().particles().len(), *sim.solver().parameters()))
+    let sim = scenario(file)?;
+    let simulation = sim.simulation();
+    Ok((simulation.particles().len(), *simulation.parameters()))
 }
 
-fn simulation(file: &SceneFile) -> anyhow::Result<Box<dyn Simulation>> {
+fn scenario(file: &SceneFile) -> anyhow::Result<Box<dyn Scenario>> {
     Ok(match &file.kind {
         config::SceneKind::Heart(heart) => Box::new(heart::Heart::new(heart, file)?),
         _ => Box::new(run::Plain::new(scenes::build(file)?)?),
@@ -233,7 +244,7 @@ fn run_command(args: RunArgs) -> anyhow::Result<ExitCode> {
         .out
         .unwrap_or_else(|| PathBuf::from("out").join(file.kind.name()));
     let effective = effective_text(&file)?;
-    let mut sim = simulation(&file)?;
+    let mut sim = scenario(&file)?;
     run::prepare_directory(&out, &effective, args.force)?;
     let options = Options {
         out: out.clone(),
@@ -299,7 +310,7 @@ fn resume_command(
         return Err(input_error("--beats is for the heart scene"));
     }
     set_threads(file.run.threads)?;
-    let mut sim = simulation(&file)?;
+    let mut sim = scenario(&file)?;
     sim.restore(&checkpoint.snapshot)?;
     // An extended end time changes the effective scene: keep the run
     // directory's scene.toml and checkpoint in step.

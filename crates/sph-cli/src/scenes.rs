@@ -2,14 +2,12 @@
 //! and the step from a checked [`SceneFile`] to a solver [`Scene`].
 
 use glam::Vec2;
-use sph_solver::boundary::WallModel;
 use sph_solver::scene::{self, Container, DamBreak};
 use sph_solver::{
-    DensityKernel, EquationOfState, FluidParameters, Integrator, PressureForce, PressureKernel,
-    Scene, TimeStep,
+    EquationOfState, Field, FluidParameters, Owner, Preset, Scene, SolverError, TimeStep,
 };
 
-use crate::config::{SceneFile, SceneKind, input_error};
+use crate::config::{ContainerShape, SceneFile, SceneKind, input_error};
 
 /// A built-in scene: its name, one line about it and its scene file.
 pub struct BuiltIn {
@@ -158,13 +156,12 @@ pub fn build(file: &SceneFile) -> anyhow::Result<Scene> {
             scene::drop_into_pool(s.width, s.depth, s.radius, s.height, dx)
         }
         SceneKind::Sloshing(s) => {
-            let container = if s.container == "polygon" {
-                Container::Polygon {
+            let container = match s.container {
+                ContainerShape::Polygon => Container::Polygon {
                     sides: s.sides,
                     radius: s.radius,
-                }
-            } else {
-                Container::Circle { radius: s.radius }
+                },
+                ContainerShape::Circle => Container::Circle { radius: s.radius },
             };
             scene::sloshing(container, s.fill, s.amplitude, s.frequency, dx)
         }
@@ -188,16 +185,20 @@ pub fn build(file: &SceneFile) -> anyhow::Result<Scene> {
             "the scene has no fluid particles: its water region is smaller than `fluid.dx` = {dx} m"
         )));
     }
-    if file.fluid.preset.as_deref() == Some("paper") {
-        // The paper's model choices; the scene keeps its own c0, μ, g and step.
-        let paper = FluidParameters::paper(dx);
-        let fluid = &mut scene.fluid;
-        fluid.equation_of_state = paper.equation_of_state;
-        fluid.pressure_force = paper.pressure_force;
-        fluid.pressure_kernel = paper.pressure_kernel;
-        fluid.density_kernel = paper.density_kernel;
-        fluid.clamp_negative_pressure = paper.clamp_negative_pressure;
-        fluid.max_density_ratio = paper.max_density_ratio;
+    match file.fluid.preset {
+        // The scene builders start from the water model.
+        None | Some(Preset::Water) => {}
+        Some(preset @ Preset::Paper) => {
+            // Its model choices; the scene keeps its own c0, μ, g and step.
+            let chosen = preset.parameters(dx);
+            let fluid = &mut scene.fluid;
+            fluid.equation_of_state = chosen.equation_of_state;
+            fluid.pressure_force = chosen.pressure_force;
+            fluid.pressure_kernel = chosen.pressure_kernel;
+            fluid.density_kernel = chosen.density_kernel;
+            fluid.clamp_negative_pressure = chosen.clamp_negative_pressure;
+            fluid.max_density_ratio = chosen.max_density_ratio;
+        }
     }
     apply_fluid(&mut scene.fluid, file);
     let b = &file.boundary;
@@ -215,7 +216,7 @@ pub fn build(file: &SceneFile) -> anyhow::Result<Scene> {
     Ok(scene)
 }
 
-/// Every given `[fluid]` field onto `fluid` (the strings were checked).
+/// Every given `[fluid]` field onto `fluid`.
 fn apply_fluid(fluid: &mut FluidParameters, file: &SceneFile) {
     let f = &file.fluid;
     let set = |target: &mut f32, value: Option<f32>| {
@@ -236,39 +237,27 @@ fn apply_fluid(fluid: &mut FluidParameters, file: &SceneFile) {
     if let Some(clamp) = f.clamp_negative_pressure {
         fluid.clamp_negative_pressure = clamp;
     }
-    match f.equation_of_state.as_deref() {
-        Some("linear") => fluid.equation_of_state = EquationOfState::Linear,
-        Some("tait") => fluid.equation_of_state = EquationOfState::Tait { gamma: 7.0 },
-        _ => {}
+    if let Some(kind) = f.equation_of_state {
+        fluid.equation_of_state = kind.with_defaults();
     }
     if let (Some(gamma), EquationOfState::Tait { .. }) = (f.gamma, fluid.equation_of_state) {
         fluid.equation_of_state = EquationOfState::Tait { gamma };
     }
-    match f.pressure_force.as_deref() {
-        Some("symmetric") => fluid.pressure_force = PressureForce::Symmetric,
-        Some("muller2003") => fluid.pressure_force = PressureForce::Muller2003,
-        _ => {}
+    if let Some(force) = f.pressure_force {
+        fluid.pressure_force = force;
     }
-    match f.pressure_kernel.as_deref() {
-        Some("density") => fluid.pressure_kernel = PressureKernel::Density,
-        Some("spiky") => fluid.pressure_kernel = PressureKernel::Spiky,
-        _ => {}
+    if let Some(kernel) = f.pressure_kernel {
+        fluid.pressure_kernel = kernel;
     }
-    match f.density_kernel.as_deref() {
-        Some("wendland_c2") => fluid.density_kernel = DensityKernel::WendlandC2,
-        Some("poly6") => fluid.density_kernel = DensityKernel::Poly6,
-        _ => {}
+    if let Some(kernel) = f.density_kernel {
+        fluid.density_kernel = kernel;
     }
-    match f.wall_model.as_deref() {
-        Some("dummy") => fluid.wall_model = WallModel::Dummy,
-        Some("akinci") => fluid.wall_model = WallModel::Akinci,
-        _ => {}
+    if let Some(model) = f.wall_model {
+        fluid.wall_model = model;
     }
     set(&mut fluid.transport_pressure, f.transport_pressure);
-    match f.integrator.as_deref() {
-        Some("symplectic_euler") => fluid.integrator = Integrator::SymplecticEuler,
-        Some("velocity_verlet") => fluid.integrator = Integrator::VelocityVerlet,
-        _ => {}
+    if let Some(integrator) = f.integrator {
+        fluid.integrator = integrator;
     }
     let t = &f.time_step;
     if let Some(dt) = t.fixed {
@@ -289,12 +278,65 @@ fn apply_fluid(fluid: &mut FluidParameters, file: &SceneFile) {
     }
 }
 
-/// The solver's messages name `fluid.particle_spacing` and
-/// `fluid.equation_of_state.gamma`; the scene file calls them `fluid.dx` and `fluid.gamma`.
-pub fn file_names(message: &str) -> String {
-    message
-        .replace("fluid.particle_spacing", "fluid.dx")
-        .replace("fluid.equation_of_state.gamma", "fluid.gamma")
+/// The scene-file path that sets each solver field: one row for every field
+/// the solver validates that a scene file sets ([`apply_fluid`], the
+/// `[boundary]` section, the channel scenes' body force).
+const FILE_PATHS: &[(Field, &str)] = &[
+    (Field::fluid("rest_density"), "fluid.rest_density"),
+    (Field::fluid("sound_speed"), "fluid.sound_speed"),
+    (Field::fluid("particle_spacing"), "fluid.dx"),
+    (Field::fluid("support_ratio"), "fluid.support_ratio"),
+    (Field::fluid("dynamic_viscosity"), "fluid.dynamic_viscosity"),
+    (Field::fluid("gravity"), "fluid.gravity"),
+    (Field::fluid("equation_of_state.gamma"), "fluid.gamma"),
+    (
+        Field::fluid("artificial_viscosity"),
+        "fluid.artificial_viscosity",
+    ),
+    (Field::fluid("xsph"), "fluid.xsph"),
+    (
+        Field::fluid("transport_pressure"),
+        "fluid.transport_pressure",
+    ),
+    (Field::fluid("max_density_ratio"), "fluid.max_density_ratio"),
+    (Field::fluid("wall_model"), "fluid.wall_model"),
+    (Field::fluid("time_step.courant"), "fluid.time_step.courant"),
+    (Field::fluid("time_step.force"), "fluid.time_step.force"),
+    (Field::fluid("time_step.viscous"), "fluid.time_step.viscous"),
+    (Field::fluid("time_step.max"), "fluid.time_step.max"),
+    (Field::fluid("time_step.fixed"), "fluid.time_step.fixed"),
+    (
+        Field::new(Owner::Wall, "restitution"),
+        "boundary.restitution",
+    ),
+    (Field::new(Owner::Wall, "friction"), "boundary.friction"),
+    (Field::new(Owner::Wall, "no_slip"), "boundary.no_slip"),
+    (Field::scene("body_force"), "scene.body_force"),
+];
+
+/// The scene-file path of a solver field, or the solver's own name for it
+/// (`Wall::motion`) where no scene-file field sets it.
+pub fn file_path(field: Field) -> String {
+    FILE_PATHS
+        .iter()
+        .find(|(f, _)| *f == field)
+        .map_or_else(|| field.to_string(), |(_, path)| (*path).to_string())
+}
+
+/// A solver error in the scene file's terms: an invalid parameter named by
+/// its scene-file path ([`file_path`]), anything else as the solver says it.
+pub fn solver_message(error: &SolverError) -> String {
+    match error {
+        SolverError::InvalidParameter {
+            field,
+            value,
+            allowed,
+        } => format!(
+            "invalid parameter `{}` = {value}: allowed {allowed}",
+            file_path(*field)
+        ),
+        other => other.to_string(),
+    }
 }
 
 #[cfg(test)]
@@ -337,6 +379,171 @@ mod tests {
         assert_eq!(scene.fluid.equation_of_state, EquationOfState::Linear);
         assert_eq!(scene.fluid.time_step, TimeStep::Fixed(1e-4));
         assert!(scene.walls.iter().all(|w| w.restitution == 0.9));
+    }
+
+    /// Every field the solver validates is reported under the scene-file
+    /// path that sets it, never under the solver's own name.
+    #[test]
+    fn solver_errors_name_the_scene_file_path() {
+        type Edit = fn(&mut Scene);
+        let cases: &[(Edit, &str)] = &[
+            (|s| s.fluid.rest_density = 0.0, "`fluid.rest_density` = 0"),
+            (|s| s.fluid.sound_speed = -1.0, "`fluid.sound_speed` = -1"),
+            (
+                |s| s.fluid.sound_speed = 1.0,
+                "`fluid.sound_speed` = 1: allowed ≥ 3 ×",
+            ),
+            (|s| s.fluid.particle_spacing = 0.0, "`fluid.dx` = 0"),
+            (|s| s.fluid.support_ratio = 9.0, "`fluid.support_ratio` = 9"),
+            (
+                |s| s.fluid.dynamic_viscosity = -1.0,
+                "`fluid.dynamic_viscosity` = -1",
+            ),
+            (
+                |s| s.fluid.gravity.x = f32::NAN,
+                "`fluid.gravity` = [NaN, -9.81]",
+            ),
+            (
+                |s| s.fluid.equation_of_state = EquationOfState::Tait { gamma: 20.0 },
+                "`fluid.gamma` = 20",
+            ),
+            (
+                |s| s.fluid.artificial_viscosity = 2.0,
+                "`fluid.artificial_viscosity` = 2",
+            ),
+            (|s| s.fluid.xsph = 0.7, "`fluid.xsph` = 0.7"),
+            (
+                |s| s.fluid.transport_pressure = -1.0,
+                "`fluid.transport_pressure` = -1",
+            ),
+            (
+                |s| s.fluid.max_density_ratio = 1.0,
+                "`fluid.max_density_ratio` = 1",
+            ),
+            (
+                |s| s.fluid.wall_model = sph_solver::WallModel::Akinci,
+                "`fluid.wall_model` = akinci: allowed only with `density_kernel` = poly6",
+            ),
+            (
+                |s| s.fluid.time_step = TimeStep::Fixed(0.0),
+                "`fluid.time_step.fixed` = 0",
+            ),
+            (
+                |s| s.walls[0].restitution = 2.0,
+                "`boundary.restitution` = 2",
+            ),
+            (|s| s.walls[0].friction = 2.0, "`boundary.friction` = 2"),
+            (|s| s.walls[0].no_slip = 2.0, "`boundary.no_slip` = 2"),
+            (
+                |s| s.body_force = Vec2::NAN,
+                "`scene.body_force` = [NaN, NaN]",
+            ),
+        ];
+        for courant in ["courant", "force", "viscous", "max"] {
+            let mut scene = DamBreak {
+                particle_spacing: 0.1,
+                ..DamBreak::default()
+            }
+            .build();
+            let TimeStep::Adaptive {
+                courant: c,
+                force,
+                viscous,
+                max,
+            } = &mut scene.fluid.time_step
+            else {
+                panic!("adaptive")
+            };
+            *match courant {
+                "courant" => c,
+                "force" => force,
+                "viscous" => viscous,
+                _ => max,
+            } = 0.0;
+            let e = crate::run::Plain::new(scene)
+                .err()
+                .expect("rejected")
+                .to_string();
+            assert!(
+                e.contains(&format!("`fluid.time_step.{courant}` = 0")),
+                "{e}"
+            );
+        }
+        for (edit, expected) in cases {
+            let mut scene = DamBreak {
+                particle_spacing: 0.1,
+                ..DamBreak::default()
+            }
+            .build();
+            edit(&mut scene);
+            let e = crate::run::Plain::new(scene)
+                .err()
+                .unwrap_or_else(|| panic!("{expected}: accepted"))
+                .to_string();
+            assert!(e.contains(expected), "expected `{expected}` in: {e}");
+            assert!(!e.contains("::"), "a solver name leaked: {e}");
+        }
+        // A field no scene file sets keeps the solver's name.
+        let field = Field::new(Owner::Wall, "motion");
+        assert_eq!(file_path(field), "Wall::motion");
+    }
+
+    /// The comments of the scene files list every name the enums accept
+    /// (and only those): the methods and output choices in
+    /// `scenes/dam_break.toml`, the container in `scenes/sloshing.toml`.
+    #[test]
+    fn the_scene_file_comments_list_the_enum_names() {
+        use crate::config::{ColorBy, ColormapName, DrawMode, ParticleData, RendererChoice};
+        use sph_solver::{
+            DensityKernel, EquationOfStateKind, Integrator, PressureForce, PressureKernel,
+            WallModel, variant_names,
+        };
+        for (scene, field, names) in [
+            ("dam_break", "preset", variant_names::<Preset>()),
+            (
+                "dam_break",
+                "equation_of_state",
+                variant_names::<EquationOfStateKind>(),
+            ),
+            (
+                "dam_break",
+                "pressure_force",
+                variant_names::<PressureForce>(),
+            ),
+            (
+                "dam_break",
+                "pressure_kernel",
+                variant_names::<PressureKernel>(),
+            ),
+            (
+                "dam_break",
+                "density_kernel",
+                variant_names::<DensityKernel>(),
+            ),
+            ("dam_break", "wall_model", variant_names::<WallModel>()),
+            ("dam_break", "integrator", variant_names::<Integrator>()),
+            ("dam_break", "mode", variant_names::<DrawMode>()),
+            ("dam_break", "color_by", variant_names::<ColorBy>()),
+            ("dam_break", "colormap", variant_names::<ColormapName>()),
+            ("dam_break", "particles", variant_names::<ParticleData>()),
+            ("dam_break", "renderer", variant_names::<RendererChoice>()),
+            ("sloshing", "container", variant_names::<ContainerShape>()),
+        ] {
+            let text = built_in(scene).expect("built in").toml;
+            let line = text
+                .lines()
+                .find(|l| {
+                    l.trim_start_matches(['#', ' '])
+                        .starts_with(&format!("{field} ="))
+                })
+                .unwrap_or_else(|| panic!("{scene}: no `{field}` line"));
+            let mut quoted: Vec<&str> = line.split('"').skip(1).step_by(2).collect();
+            quoted.sort_unstable();
+            quoted.dedup();
+            let mut expected = names.to_vec();
+            expected.sort_unstable();
+            assert_eq!(quoted, expected, "{scene}: {line}");
+        }
     }
 
     #[test]

@@ -19,6 +19,10 @@
 //! - An adaptive time step that reports which limit bound it.
 //! - Parallel (rayon) per-particle gathers: bit-identical results for any
 //!   thread count.
+//! - What a front end needs of a simulation as the object-safe trait
+//!   [`Simulation`] (implemented by [`Solver`]), so other backends can plug in;
+//!   the method enums derive serde (`rename_all = "snake_case"`), their names
+//!   read back by [`variant_names`] and [`variant_name`].
 //!
 //! Units are SI; the solver is 2D, so mass is kg per metre of depth.
 //!
@@ -36,10 +40,12 @@
 //! # Ok::<(), sph_solver::SolverError>(())
 //! ```
 
+mod backend;
 pub mod boundary;
 mod error;
 mod hold;
 mod lanes;
+mod names;
 mod openings;
 pub mod pairs;
 mod params;
@@ -48,14 +54,16 @@ pub mod scene;
 mod solver;
 mod state;
 
+pub use backend::{ParticlesView, Simulation, WallOutline};
 pub use boundary::WallModel;
-pub use error::SolverError;
+pub use error::{Field, Owner, SolverError};
 pub use glam::Vec2;
 pub use hold::Hold;
+pub use names::{variant_name, variant_names};
 pub use openings::{Counters, Inflow, Outflow};
 pub use params::{
-    DensityKernel, EquationOfState, FluidParameters, Integrator, PressureForce, PressureKernel,
-    TimeStep, TimeStepLimit,
+    DensityKernel, EquationOfState, EquationOfStateKind, FluidParameters, Integrator, Preset,
+    PressureForce, PressureKernel, TimeStep, TimeStepLimit,
 };
 pub use scene::{Domain, Scene};
 pub use solver::{InflowSnapshot, PhaseTimes, Solver, SolverSnapshot, WallSnapshot};
