@@ -51,6 +51,7 @@ pub mod pairs;
 mod params;
 mod passes;
 pub mod scene;
+mod scheme;
 mod solver;
 mod state;
 

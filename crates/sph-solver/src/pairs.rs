@@ -235,8 +235,7 @@ impl PressureShape for MullerForm {
 pub fn artificial_viscosity<T: Real>(approach: T, r2: T, smoothing: f32, density_sum: T) -> T {
     // One division: 2 s min(v·r, 0) / ((r² + 0.01 s²)(ρ_i + ρ_j)).
     let s = T::splat(2.0 * smoothing);
-    s * approach.min(T::splat(0.0))
-        / ((r2 + T::splat(0.01 * smoothing * smoothing)) * density_sum)
+    s * approach.min(T::splat(0.0)) / ((r2 + T::splat(0.01 * smoothing * smoothing)) * density_sum)
 }
 
 /// XSPH weight of one pair: `2 W_poly6(r)/(ρ_i + ρ_j)`.

@@ -5,20 +5,15 @@ use std::time::{Duration, Instant};
 
 use glam::Vec2;
 use rayon::prelude::*;
-use sph_kernels::{Kernel, Poly6, WendlandC2};
-use sph_spatial::{Grid, GridConfig, OutOfBounds, Periodic, SLOT_PADDING};
+use sph_spatial::{Grid, GridConfig, OutOfBounds, Periodic};
 
-use crate::boundary::{Boundaries, FluidSide, WallModel};
+use crate::boundary::{Boundaries, FluidSide};
 use crate::error::SolverError;
 use crate::hold::Hold;
 use crate::openings::{Counters, Inflow, Outflow};
-use crate::pairs::PairConstants;
-use crate::params::{DensityKernel, FluidParameters, Integrator, TimeStep, TimeStepLimit};
-use crate::passes::{
-    FluidCoefficients, FluidDensityPass, FluidForcePass, FluidInputs, FluidOutputs, WallForcePass,
-    WallInputs, pressure_term, select_density_pass, select_force_pass, select_wall_pass,
-};
+use crate::params::{FluidParameters, Integrator, TimeStep, TimeStepLimit};
 use crate::scene::Scene;
+use crate::scheme::{self, Scheme};
 use crate::state::{Particles, PermuteScratch, StepStats};
 
 mod fields;
@@ -26,19 +21,6 @@ mod fields;
 mod parity;
 mod snapshot;
 pub use snapshot::{InflowSnapshot, SolverSnapshot, WallSnapshot};
-
-/// Particles per parallel task of the pair passes.
-const PASS_CHUNK: usize = 512;
-
-/// The structure-of-arrays inputs of the force passes, in slot order.
-#[derive(Debug, Default)]
-struct ForceScratch {
-    velocity_x: Vec<f32>,
-    velocity_y: Vec<f32>,
-    pressure_term: Vec<f32>,
-    inv_density: Vec<f32>,
-    density: Vec<f32>,
-}
 
 /// Fixed chunk length of the deterministic reductions (energies): the sum
 /// order does not depend on the thread count.
@@ -94,55 +76,62 @@ impl Held<'_> {
     }
 }
 
-/// The three kernels of the model, bound to the support radius once.
-#[derive(Clone, Copy, Debug)]
-struct Kernels {
-    density: Kernel<Poly6, f32, 2>,
-    wendland: Kernel<WendlandC2, f32, 2>,
-    /// The density kernel is Wendland C2 (else poly6).
-    use_wendland: bool,
+/// The world a scheme acts on: particles, walls, the neighbour grid,
+/// openings, holds, the domain and the counters, with the fluid's parameters.
+#[derive(Debug)]
+pub(crate) struct World {
+    pub(crate) parameters: FluidParameters,
+    pub(crate) mass: f32,
+    pub(crate) viscosity_calibration: f32,
+    pub(crate) particles: Particles,
+    pub(crate) boundaries: Boundaries,
+    pub(crate) grid: Grid,
+    pub(crate) outflows: Vec<Outflow>,
+    pub(crate) inflows: Vec<Inflow>,
+    pub(crate) holds: Vec<Hold>,
+    pub(crate) counters: Counters,
+    pub(crate) body_force: Vec2,
+    pub(crate) domain_min: Vec2,
+    pub(crate) domain_max: Vec2,
+    pub(crate) periodic: Periodic,
+    pub(crate) time: f64,
+    pub(crate) steps: u64,
+    pub(crate) next_id: u32,
+    /// Largest `ρ/ρ0 − 1` of the last density evaluation.
+    pub(crate) max_density_error: f32,
+    /// Per particle: some wall particle within h (set by the density pass).
+    pub(crate) near_wall: Vec<bool>,
+    order: Vec<u32>,
+    permute_scratch: PermuteScratch,
 }
 
-/// A running simulation: state, walls, openings and the method.
+impl World {
+    /// Rebuilds the grid and sorts the particles into its slot order, so the
+    /// pair loops read neighbours as contiguous spans.
+    pub(crate) fn rebuild_grid(&mut self) -> Result<(), SolverError> {
+        self.grid.rebuild(&self.particles.positions)?;
+        if !self.grid.is_in_slot_order() {
+            self.order.clear();
+            self.order.extend_from_slice(self.grid.slot_indices());
+            self.particles
+                .permute(&self.order, &mut self.permute_scratch);
+            self.grid.renumber_to_slots();
+        }
+        Ok(())
+    }
+}
+
+/// A running simulation: the world and the scheme that advances it.
 #[derive(Debug)]
 pub struct Solver {
-    parameters: FluidParameters,
-    mass: f32,
-    viscosity_calibration: f32,
-    kernels: Kernels,
-    particles: Particles,
-    boundaries: Boundaries,
-    grid: Grid,
-    outflows: Vec<Outflow>,
-    inflows: Vec<Inflow>,
-    holds: Vec<Hold>,
-    counters: Counters,
-    body_force: Vec2,
-    domain_min: Vec2,
-    domain_max: Vec2,
-    periodic: Periodic,
-    time: f64,
-    steps: u64,
-    next_id: u32,
+    world: World,
+    /// The method, chosen once from the parameters ([`crate::scheme`]).
+    scheme: Box<dyn Scheme>,
     accelerations_valid: bool,
-    max_density_error: f32,
     warnings: Vec<String>,
     warned_fixed_step: bool,
     phase_times: PhaseTimes,
-    /// The support radius's pair-formula constants.
-    pair_constants: PairConstants,
-    /// The passes this run's settings select (chosen once, in `new`).
-    density_pass: FluidDensityPass,
-    force_pass: FluidForcePass,
-    wall_pass: WallForcePass,
     // Scratch buffers reused every step (no allocation once warm).
-    order: Vec<u32>,
-    permute_scratch: PermuteScratch,
-    soa: ForceScratch,
-    drift: Vec<Vec2>,
-    /// Transport-velocity shift acceleration (Adami et al. 2013), when on.
-    shift: Vec<Vec2>,
-    near_wall: Vec<bool>,
     contact: Vec<bool>,
     keep: Vec<bool>,
     emitted: Vec<(Vec2, Vec2)>,
@@ -234,18 +223,9 @@ impl Solver {
                 ));
             }
         }
-        Ok(Self {
+        let world = World {
             mass: p.particle_mass(),
             viscosity_calibration: p.viscosity_calibration(),
-            kernels: Kernels {
-                density: Kernel::new(h),
-                wendland: Kernel::new(h),
-                use_wendland: p.density_kernel == DensityKernel::WendlandC2,
-            },
-            pair_constants: PairConstants::new(h),
-            density_pass: select_density_pass(p),
-            force_pass: select_force_pass(p),
-            wall_pass: select_wall_pass(p),
             parameters: *p,
             particles,
             boundaries,
@@ -261,17 +241,18 @@ impl Solver {
             time: 0.0,
             steps: 0,
             next_id: n as u32,
-            accelerations_valid: false,
             max_density_error: 0.0,
+            near_wall: Vec::new(),
+            order: Vec::new(),
+            permute_scratch: PermuteScratch::default(),
+        };
+        Ok(Self {
+            scheme: scheme::for_parameters(p),
+            world,
+            accelerations_valid: false,
             warnings,
             warned_fixed_step: false,
             phase_times: PhaseTimes::default(),
-            order: Vec::new(),
-            permute_scratch: PermuteScratch::default(),
-            soa: ForceScratch::default(),
-            drift: Vec::new(),
-            shift: Vec::new(),
-            near_wall: Vec::new(),
             contact: Vec::new(),
             keep: Vec::new(),
             emitted: Vec::new(),
@@ -279,44 +260,49 @@ impl Solver {
         })
     }
 
+    /// The name of the method advancing the fluid (`wcsph`).
+    pub fn scheme_name(&self) -> &'static str {
+        self.scheme.name()
+    }
+
     /// The fluid parameters.
     pub fn parameters(&self) -> &FluidParameters {
-        &self.parameters
+        &self.world.parameters
     }
 
     /// The particle mass (kg per metre of depth).
     pub fn particle_mass(&self) -> f32 {
-        self.mass
+        self.world.mass
     }
 
     /// Total fluid mass (kg per metre of depth): particle count × mass.
     pub fn total_mass(&self) -> f64 {
-        f64::from(self.mass) * self.particles.len() as f64
+        f64::from(self.world.mass) * self.world.particles.len() as f64
     }
 
     /// The fluid particles.
     pub fn particles(&self) -> &Particles {
-        &self.particles
+        &self.world.particles
     }
 
     /// The walls and their particles.
     pub fn boundaries(&self) -> &Boundaries {
-        &self.boundaries
+        &self.world.boundaries
     }
 
     /// Simulated time (s).
     pub fn time(&self) -> f64 {
-        self.time
+        self.world.time
     }
 
     /// Steps taken.
     pub fn step_count(&self) -> u64 {
-        self.steps
+        self.world.steps
     }
 
     /// Particles created and removed by openings so far.
     pub fn counters(&self) -> Counters {
-        self.counters
+        self.world.counters
     }
 
     /// Warnings: those found at construction (e.g. a sound speed below 10 ×
@@ -332,12 +318,12 @@ impl Solver {
 
     /// The outflows, to open or close them between steps (valves).
     pub fn outflows_mut(&mut self) -> &mut [Outflow] {
-        &mut self.outflows
+        &mut self.world.outflows
     }
 
     /// The inflows, to open or close them or change their velocity between steps.
     pub fn inflows_mut(&mut self) -> &mut [Inflow] {
-        &mut self.inflows
+        &mut self.world.inflows
     }
 
     /// Sets the vertex positions and velocities of wall `wall` (its state at
@@ -349,25 +335,26 @@ impl Solver {
         positions: &[Vec2],
         velocities: &[Vec2],
     ) -> Result<(), SolverError> {
-        self.boundaries
-            .set_wall_state(wall, positions, velocities, self.time)
+        self.world
+            .boundaries
+            .set_wall_state(wall, positions, velocities, self.world.time)
     }
 
     /// The holds ([`Hold`]).
     pub fn holds(&self) -> &[Hold] {
-        &self.holds
+        &self.world.holds
     }
 
     /// The holds, to switch them or change their velocity between steps.
     pub fn holds_mut(&mut self) -> &mut [Hold] {
-        &mut self.holds
+        &mut self.world.holds
     }
 
     /// Advances until `time ≥ end_time`, returning the last step's stats
     /// (`None` if no step was needed).
     pub fn run_until(&mut self, end_time: f64) -> Result<Option<StepStats>, SolverError> {
         let mut last = None;
-        while self.time < end_time {
+        while self.world.time < end_time {
             last = Some(self.step()?);
         }
         Ok(last)
@@ -381,7 +368,9 @@ impl Solver {
     /// more than h/2 in the step (the wall collision could miss it; normally
     /// only a too-large fixed step does that).
     pub fn step(&mut self) -> Result<StepStats, SolverError> {
-        if !self.accelerations_valid || self.parameters.integrator == Integrator::SymplecticEuler {
+        if !self.accelerations_valid
+            || self.world.parameters.integrator == Integrator::SymplecticEuler
+        {
             self.evaluate()?;
         }
         let (dt, limit, fixed_step_exceeds) = self.time_step();
@@ -392,14 +381,14 @@ impl Solver {
             self.warned_fixed_step = true;
             self.warnings.push(format!(
                 "step {}: fluid.time_step.fixed = {dt} s is above the adaptive {} limit; the run may blow up",
-                self.steps,
+                self.world.steps,
                 exceeded.name()
             ));
         }
 
         let start = Instant::now();
-        let end_time = self.time + f64::from(dt);
-        self.boundaries.advance(end_time as f32, dt)?;
+        let end_time = self.world.time + f64::from(dt);
+        self.world.boundaries.advance(end_time as f32, dt)?;
         self.phase_times.boundaries += start.elapsed();
 
         let start = Instant::now();
@@ -411,18 +400,18 @@ impl Solver {
         self.check_domain()?;
         self.phase_times.boundaries += start.elapsed();
 
-        self.time = end_time;
-        self.steps += 1;
-        if self.parameters.integrator == Integrator::VelocityVerlet {
+        self.world.time = end_time;
+        self.world.steps += 1;
+        if self.world.parameters.integrator == Integrator::VelocityVerlet {
             // Second kick with the forces at the new positions.
             self.evaluate()?;
             let half = 0.5 * dt;
             let held = Held {
-                holds: &self.holds,
-                inflows: &self.inflows,
-                depth: self.parameters.support_radius(),
+                holds: &self.world.holds,
+                inflows: &self.world.inflows,
+                depth: self.world.parameters.support_radius(),
             };
-            let particles = &mut self.particles;
+            let particles = &mut self.world.particles;
             particles
                 .velocities
                 .par_iter_mut()
@@ -442,9 +431,9 @@ impl Solver {
 
     fn held(&self) -> Held<'_> {
         Held {
-            holds: &self.holds,
-            inflows: &self.inflows,
-            depth: self.parameters.support_radius(),
+            holds: &self.world.holds,
+            inflows: &self.world.inflows,
+            depth: self.world.parameters.support_radius(),
         }
     }
 
@@ -452,262 +441,17 @@ impl Solver {
     /// accelerations (and the XSPH drift correction).
     fn evaluate(&mut self) -> Result<(), SolverError> {
         let start = Instant::now();
-        self.rebuild_grid()?;
+        self.world.rebuild_grid()?;
         self.phase_times.grid += start.elapsed();
 
         let start = Instant::now();
-        self.compute_density()?;
+        self.scheme.density(&mut self.world)?;
         self.phase_times.density += start.elapsed();
 
         let start = Instant::now();
-        self.compute_forces();
+        self.scheme.forces(&mut self.world);
         self.phase_times.forces += start.elapsed();
         Ok(())
-    }
-
-    /// Rebuilds the grid and sorts the particles into its slot order, so the
-    /// pair loops read neighbours as contiguous spans.
-    fn rebuild_grid(&mut self) -> Result<(), SolverError> {
-        self.grid.rebuild(&self.particles.positions)?;
-        if !self.grid.is_in_slot_order() {
-            self.order.clear();
-            self.order.extend_from_slice(self.grid.slot_indices());
-            self.particles
-                .permute(&self.order, &mut self.permute_scratch);
-            self.grid.renumber_to_slots();
-        }
-        Ok(())
-    }
-
-    fn compute_density(&mut self) -> Result<(), SolverError> {
-        let p = &self.parameters;
-        let (grid, boundaries, mass, constants) =
-            (&self.grid, &self.boundaries, self.mass, self.pair_constants);
-        let density_pass = self.density_pass;
-        let wendland = self.kernels.wendland;
-        let poly6 = self.kernels.density;
-        let use_wendland = self.kernels.use_wendland;
-        let positions = &self.particles.positions;
-        let rest_density = p.rest_density;
-        let h = p.support_radius();
-        let n = positions.len();
-        self.near_wall.resize(n, false);
-        self.particles
-            .densities
-            .par_chunks_mut(PASS_CHUNK)
-            .zip(self.particles.pressures.par_chunks_mut(PASS_CHUNK))
-            .zip(self.near_wall.par_chunks_mut(PASS_CHUNK))
-            .enumerate()
-            .for_each(|(chunk, ((densities, pressures), near_wall))| {
-                let first = chunk * PASS_CHUNK;
-                density_pass(grid, &constants, first, densities);
-                let mut cached = ((u32::MAX, u32::MAX), false);
-                for (k, ((density, pressure), near_wall)) in densities
-                    .iter_mut()
-                    .zip(pressures.iter_mut())
-                    .zip(near_wall.iter_mut())
-                    .enumerate()
-                {
-                    let xi = positions[first + k];
-                    let mut wall = 0.0;
-                    let mut near = false;
-                    let cell = grid.slot_cell(first + k);
-                    if cell != cached.0 {
-                        cached = (cell, boundaries.block_may_be_near(cell.0, cell.1));
-                    }
-                    if cached.1 {
-                        if use_wendland {
-                            boundaries.for_each_near(xi, |_, _, r, volume, _, _| {
-                                near = true;
-                                wall += volume * wendland.value(r);
-                            });
-                        } else {
-                            boundaries.for_each_near(xi, |_, _, r, volume, _, _| {
-                                near = true;
-                                wall += volume * poly6.value(r);
-                            });
-                        }
-                    }
-                    *near_wall = near;
-                    *density = mass * *density + rest_density * wall;
-                    *pressure = p.pressure(*density);
-                }
-            });
-        if self.boundaries.model() == WallModel::Dummy {
-            let (grid, particles) = (&self.grid, &self.particles);
-            self.boundaries.extrapolate(
-                |x, f| grid.for_each_neighbor_of_point(&particles.positions, x, h, f),
-                &particles.velocities,
-                &particles.densities,
-                &particles.pressures,
-                p.gravity + self.body_force,
-                p.clamp_negative_pressure,
-                |pressure| p.density_from_pressure(pressure),
-                rest_density,
-            );
-        }
-        let densities = &self.particles.densities;
-        let max_ratio = p.max_density_ratio;
-        let worst = densities
-            .par_iter()
-            .map(|d| *d)
-            .reduce(|| f32::NEG_INFINITY, f32::max);
-        self.max_density_error = (worst / rest_density - 1.0).max(0.0);
-        let bad = densities
-            .par_iter()
-            .position_first(|d| !d.is_finite() || *d > max_ratio * rest_density);
-        if let Some(i) = bad {
-            let d = densities[i];
-            let (particle, position) = (self.particles.ids[i], positions[i]);
-            return Err(if d.is_finite() {
-                SolverError::DensityOutOfBounds {
-                    step: self.steps,
-                    particle,
-                    position,
-                    ratio: d / rest_density,
-                    max: max_ratio,
-                }
-            } else {
-                SolverError::NonFinite {
-                    step: self.steps,
-                    particle,
-                    quantity: "density",
-                    position,
-                }
-            });
-        }
-        Ok(())
-    }
-
-    /// Fills the structure-of-arrays inputs of the force passes (slot order,
-    /// padded with finite values).
-    fn fill_force_inputs(&mut self) {
-        let n = self.particles.len();
-        let len = n + SLOT_PADDING;
-        let form = self.parameters.pressure_force;
-        let soa = &mut self.soa;
-        for v in [
-            &mut soa.velocity_x,
-            &mut soa.velocity_y,
-            &mut soa.pressure_term,
-            &mut soa.inv_density,
-        ] {
-            v.resize(len, 0.0);
-        }
-        soa.density.resize(len, 1.0);
-        let particles = &self.particles;
-        soa.velocity_x[..n]
-            .par_chunks_mut(PASS_CHUNK)
-            .zip(soa.velocity_y[..n].par_chunks_mut(PASS_CHUNK))
-            .zip(soa.pressure_term[..n].par_chunks_mut(PASS_CHUNK))
-            .zip(soa.inv_density[..n].par_chunks_mut(PASS_CHUNK))
-            .zip(soa.density[..n].par_chunks_mut(PASS_CHUNK))
-            .enumerate()
-            .for_each(|(chunk, ((((vx, vy), term), inv), rho))| {
-                let first = chunk * PASS_CHUNK;
-                for k in 0..vx.len() {
-                    let i = first + k;
-                    let v = particles.velocities[i];
-                    let (density, pressure) = (particles.densities[i], particles.pressures[i]);
-                    let inv_density = 1.0 / density;
-                    vx[k] = v.x;
-                    vy[k] = v.y;
-                    term[k] = pressure_term(form, pressure, inv_density);
-                    inv[k] = inv_density;
-                    rho[k] = density;
-                }
-            });
-        // Padding: finite, and zero-weighted by the passes' lane masks.
-        soa.velocity_x[n..].fill(0.0);
-        soa.velocity_y[n..].fill(0.0);
-        soa.pressure_term[n..].fill(0.0);
-        soa.inv_density[n..].fill(1.0);
-        soa.density[n..].fill(1.0);
-    }
-
-    fn compute_forces(&mut self) {
-        self.fill_force_inputs();
-        let p = self.parameters;
-        let n = self.particles.len();
-        // The XSPH correction and the transport-velocity shift are stored
-        // only when one of them is on (16 bytes a particle).
-        let tvf = p.transport_pressure > 0.0;
-        let xsph_on = p.xsph > 0.0 || tvf;
-        if xsph_on {
-            self.drift.clear();
-            self.drift.resize(n, Vec2::ZERO);
-            self.shift.clear();
-            self.shift.resize(n, Vec2::ZERO);
-        } else {
-            self.drift = Vec::new();
-            self.shift = Vec::new();
-        }
-        let soa = &self.soa;
-        let inputs = FluidInputs {
-            grid: &self.grid,
-            velocity_x: &soa.velocity_x,
-            velocity_y: &soa.velocity_y,
-            pressure_term: &soa.pressure_term,
-            inv_density: &soa.inv_density,
-            density: &soa.density,
-            constants: self.pair_constants,
-            smoothing: 0.5 * p.support_radius(),
-        };
-        let coefficients = FluidCoefficients {
-            body: p.gravity + self.body_force,
-            mass: self.mass,
-            viscosity: p.dynamic_viscosity * self.viscosity_calibration,
-            artificial: p.artificial_viscosity * p.sound_speed,
-            xsph: p.xsph,
-            background: p.transport_pressure,
-        };
-        let walls = WallInputs {
-            boundaries: &self.boundaries,
-            positions: &self.particles.positions,
-            velocities: &self.particles.velocities,
-            near_wall: &self.near_wall,
-            rest_density: p.rest_density,
-            viscous_scale: self.boundaries.viscous_scale(),
-        };
-        let (force_pass, wall_pass) = (self.force_pass, self.wall_pass);
-        let run = |chunk: usize, a: &mut [Vec2], d: &mut [Vec2], s: &mut [Vec2]| {
-            let first = chunk * PASS_CHUNK;
-            force_pass(
-                &inputs,
-                &coefficients,
-                first,
-                FluidOutputs {
-                    acceleration: &mut *a,
-                    drift: &mut *d,
-                    shift: &mut *s,
-                },
-            );
-            wall_pass(
-                &inputs,
-                &walls,
-                &coefficients,
-                first,
-                FluidOutputs {
-                    acceleration: a,
-                    drift: d,
-                    shift: s,
-                },
-            );
-        };
-        let accelerations = &mut self.particles.accelerations;
-        if xsph_on {
-            accelerations
-                .par_chunks_mut(PASS_CHUNK)
-                .zip(self.drift.par_chunks_mut(PASS_CHUNK))
-                .zip(self.shift.par_chunks_mut(PASS_CHUNK))
-                .enumerate()
-                .for_each(|(chunk, ((a, d), s))| run(chunk, a, d, s));
-        } else {
-            accelerations
-                .par_chunks_mut(PASS_CHUNK)
-                .enumerate()
-                .for_each(|(chunk, a)| run(chunk, a, &mut [], &mut []));
-        }
     }
 }
 
@@ -715,9 +459,10 @@ impl Solver {
     /// The step size and the limit that set it; with a fixed step, also the
     /// adaptive limit it exceeds (if any).
     fn time_step(&self) -> (f32, TimeStepLimit, Option<TimeStepLimit>) {
-        let p = &self.parameters;
+        let p = &self.world.parameters;
         let smoothing = 0.5 * p.support_radius();
         let max_speed = self
+            .world
             .particles
             .velocities
             .par_iter()
@@ -726,10 +471,11 @@ impl Solver {
         // Held particles move as told: their acceleration limits nothing.
         let held = self.held();
         let max_acceleration = self
+            .world
             .particles
             .accelerations
             .par_iter()
-            .zip(&self.particles.positions)
+            .zip(&self.world.particles.positions)
             .map(|(a, x)| {
                 if held.velocity(*x).is_some() {
                     0.0
@@ -777,7 +523,7 @@ impl Solver {
     /// Kick, drift, collide; checks finiteness and the displacement bound.
     /// Returns the number of wall contacts.
     fn integrate(&mut self, dt: f32) -> Result<usize, SolverError> {
-        let p = &self.parameters;
+        let p = &self.world.parameters;
         let kick = if p.integrator == Integrator::VelocityVerlet {
             0.5 * dt
         } else {
@@ -785,19 +531,18 @@ impl Solver {
         };
         let xsph = p.xsph > 0.0 || p.transport_pressure > 0.0;
         let held = Held {
-            holds: &self.holds,
-            inflows: &self.inflows,
+            holds: &self.world.holds,
+            inflows: &self.world.inflows,
             depth: p.support_radius(),
         };
-        let shift = &self.shift;
-        let boundaries = &self.boundaries;
-        let particles = &mut self.particles;
+        let (drift, shift) = self.scheme.advection();
+        let boundaries = &self.world.boundaries;
+        let particles = &mut self.world.particles;
         let n = particles.positions.len();
         self.contact.resize(n, false);
-        // Filled by compute_forces for every particle when XSPH is on, empty otherwise.
-        let drift = &self.drift;
-        self.near_wall.resize(n, true);
-        let near_wall = &self.near_wall;
+        // Filled by the force pass for every particle when XSPH is on, empty otherwise.
+        self.world.near_wall.resize(n, true);
+        let near_wall = &self.world.near_wall;
         let limit = 0.5 * p.support_radius();
         // Per particle: the distance moved, so a too-large fixed step is caught.
         let moved_too_far = particles
@@ -845,7 +590,7 @@ impl Solver {
                 },
             );
         let contacts = self.contact.par_iter().filter(|c| **c).count();
-        let particles = &self.particles;
+        let particles = &self.world.particles;
         if let Some(i) = particles
             .positions
             .par_iter()
@@ -858,7 +603,7 @@ impl Solver {
                 "position"
             };
             return Err(SolverError::NonFinite {
-                step: self.steps,
+                step: self.world.steps,
                 particle: particles.ids[i],
                 quantity,
                 position: particles.positions[i],
@@ -866,7 +611,7 @@ impl Solver {
         }
         if let Some((i, distance)) = moved_too_far {
             return Err(SolverError::StepTooLarge {
-                step: self.steps,
+                step: self.world.steps,
                 particle: particles.ids[i],
                 distance,
                 limit,
@@ -877,12 +622,16 @@ impl Solver {
     }
 
     fn wrap_periodic(&mut self) {
-        let (min, max, periodic) = (self.domain_min, self.domain_max, self.periodic);
+        let (min, max, periodic) = (
+            self.world.domain_min,
+            self.world.domain_max,
+            self.world.periodic,
+        );
         if !(periodic.x || periodic.y) {
             return;
         }
         let size = max - min;
-        self.particles.positions.par_iter_mut().for_each(|x| {
+        self.world.particles.positions.par_iter_mut().for_each(|x| {
             if periodic.x {
                 x.x = min.x + (x.x - min.x).rem_euclid(size.x);
                 if x.x >= max.x {
@@ -902,47 +651,48 @@ impl Solver {
     /// Returns whether the particle count changed.
     fn apply_openings(&mut self, dt: f32) -> bool {
         let mut changed = false;
-        if self.outflows.iter().any(|o| o.open) {
-            let outflows = &self.outflows;
+        if self.world.outflows.iter().any(|o| o.open) {
+            let outflows = &self.world.outflows;
             self.keep.clear();
             self.keep.par_extend(
-                self.particles
+                self.world
+                    .particles
                     .positions
                     .par_iter()
                     .map(|x| !outflows.iter().any(|o| o.contains(*x))),
             );
             let removed = self.keep.iter().filter(|k| !**k).count();
             if removed > 0 {
-                self.particles.retain(&self.keep);
-                self.counters.removed += removed as u64;
+                self.world.particles.retain(&self.keep);
+                self.world.counters.removed += removed as u64;
                 changed = true;
             }
         }
         self.emitted.clear();
         let (spacing, depth) = (
-            self.parameters.particle_spacing,
-            self.parameters.support_radius(),
+            self.world.parameters.particle_spacing,
+            self.world.parameters.support_radius(),
         );
-        for inflow in &mut self.inflows {
+        for inflow in &mut self.world.inflows {
             inflow.emit(
                 dt,
                 spacing,
                 depth,
-                &self.particles.positions,
+                &self.world.particles.positions,
                 &mut self.lanes,
                 &mut self.emitted,
             );
         }
         for &(x, v) in &self.emitted {
-            self.particles.push(
+            self.world.particles.push(
                 x,
                 v,
-                self.next_id,
-                self.parameters.gravity,
-                self.parameters.rest_density,
+                self.world.next_id,
+                self.world.parameters.gravity,
+                self.world.parameters.rest_density,
             );
-            self.next_id += 1;
-            self.counters.created += 1;
+            self.world.next_id += 1;
+            self.world.counters.created += 1;
             changed = true;
         }
         changed
@@ -950,16 +700,26 @@ impl Solver {
 
     /// Fails if a particle is outside the domain on a non-periodic axis.
     fn check_domain(&self) -> Result<(), SolverError> {
-        let (min, max, periodic) = (self.domain_min, self.domain_max, self.periodic);
+        let (min, max, periodic) = (
+            self.world.domain_min,
+            self.world.domain_max,
+            self.world.periodic,
+        );
         let outside = |x: &Vec2| {
             (!periodic.x && (x.x < min.x || x.x > max.x))
                 || (!periodic.y && (x.y < min.y || x.y > max.y))
         };
-        match self.particles.positions.par_iter().position_first(outside) {
+        match self
+            .world
+            .particles
+            .positions
+            .par_iter()
+            .position_first(outside)
+        {
             Some(i) => Err(SolverError::Escaped {
-                step: self.steps,
-                particle: self.particles.ids[i],
-                position: self.particles.positions[i],
+                step: self.world.steps,
+                particle: self.world.particles.ids[i],
+                position: self.world.particles.positions[i],
                 min,
                 max,
             }),
@@ -976,23 +736,24 @@ impl Solver {
     ) -> StepStats {
         let (kinetic, potential) = self.energies();
         StepStats {
-            step: self.steps,
-            time: self.time,
+            step: self.world.steps,
+            time: self.world.time,
             dt,
             limit,
             fixed_step_exceeds,
             max_speed: self
+                .world
                 .particles
                 .velocities
                 .par_iter()
                 .map(|v| v.length())
                 .reduce(|| 0.0, f32::max),
-            max_density_error: self.max_density_error,
+            max_density_error: self.world.max_density_error,
             kinetic_energy: kinetic,
             potential_energy: potential,
-            particle_count: self.particles.len(),
-            created: self.counters.created,
-            removed: self.counters.removed,
+            particle_count: self.world.particles.len(),
+            created: self.world.counters.created,
+            removed: self.world.counters.removed,
             contacts,
         }
     }
@@ -1001,13 +762,14 @@ impl Solver {
     /// depth), summed in fixed chunks so the result does not depend on the
     /// thread count.
     pub fn energies(&self) -> (f64, f64) {
-        let m = f64::from(self.mass);
-        let g = self.parameters.gravity.as_dvec2();
+        let m = f64::from(self.world.mass);
+        let g = self.world.parameters.gravity.as_dvec2();
         let chunks: Vec<(f64, f64)> = self
+            .world
             .particles
             .velocities
             .par_chunks(REDUCTION_CHUNK)
-            .zip(self.particles.positions.par_chunks(REDUCTION_CHUNK))
+            .zip(self.world.particles.positions.par_chunks(REDUCTION_CHUNK))
             .map(|(v, x)| {
                 let kinetic: f64 = v.iter().map(|v| v.as_dvec2().length_squared()).sum();
                 let potential: f64 = x.iter().map(|x| -g.dot(x.as_dvec2())).sum();
@@ -1022,8 +784,9 @@ impl Solver {
 
     /// Total momentum `Σ m v` (kg·m/s per metre of depth), deterministic.
     pub fn momentum(&self) -> glam::DVec2 {
-        let m = f64::from(self.mass);
+        let m = f64::from(self.world.mass);
         let chunks: Vec<glam::DVec2> = self
+            .world
             .particles
             .velocities
             .par_chunks(REDUCTION_CHUNK)

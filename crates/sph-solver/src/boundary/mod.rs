@@ -479,14 +479,6 @@ impl Boundaries {
             });
     }
 
-    /// `false` only if no wall particle lies within `radius` of `point`
-    /// (a test on the wall grid's cell counts; see
-    /// [`Grid::may_have_neighbors`]).
-    #[inline]
-    pub(crate) fn may_be_near(&self, point: Vec2, radius: f32) -> bool {
-        self.grid.may_have_neighbors(point, radius)
-    }
-
     /// `false` if no wall particle lies in the 3 × 3 cells around cell
     /// `(cx, cy)` of the fluid grid (the wall grid has the same cells). A
     /// wall particle within h of a fluid particle lies there, unless rounding

@@ -13,19 +13,21 @@ impl Solver {
     /// density kernel, from a neighbour search on the current positions.
     /// Walls are not included, so it is one-sided next to them.
     pub fn vorticity(&self) -> Vec<f32> {
-        let positions = &self.particles.positions;
-        let velocities = &self.particles.velocities;
-        let densities = &self.particles.densities;
-        let mut grid = match Grid::new(*self.grid.config()) {
+        let positions = &self.world.particles.positions;
+        let velocities = &self.world.particles.velocities;
+        let densities = &self.world.particles.densities;
+        let mut grid = match Grid::new(*self.world.grid.config()) {
             Ok(grid) => grid,
             Err(_) => return vec![0.0; positions.len()],
         };
         if grid.rebuild(positions).is_err() {
             return vec![0.0; positions.len()];
         }
-        let kernel = self.kernels.density;
+        let kernel = sph_kernels::Kernel::<sph_kernels::Poly6, f32, 2>::new(
+            self.world.parameters.support_radius(),
+        );
         let h = kernel.support_radius();
-        let mass = self.mass;
+        let mass = self.world.mass;
         (0..positions.len())
             .into_par_iter()
             .map(|i| {
@@ -53,8 +55,9 @@ impl Solver {
         if !(center.is_finite() && delta_v.is_finite() && radius.is_finite() && radius > 0.0) {
             return 0;
         }
-        let positions = &self.particles.positions;
-        self.particles
+        let positions = &self.world.particles.positions;
+        self.world
+            .particles
             .velocities
             .par_iter_mut()
             .zip(positions.par_iter())
@@ -82,7 +85,8 @@ impl Solver {
                 "a finite number ≥ 0",
             ));
         }
-        self.particles
+        self.world
+            .particles
             .velocities
             .par_iter_mut()
             .for_each(|v| *v *= factor);

@@ -104,9 +104,9 @@ fn scene(fluid: FluidParameters, periodic: bool, seed: u64) -> Scene {
 /// The reference density `m Σ_j W_ij + ρ0 Σ_b V_b W_ib` and the magnitude
 /// scale of its terms.
 fn reference_density(s: &Solver, i: usize) -> (f64, f64) {
-    let p = &s.parameters;
+    let p = &s.world.parameters;
     let c = PairConstants::new(p.support_radius());
-    let xs = &s.particles.positions;
+    let xs = &s.world.particles.positions;
     let weight = |d: f32| -> f32 {
         let t = support_fraction(d, &c);
         match p.density_kernel {
@@ -116,28 +116,30 @@ fn reference_density(s: &Solver, i: usize) -> (f64, f64) {
     };
     let mut sum = 0.0f64;
     for j in 0..xs.len() {
-        let d = s.grid.displacement(xs[i], xs[j]).length();
+        let d = s.world.grid.displacement(xs[i], xs[j]).length();
         if d < p.support_radius() {
-            sum += f64::from(s.mass * weight(d));
+            sum += f64::from(s.world.mass * weight(d));
         }
     }
-    s.boundaries.for_each_near(xs[i], |_, _, d, volume, _, _| {
-        sum += f64::from(p.rest_density * volume * weight(d));
-    });
+    s.world
+        .boundaries
+        .for_each_near(xs[i], |_, _, d, volume, _, _| {
+            sum += f64::from(p.rest_density * volume * weight(d));
+        });
     (sum, sum.abs())
 }
 
 /// The reference acceleration, XSPH drift and transport shift of particle
 /// `i`, with the magnitude scale of each.
 fn reference_forces(s: &Solver, i: usize) -> ([DVec2; 3], [f64; 3]) {
-    let p = &s.parameters;
+    let p = &s.world.parameters;
     let h = p.support_radius();
     let c = PairConstants::new(h);
     let smoothing = 0.5 * h;
-    let (xs, vs) = (&s.particles.positions, &s.particles.velocities);
-    let (rhos, ps) = (&s.particles.densities, &s.particles.pressures);
-    let mass = s.mass;
-    let mu = p.dynamic_viscosity * s.viscosity_calibration;
+    let (xs, vs) = (&s.world.particles.positions, &s.world.particles.velocities);
+    let (rhos, ps) = (&s.world.particles.densities, &s.world.particles.pressures);
+    let mass = s.world.mass;
+    let mu = p.dynamic_viscosity * s.world.viscosity_calibration;
     let alpha_c = p.artificial_viscosity * p.sound_speed;
     let gradient = |d: f32| -> f32 {
         let t = support_fraction(d, &c);
@@ -163,7 +165,7 @@ fn reference_forces(s: &Solver, i: usize) -> ([DVec2; 3], [f64; 3]) {
         scale[k] += v.length();
     };
     for j in 0..xs.len() {
-        let r = s.grid.displacement(xi, xs[j]);
+        let r = s.world.grid.displacement(xi, xs[j]);
         let d = r.length();
         if d >= h {
             continue;
@@ -202,7 +204,7 @@ fn reference_forces(s: &Solver, i: usize) -> ([DVec2; 3], [f64; 3]) {
             add(2, &mut shift, -p.transport_pressure * mass * b * grad * r);
         }
     }
-    let b = &s.boundaries;
+    let b = &s.world.boundaries;
     let dummy = b.model() == WallModel::Dummy;
     b.for_each_near(xi, |w, r, d, volume, vb, no_slip| {
         if d <= 0.0 {
@@ -252,7 +254,7 @@ fn reference_forces(s: &Solver, i: usize) -> ([DVec2; 3], [f64; 3]) {
             }
         }
     });
-    let body = (p.gravity + s.body_force).as_dvec2();
+    let body = (p.gravity + s.world.body_force).as_dvec2();
     acc += body;
     scale[0] += body.length();
     ([acc, drift, shift], scale)
@@ -260,27 +262,28 @@ fn reference_forces(s: &Solver, i: usize) -> ([DVec2; 3], [f64; 3]) {
 
 fn check(s: &mut Solver, label: &str) {
     s.evaluate().expect("the parity scenes evaluate");
-    let n = s.particles.len();
+    let n = s.world.particles.len();
     for i in 0..n {
         let (rho, scale) = reference_density(s, i);
-        let got = f64::from(s.particles.densities[i]);
+        let got = f64::from(s.world.particles.densities[i]);
         assert!(
             (got - rho).abs() <= 1e-5 * scale + 1e-9,
             "{label}: density of particle {i}: fast {got}, reference {rho}"
         );
     }
-    let xsph_on = !s.drift.is_empty();
+    let (fast_drift, fast_shift) = s.scheme.advection();
+    let xsph_on = !fast_drift.is_empty();
     for i in 0..n {
         let ([acc, drift, shift], scale) = reference_forces(s, i);
         let fast = [
-            s.particles.accelerations[i].as_dvec2(),
+            s.world.particles.accelerations[i].as_dvec2(),
             if xsph_on {
-                s.drift[i].as_dvec2()
+                fast_drift[i].as_dvec2()
             } else {
                 DVec2::ZERO
             },
             if xsph_on {
-                s.shift[i].as_dvec2()
+                fast_shift[i].as_dvec2()
             } else {
                 DVec2::ZERO
             },

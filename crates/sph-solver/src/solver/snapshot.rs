@@ -92,14 +92,14 @@ pub struct SolverSnapshot {
 impl Solver {
     /// The evolving state, for a checkpoint ([`Solver::restore`] undoes it).
     pub fn snapshot(&self) -> SolverSnapshot {
-        let p = &self.particles;
+        let p = &self.world.particles;
         SolverSnapshot {
-            time: self.time,
-            steps: self.steps,
-            next_id: self.next_id,
-            counters: self.counters,
+            time: self.world.time,
+            steps: self.world.steps,
+            next_id: self.world.next_id,
+            counters: self.world.counters,
             accelerations_valid: self.accelerations_valid,
-            max_density_error: self.max_density_error,
+            max_density_error: self.world.max_density_error,
             warned_fixed_step: self.warned_fixed_step,
             positions: p.positions.clone(),
             velocities: p.velocities.clone(),
@@ -107,9 +107,10 @@ impl Solver {
             densities: p.densities.clone(),
             pressures: p.pressures.clone(),
             ids: p.ids.clone(),
-            drift: self.drift.clone(),
-            shift: self.shift.clone(),
+            drift: self.scheme.advection().0.to_vec(),
+            shift: self.scheme.advection().1.to_vec(),
             walls: self
+                .world
                 .boundaries
                 .walls()
                 .iter()
@@ -123,8 +124,9 @@ impl Solver {
                     }
                 })
                 .collect(),
-            outflows_open: self.outflows.iter().map(|o| o.open).collect(),
+            outflows_open: self.world.outflows.iter().map(|o| o.open).collect(),
             inflows: self
+                .world
                 .inflows
                 .iter()
                 .map(|i| InflowSnapshot {
@@ -133,7 +135,7 @@ impl Solver {
                     velocity: i.velocity,
                 })
                 .collect(),
-            holds: self.holds.clone(),
+            holds: self.world.holds.clone(),
         }
     }
 
@@ -163,18 +165,25 @@ impl Solver {
         {
             return mismatch("particle arrays of different lengths");
         }
-        if s.walls.len() != self.boundaries.walls().len() {
+        if s.walls.len() != self.world.boundaries.walls().len() {
             return mismatch("a different number of walls");
         }
-        for (k, (w, wall)) in s.walls.iter().zip(self.boundaries.walls()).enumerate() {
+        for (k, (w, wall)) in s
+            .walls
+            .iter()
+            .zip(self.world.boundaries.walls())
+            .enumerate()
+        {
             if w.vertices.len() != wall.vertices().len() || w.velocities.len() != w.vertices.len() {
                 return mismatch(&format!("wall {k} has a different vertex count"));
             }
         }
-        if s.outflows_open.len() != self.outflows.len() || s.inflows.len() != self.inflows.len() {
+        if s.outflows_open.len() != self.world.outflows.len()
+            || s.inflows.len() != self.world.inflows.len()
+        {
             return mismatch("a different number of openings");
         }
-        if s.holds.len() != self.holds.len() {
+        if s.holds.len() != self.world.holds.len() {
             return mismatch("a different number of holds");
         }
         for (k, hold) in s.holds.iter().enumerate() {
@@ -201,8 +210,8 @@ impl Solver {
         {
             return mismatch("non-finite wall state");
         }
-        self.boundaries.restore_walls(&s.walls, s.time)?;
-        self.particles = Particles {
+        self.world.boundaries.restore_walls(&s.walls, s.time)?;
+        self.world.particles = Particles {
             positions: s.positions.clone(),
             velocities: s.velocities.clone(),
             accelerations: s.accelerations.clone(),
@@ -210,20 +219,19 @@ impl Solver {
             pressures: s.pressures.clone(),
             ids: s.ids.clone(),
         };
-        self.drift = s.drift.clone();
-        self.shift = s.shift.clone();
-        self.time = s.time;
-        self.steps = s.steps;
-        self.next_id = s.next_id;
-        self.counters = s.counters;
+        self.scheme.set_advection(s.drift.clone(), s.shift.clone());
+        self.world.time = s.time;
+        self.world.steps = s.steps;
+        self.world.next_id = s.next_id;
+        self.world.counters = s.counters;
         self.accelerations_valid = s.accelerations_valid;
-        self.max_density_error = s.max_density_error;
+        self.world.max_density_error = s.max_density_error;
         self.warned_fixed_step = s.warned_fixed_step;
-        for (outflow, &open) in self.outflows.iter_mut().zip(&s.outflows_open) {
+        for (outflow, &open) in self.world.outflows.iter_mut().zip(&s.outflows_open) {
             outflow.open = open;
         }
-        self.holds.clone_from(&s.holds);
-        for (inflow, state) in self.inflows.iter_mut().zip(&s.inflows) {
+        self.world.holds.clone_from(&s.holds);
+        for (inflow, state) in self.world.inflows.iter_mut().zip(&s.inflows) {
             inflow.open = state.open;
             inflow.travelled = state.travelled;
             inflow.velocity = state.velocity;

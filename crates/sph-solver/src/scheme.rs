@@ -1,0 +1,361 @@
+//! The methods: a [`Scheme`] owns its state and scratch and turns the world's
+//! positions and velocities into densities, pressures and accelerations.
+//!
+//! The solver holds one `Box<dyn Scheme>`, chosen from the parameters when it
+//! is built, and calls it once per phase of a step; inside, the scheme runs
+//! the passes its settings selected ([`crate::passes`]), so no pair loop
+//! tests a setting of the run. [`Wcsph`] is the weakly compressible scheme
+//! (Tait or linear equation of state, explicit pressure); a pressure solver
+//! that iterates (DFSPH) is another implementation of the same trait.
+
+use glam::Vec2;
+use rayon::prelude::*;
+use sph_kernels::{Kernel, Poly6, WendlandC2};
+use sph_spatial::SLOT_PADDING;
+
+use crate::boundary::WallModel;
+use crate::error::SolverError;
+use crate::pairs::PairConstants;
+use crate::params::{DensityKernel, FluidParameters};
+use crate::passes::{
+    FluidCoefficients, FluidDensityPass, FluidForcePass, FluidInputs, FluidOutputs, WallForcePass,
+    WallInputs, pressure_term, select_density_pass, select_force_pass, select_wall_pass,
+};
+use crate::solver::World;
+
+/// Particles per parallel task of the pair passes.
+const PASS_CHUNK: usize = 512;
+
+/// A method: what it computes at the current positions, and the state it
+/// keeps between steps.
+pub(crate) trait Scheme: std::fmt::Debug + Send + Sync {
+    /// The method's name, as scene files spell it.
+    fn name(&self) -> &'static str;
+    /// Densities and pressures of the fluid (and the walls' extrapolated
+    /// state) at the current positions; the grid is up to date.
+    fn density(&mut self, world: &mut World) -> Result<(), SolverError>;
+    /// Accelerations of the fluid from the densities and pressures.
+    fn forces(&mut self, world: &mut World);
+    /// The advection corrections of the last evaluation: the XSPH drift
+    /// velocity and the transport-velocity shift acceleration, one per
+    /// particle, or empty when off.
+    fn advection(&self) -> (&[Vec2], &[Vec2]);
+    /// Restores the advection corrections (from a snapshot).
+    fn set_advection(&mut self, drift: Vec<Vec2>, shift: Vec<Vec2>);
+}
+
+/// The scheme for `parameters` (today always [`Wcsph`]).
+pub(crate) fn for_parameters(parameters: &FluidParameters) -> Box<dyn Scheme> {
+    Box::new(Wcsph::new(parameters))
+}
+
+/// The structure-of-arrays inputs of the force passes, in slot order.
+#[derive(Debug, Default)]
+struct ForceScratch {
+    velocity_x: Vec<f32>,
+    velocity_y: Vec<f32>,
+    pressure_term: Vec<f32>,
+    inv_density: Vec<f32>,
+    density: Vec<f32>,
+}
+
+/// Weakly compressible SPH: density by summation, pressure from the
+/// equation of state, forces from the symmetric (or the paper's) pressure
+/// form, viscosity, artificial viscosity, XSPH and transport velocity as set.
+#[derive(Debug)]
+pub(crate) struct Wcsph {
+    /// The density kernels of the wall term (sph-kernels, as the wall
+    /// extrapolation uses them).
+    wendland: Kernel<WendlandC2, f32, 2>,
+    poly6: Kernel<Poly6, f32, 2>,
+    use_wendland: bool,
+    /// The support radius's pair-formula constants.
+    pair_constants: PairConstants,
+    /// The passes this run's settings select (chosen once, in `new`).
+    density_pass: FluidDensityPass,
+    force_pass: FluidForcePass,
+    wall_pass: WallForcePass,
+    soa: ForceScratch,
+    /// XSPH drift velocity, when XSPH or the transport velocity is on.
+    drift: Vec<Vec2>,
+    /// Transport-velocity shift acceleration (Adami et al. 2013), when on.
+    shift: Vec<Vec2>,
+}
+
+impl Wcsph {
+    /// The scheme for `p`, with its passes selected.
+    pub(crate) fn new(p: &FluidParameters) -> Self {
+        let h = p.support_radius();
+        Self {
+            wendland: Kernel::new(h),
+            poly6: Kernel::new(h),
+            use_wendland: p.density_kernel == DensityKernel::WendlandC2,
+            pair_constants: PairConstants::new(h),
+            density_pass: select_density_pass(p),
+            force_pass: select_force_pass(p),
+            wall_pass: select_wall_pass(p),
+            soa: ForceScratch::default(),
+            drift: Vec::new(),
+            shift: Vec::new(),
+        }
+    }
+}
+
+impl Scheme for Wcsph {
+    fn name(&self) -> &'static str {
+        "wcsph"
+    }
+
+    fn density(&mut self, world: &mut World) -> Result<(), SolverError> {
+        self.evaluate_density(world)
+    }
+
+    fn forces(&mut self, world: &mut World) {
+        self.evaluate_forces(world);
+    }
+
+    fn advection(&self) -> (&[Vec2], &[Vec2]) {
+        (&self.drift, &self.shift)
+    }
+
+    fn set_advection(&mut self, drift: Vec<Vec2>, shift: Vec<Vec2>) {
+        self.drift = drift;
+        self.shift = shift;
+    }
+}
+
+impl Wcsph {
+    fn evaluate_density(&mut self, world: &mut World) -> Result<(), SolverError> {
+        let p = &world.parameters;
+        let (grid, boundaries, mass, constants) = (
+            &world.grid,
+            &world.boundaries,
+            world.mass,
+            self.pair_constants,
+        );
+        let density_pass = self.density_pass;
+        let (wendland, poly6, use_wendland) = (self.wendland, self.poly6, self.use_wendland);
+        let positions = &world.particles.positions;
+        let rest_density = p.rest_density;
+        let h = p.support_radius();
+        let n = positions.len();
+        world.near_wall.resize(n, false);
+        world
+            .particles
+            .densities
+            .par_chunks_mut(PASS_CHUNK)
+            .zip(world.particles.pressures.par_chunks_mut(PASS_CHUNK))
+            .zip(world.near_wall.par_chunks_mut(PASS_CHUNK))
+            .enumerate()
+            .for_each(|(chunk, ((densities, pressures), near_wall))| {
+                let first = chunk * PASS_CHUNK;
+                density_pass(grid, &constants, first, densities);
+                let mut cached = ((u32::MAX, u32::MAX), false);
+                for (k, ((density, pressure), near_wall)) in densities
+                    .iter_mut()
+                    .zip(pressures.iter_mut())
+                    .zip(near_wall.iter_mut())
+                    .enumerate()
+                {
+                    let xi = positions[first + k];
+                    let mut wall = 0.0;
+                    let mut near = false;
+                    let cell = grid.slot_cell(first + k);
+                    if cell != cached.0 {
+                        cached = (cell, boundaries.block_may_be_near(cell.0, cell.1));
+                    }
+                    if cached.1 {
+                        if use_wendland {
+                            boundaries.for_each_near(xi, |_, _, r, volume, _, _| {
+                                near = true;
+                                wall += volume * wendland.value(r);
+                            });
+                        } else {
+                            boundaries.for_each_near(xi, |_, _, r, volume, _, _| {
+                                near = true;
+                                wall += volume * poly6.value(r);
+                            });
+                        }
+                    }
+                    *near_wall = near;
+                    *density = mass * *density + rest_density * wall;
+                    *pressure = p.pressure(*density);
+                }
+            });
+        if world.boundaries.model() == WallModel::Dummy {
+            let (grid, particles) = (&world.grid, &world.particles);
+            world.boundaries.extrapolate(
+                |x, f| grid.for_each_neighbor_of_point(&particles.positions, x, h, f),
+                &particles.velocities,
+                &particles.densities,
+                &particles.pressures,
+                p.gravity + world.body_force,
+                p.clamp_negative_pressure,
+                |pressure| p.density_from_pressure(pressure),
+                rest_density,
+            );
+        }
+        let densities = &world.particles.densities;
+        let max_ratio = p.max_density_ratio;
+        let worst = densities
+            .par_iter()
+            .map(|d| *d)
+            .reduce(|| f32::NEG_INFINITY, f32::max);
+        world.max_density_error = (worst / rest_density - 1.0).max(0.0);
+        let bad = densities
+            .par_iter()
+            .position_first(|d| !d.is_finite() || *d > max_ratio * rest_density);
+        if let Some(i) = bad {
+            let d = densities[i];
+            let (particle, position) = (world.particles.ids[i], positions[i]);
+            return Err(if d.is_finite() {
+                SolverError::DensityOutOfBounds {
+                    step: world.steps,
+                    particle,
+                    position,
+                    ratio: d / rest_density,
+                    max: max_ratio,
+                }
+            } else {
+                SolverError::NonFinite {
+                    step: world.steps,
+                    particle,
+                    quantity: "density",
+                    position,
+                }
+            });
+        }
+        Ok(())
+    }
+
+    /// Fills the structure-of-arrays inputs of the force passes (slot order,
+    /// padded with finite values).
+    fn fill_force_inputs(&mut self, world: &World) {
+        let n = world.particles.len();
+        let len = n + SLOT_PADDING;
+        let form = world.parameters.pressure_force;
+        let soa = &mut self.soa;
+        for v in [
+            &mut soa.velocity_x,
+            &mut soa.velocity_y,
+            &mut soa.pressure_term,
+            &mut soa.inv_density,
+        ] {
+            v.resize(len, 0.0);
+        }
+        soa.density.resize(len, 1.0);
+        let particles = &world.particles;
+        soa.velocity_x[..n]
+            .par_chunks_mut(PASS_CHUNK)
+            .zip(soa.velocity_y[..n].par_chunks_mut(PASS_CHUNK))
+            .zip(soa.pressure_term[..n].par_chunks_mut(PASS_CHUNK))
+            .zip(soa.inv_density[..n].par_chunks_mut(PASS_CHUNK))
+            .zip(soa.density[..n].par_chunks_mut(PASS_CHUNK))
+            .enumerate()
+            .for_each(|(chunk, ((((vx, vy), term), inv), rho))| {
+                let first = chunk * PASS_CHUNK;
+                for k in 0..vx.len() {
+                    let i = first + k;
+                    let v = particles.velocities[i];
+                    let (density, pressure) = (particles.densities[i], particles.pressures[i]);
+                    let inv_density = 1.0 / density;
+                    vx[k] = v.x;
+                    vy[k] = v.y;
+                    term[k] = pressure_term(form, pressure, inv_density);
+                    inv[k] = inv_density;
+                    rho[k] = density;
+                }
+            });
+        // Padding: finite, and zero-weighted by the passes' lane masks.
+        soa.velocity_x[n..].fill(0.0);
+        soa.velocity_y[n..].fill(0.0);
+        soa.pressure_term[n..].fill(0.0);
+        soa.inv_density[n..].fill(1.0);
+        soa.density[n..].fill(1.0);
+    }
+
+    fn evaluate_forces(&mut self, world: &mut World) {
+        self.fill_force_inputs(world);
+        let p = world.parameters;
+        let n = world.particles.len();
+        // The XSPH correction and the transport-velocity shift are stored
+        // only when one of them is on (16 bytes a particle).
+        let tvf = p.transport_pressure > 0.0;
+        let xsph_on = p.xsph > 0.0 || tvf;
+        if xsph_on {
+            self.drift.clear();
+            self.drift.resize(n, Vec2::ZERO);
+            self.shift.clear();
+            self.shift.resize(n, Vec2::ZERO);
+        } else {
+            self.drift = Vec::new();
+            self.shift = Vec::new();
+        }
+        let soa = &self.soa;
+        let inputs = FluidInputs {
+            grid: &world.grid,
+            velocity_x: &soa.velocity_x,
+            velocity_y: &soa.velocity_y,
+            pressure_term: &soa.pressure_term,
+            inv_density: &soa.inv_density,
+            density: &soa.density,
+            constants: self.pair_constants,
+            smoothing: 0.5 * p.support_radius(),
+        };
+        let coefficients = FluidCoefficients {
+            body: p.gravity + world.body_force,
+            mass: world.mass,
+            viscosity: p.dynamic_viscosity * world.viscosity_calibration,
+            artificial: p.artificial_viscosity * p.sound_speed,
+            xsph: p.xsph,
+            background: p.transport_pressure,
+        };
+        let walls = WallInputs {
+            boundaries: &world.boundaries,
+            positions: &world.particles.positions,
+            velocities: &world.particles.velocities,
+            near_wall: &world.near_wall,
+            rest_density: p.rest_density,
+            viscous_scale: world.boundaries.viscous_scale(),
+        };
+        let (force_pass, wall_pass) = (self.force_pass, self.wall_pass);
+        let run = |chunk: usize, a: &mut [Vec2], d: &mut [Vec2], s: &mut [Vec2]| {
+            let first = chunk * PASS_CHUNK;
+            force_pass(
+                &inputs,
+                &coefficients,
+                first,
+                FluidOutputs {
+                    acceleration: &mut *a,
+                    drift: &mut *d,
+                    shift: &mut *s,
+                },
+            );
+            wall_pass(
+                &inputs,
+                &walls,
+                &coefficients,
+                first,
+                FluidOutputs {
+                    acceleration: a,
+                    drift: d,
+                    shift: s,
+                },
+            );
+        };
+        let accelerations = &mut world.particles.accelerations;
+        if xsph_on {
+            accelerations
+                .par_chunks_mut(PASS_CHUNK)
+                .zip(self.drift.par_chunks_mut(PASS_CHUNK))
+                .zip(self.shift.par_chunks_mut(PASS_CHUNK))
+                .enumerate()
+                .for_each(|(chunk, ((a, d), s))| run(chunk, a, d, s));
+        } else {
+            accelerations
+                .par_chunks_mut(PASS_CHUNK)
+                .enumerate()
+                .for_each(|(chunk, a)| run(chunk, a, &mut [], &mut []));
+        }
+    }
+}
