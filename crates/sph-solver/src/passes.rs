@@ -88,10 +88,13 @@ fn fluid_density_impl<L: Lanes, K: DensityShape>(
         let mut acc = L::splat(0.0);
         for span in cached.1.as_slice() {
             let (px, py) = (L::splat(xi - span.shift.x), L::splat(yi - span.shift.y));
-            let (mut j, end) = (span.start as usize, span.end as usize);
-            while j < end {
-                let mask = L::mask(end - j);
-                let (dx, dy) = (px - L::load(xs, j), py - L::load(ys, j));
+            let (start, len) = (span.start as usize, (span.end - span.start) as usize);
+            let window = start..start + len + LANES - 1;
+            let (wx, wy) = (&xs[window.clone()], &ys[window]);
+            let mut k = 0;
+            while k < len {
+                let mask = L::mask(len - k);
+                let (dx, dy) = (px - L::load(wx, k), py - L::load(wy, k));
                 let r2 = dx * dx + dy * dy;
                 let t = if K::NEEDS_R {
                     support_fraction(r2.sqrt(), c) * mask
@@ -99,7 +102,7 @@ fn fluid_density_impl<L: Lanes, K: DensityShape>(
                     mask
                 };
                 acc += K::weight(r2, t, mask, c);
-                j += LANES;
+                k += LANES;
             }
         }
         *out = acc.sum();
@@ -329,24 +332,35 @@ pub(crate) fn fluid_sums<
             L::splat(xs[i] - span.shift.x),
             L::splat(ys[i] - span.shift.y),
         );
-        let (mut j, end) = (span.start as usize, span.end as usize);
-        while j < end {
-            let mask = L::mask(end - j);
-            let (dx, dy) = (qx - L::load(xs, j), qy - L::load(ys, j));
+        // The span's window of every buffer, padded: one bounds check per
+        // buffer and span, and the loads inside need none (k < len − 7).
+        let (start, len) = (span.start as usize, (span.end - span.start) as usize);
+        let window = start..start + len + LANES - 1;
+        let (wx, wy) = (&xs[window.clone()], &ys[window.clone()]);
+        let (wvx, wvy) = (&vxs[window.clone()], &vys[window.clone()]);
+        let (wterm, winv, wrho) = (
+            &terms[window.clone()],
+            &inv_rhos[window.clone()],
+            &rhos[window],
+        );
+        let mut k = 0;
+        while k < len {
+            let mask = L::mask(len - k);
+            let (dx, dy) = (qx - L::load(wx, k), qy - L::load(wy, k));
             let r2 = dx * dx + dy * dy;
             let r = r2.sqrt();
             let t = support_fraction(r, c) * mask;
             let grad = G::factor(r2, r, t, mask, c);
-            let (dvx, dvy) = (L::load(vxs, j) - vxi, L::load(vys, j) - vyi);
-            let inv_rho_j = L::load(inv_rhos, j);
-            let s = P::pair(term_i, L::load(terms, j), inv_rho_j) * grad;
+            let (dvx, dvy) = (L::load(wvx, k) - vxi, L::load(wvy, k) - vyi);
+            let inv_rho_j = L::load(winv, k);
+            let s = P::pair(term_i, L::load(wterm, k), inv_rho_j) * grad;
             px += s * dx;
             py += s * dy;
             let lap = viscosity_laplacian(t, c) * inv_rho_j;
             vx += lap * dvx;
             vy += lap * dvy;
             if AV || XSPH {
-                let density_sum = rho_i + L::load(rhos, j);
+                let density_sum = rho_i + L::load(wrho, k);
                 if AV {
                     // (v_i − v_j)·(x_i − x_j)
                     let approach = -(dvx * dx + dvy * dy);
@@ -365,7 +379,7 @@ pub(crate) fn fluid_sums<
                 sx += b * dx;
                 sy += b * dy;
             }
-            j += LANES;
+            k += LANES;
         }
     }
     let v = |x: L, y: L| Vec2::new(x.sum(), y.sum());

@@ -202,9 +202,9 @@ impl Wcsph {
             .map(|d| *d)
             .reduce(|| f32::NEG_INFINITY, f32::max);
         world.max_density_error = (worst / rest_density - 1.0).max(0.0);
-        let bad = densities
-            .par_iter()
-            .position_first(|d| !d.is_finite() || *d > max_ratio * rest_density);
+        let bad = crate::state::first_index(densities, densities, |d, _| {
+            !d.is_finite() || *d > max_ratio * rest_density
+        });
         if let Some(i) = bad {
             let d = densities[i];
             let (particle, position) = (world.particles.ids[i], positions[i]);

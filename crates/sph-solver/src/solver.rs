@@ -14,7 +14,7 @@ use crate::openings::{Counters, Inflow, Outflow};
 use crate::params::{FluidParameters, Integrator, TimeStep, TimeStepLimit};
 use crate::scene::Scene;
 use crate::scheme::{self, Scheme};
-use crate::state::{Particles, PermuteScratch, StepStats};
+use crate::state::{Particles, PermuteScratch, StepStats, first_index};
 
 mod fields;
 #[cfg(test)]
@@ -591,12 +591,9 @@ impl Solver {
             );
         let contacts = self.contact.par_iter().filter(|c| **c).count();
         let particles = &self.world.particles;
-        if let Some(i) = particles
-            .positions
-            .par_iter()
-            .zip(&particles.velocities)
-            .position_first(|(x, v)| !(x.is_finite() && v.is_finite()))
-        {
+        if let Some(i) = first_index(&particles.positions, &particles.velocities, |x, v| {
+            !(x.is_finite() && v.is_finite())
+        }) {
             let quantity = if particles.positions[i].is_finite() {
                 "velocity"
             } else {
@@ -709,13 +706,8 @@ impl Solver {
             (!periodic.x && (x.x < min.x || x.x > max.x))
                 || (!periodic.y && (x.y < min.y || x.y > max.y))
         };
-        match self
-            .world
-            .particles
-            .positions
-            .par_iter()
-            .position_first(outside)
-        {
+        let positions = &self.world.particles.positions;
+        match first_index(positions, positions, |x, _| outside(x)) {
             Some(i) => Err(SolverError::Escaped {
                 step: self.world.steps,
                 particle: self.world.particles.ids[i],

@@ -72,6 +72,31 @@ particle_fields! {
     ids / id: u32,
 }
 
+/// Particles per task of [`first_index`].
+const SCAN_CHUNK: usize = 8192;
+
+/// The smallest `i` with `pred(&a[i], &b[i])`, scanned in parallel chunks
+/// (deterministic: the first hit, whatever the thread count). Rayon's
+/// `position_first` costs about 20 ns an item here (it checks a shared
+/// best-so-far per item); a plain loop per chunk does not.
+pub(crate) fn first_index<A: Sync, B: Sync>(
+    a: &[A],
+    b: &[B],
+    pred: impl Fn(&A, &B) -> bool + Sync,
+) -> Option<usize> {
+    use rayon::prelude::*;
+    a.par_chunks(SCAN_CHUNK)
+        .zip(b.par_chunks(SCAN_CHUNK))
+        .enumerate()
+        .filter_map(|(c, (a, b))| {
+            a.iter()
+                .zip(b)
+                .position(|(a, b)| pred(a, b))
+                .map(|k| c * SCAN_CHUNK + k)
+        })
+        .min()
+}
+
 fn filter<T: Copy>(v: &mut Vec<T>, keep: &[bool]) {
     let mut k = 0;
     v.retain(|_| {
