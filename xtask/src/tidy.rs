@@ -174,7 +174,7 @@ mod tests {
     /// Files that still cite documents outside the repository, to be fixed by
     /// the core rebuild (others are rewriting them): remove an entry once its
     /// citations point at `docs/physics.md` or ARCHITECTURE.md.
-    const CITES_OUTSIDE_DOCUMENTS: &[&str] = &["crates/sph-solver/src/params.rs"];
+    const CITES_OUTSIDE_DOCUMENTS: &[&str] = &[];
 
     /// A clone of the repository has only its own documents: sources and docs
     /// cite `docs/physics.md` and ARCHITECTURE.md, never the briefing documents

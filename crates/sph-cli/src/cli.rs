@@ -166,6 +166,13 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
                 fluid.sound_speed,
                 file.run.end_time
             );
+            let (walls, cells) = scenes::estimated_walls_and_cells(&file);
+            if walls > 0.0 {
+                println!(
+                    "  memory: about {:.0} MiB (fluid, plus about {walls:.0} wall particles and a grid of {cells:.0} cells)",
+                    scenes::estimated_bytes(&file) / 1048576.0
+                );
+            }
             Ok(ExitCode::SUCCESS)
         }
     }

@@ -113,10 +113,73 @@ pub fn estimated_particles(file: &SceneFile) -> f64 {
 /// plus the frame data the runner holds.
 const BYTES_PER_PARTICLE: f64 = 260.0;
 
-/// Refuses a scene that would need more memory than the machine has free.
+/// The container of a scene kind: its width and height (m) and the
+/// scene-file fields that set them, where the kind has one box.
+fn container(kind: &SceneKind) -> Option<(f64, f64, &'static str)> {
+    match kind {
+        SceneKind::DamBreak(s) => Some((
+            f64::from(s.tank_width),
+            f64::from(s.tank_height),
+            "`scene.tank_width` and `scene.tank_height`",
+        )),
+        SceneKind::HydrostaticTank(s) => Some((
+            f64::from(s.width),
+            f64::from(s.depth),
+            "`scene.width` and `scene.depth`",
+        )),
+        SceneKind::DropIntoPool(s) => Some((
+            f64::from(s.width),
+            f64::from(s.depth + s.height + 2.0 * s.radius),
+            "`scene.width`, `scene.depth` and `scene.height`",
+        )),
+        _ => None,
+    }
+}
+
+/// Bytes a wall particle costs (position, velocity, volumes, sides, state).
+const BYTES_PER_WALL_PARTICLE: f64 = 80.0;
+
+/// Wall particles and neighbour-grid cells of a scene's container, as the
+/// solver will lay them out (the sheet at dx/2, the dummy layers at dx; one
+/// cell per support radius, over the container with a margin).
+pub fn estimated_walls_and_cells(file: &SceneFile) -> (f64, f64) {
+    let Some((width, height, _)) = container(&file.kind) else {
+        return (0.0, 0.0);
+    };
+    let dx = f64::from(file.fluid.dx.unwrap_or_else(|| default_spacing(&file.kind)));
+    let ratio = file.fluid.support_ratio.unwrap_or(2.0);
+    let h = f64::from(ratio) * dx;
+    let layers = sph_solver::boundary::dummy_layer_count(ratio) as f64;
+    let walls = 2.0 * (width + height) / dx * (2.0 + layers);
+    let cells = ((width + 4.0 * h) / h).ceil() * ((height + 4.0 * h) / h).ceil();
+    (walls, cells)
+}
+
+/// Peak memory estimate of a run (bytes): fluid, walls and grid.
+pub fn estimated_bytes(file: &SceneFile) -> f64 {
+    let (walls, cells) = estimated_walls_and_cells(file);
+    estimated_particles(file) * BYTES_PER_PARTICLE + walls * BYTES_PER_WALL_PARTICLE + cells * 4.0
+}
+
+/// Refuses a scene that would need more memory than the machine has free:
+/// fluid particles, wall particles and the neighbour grid together.
 pub fn check_memory(file: &SceneFile) -> anyhow::Result<()> {
+    let (walls, cells) = estimated_walls_and_cells(file);
+    let container_bytes = walls * BYTES_PER_WALL_PARTICLE + cells * 4.0;
+    if let Some((width, height, fields)) = container(&file.kind) {
+        let available = available_memory().unwrap_or(f64::INFINITY);
+        if container_bytes > 0.5 * available || walls > 1e8 || cells > 4e9 {
+            return Err(input_error(format!(
+                "{fields} = {width} m × {height} m give about {walls:.2e} wall particles and a \
+                 neighbour grid of {cells:.2e} cells, which need about {:.1} GiB ({:.1} GiB \
+                 available); choose a smaller container or a larger `fluid.dx`",
+                container_bytes / 1024f64.powi(3),
+                available / 1024f64.powi(3)
+            )));
+        }
+    }
     let particles = estimated_particles(file);
-    let needed = particles * BYTES_PER_PARTICLE;
+    let needed = particles * BYTES_PER_PARTICLE + container_bytes;
     let available = available_memory().unwrap_or(f64::INFINITY);
     if needed > 0.8 * available || particles > 1.0e9 {
         let dx = file.fluid.dx.unwrap_or_else(|| default_spacing(&file.kind));

@@ -433,6 +433,26 @@ fn bad_input_gets_exit_code_2_and_a_message_naming_the_problem() {
             vec!["check".into(), file("syntax.toml", "[scene\nkind = 1")],
             "line 1",
         ),
+        // A tank a million metres wide: refused at once, naming the field
+        // (it used to fill 4.7 GB under `sph check` and never start).
+        (
+            vec![
+                "check".into(),
+                "dam_break".into(),
+                "--set".into(),
+                "scene.tank_width=1e6".into(),
+            ],
+            "`scene.tank_width` and `scene.tank_height` = 1000000 m",
+        ),
+        (
+            vec![
+                "check".into(),
+                "dam_break".into(),
+                "--set".into(),
+                "scene.tank_width=1e30".into(),
+            ],
+            "wall particles and a neighbour grid",
+        ),
         (
             vec![
                 "check".into(),

@@ -12,7 +12,7 @@ use sph_kernels::{Kernel, Poly6, WendlandC2};
 use crate::boundary::WallModel;
 use crate::error::{Field, SolverError, invalid_field};
 
-/// Equation of state `p(ρ)` (PHYSICS.md §3).
+/// Equation of state `p(ρ)` (docs/physics.md § Density and equation of state).
 ///
 /// Serialized as `"linear"` or `{ tait = { gamma = 7.0 } }`; a scene file
 /// names it by [`EquationOfStateKind`] and gives γ on its own.
@@ -59,7 +59,7 @@ impl EquationOfStateKind {
     }
 }
 
-/// How pressure becomes a force (PHYSICS.md §3).
+/// How pressure becomes a force (docs/physics.md § Pressure force).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PressureForce {
@@ -120,7 +120,7 @@ pub enum DensityKernel {
     WendlandC2,
 }
 
-/// Time integrator (PHYSICS.md §6).
+/// Time integrator (docs/physics.md § Integrators).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Integrator {
@@ -153,7 +153,7 @@ impl TimeStepLimit {
     }
 }
 
-/// Time-step control (PHYSICS.md §6).
+/// Time-step control (docs/physics.md § Time step).
 ///
 /// The limits use the smoothing length `ℓ = h/2` (half the support radius),
 /// the length the classical coefficients were written for.
@@ -292,7 +292,7 @@ impl FluidParameters {
         }
     }
 
-    /// The source paper's model as written (PHYSICS.md §3, "paper" preset):
+    /// The source paper's model as written (docs/physics.md § Pressure force, "The paper preset"):
     /// poly6 densities, linear EOS, the `muller2003` pressure force with the spiky gradient,
     /// Müller viscosity, no
     /// clamping, restitution walls; only the errata that would break it are
@@ -323,7 +323,7 @@ impl FluidParameters {
 
     /// Particle mass (kg per metre of depth), calibrated so that a square
     /// lattice of spacing dx sits exactly at rest density:
-    /// `m = ρ0 / Σ_lattice W_poly6` (PHYSICS.md §3; with `m = ρ0 dx²` the
+    /// `m = ρ0 / Σ_lattice W_poly6` (docs/physics.md § Errata, E6; with `m = ρ0 dx²` the
     /// lattice would sit at 1.0146 ρ0 for h/dx = 2).
     pub fn particle_mass(&self) -> f32 {
         let dx = f64::from(self.particle_spacing);

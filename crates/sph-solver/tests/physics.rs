@@ -539,3 +539,28 @@ fn the_akinci_wall_model_still_runs() {
     assert_eq!(outside_container(&solver), 0);
     assert!(solver.boundaries().volume_scale() < 1.0);
 }
+
+/// A tank far larger than its liquid is refused before anything is
+/// allocated (the walls and the grid would need tens of GB), within a second.
+#[test]
+fn an_absurdly_large_tank_is_refused_at_once() {
+    for width in [1e6f32, 1e30] {
+        let start = std::time::Instant::now();
+        let scene = sph_solver::scene::DamBreak {
+            tank_width: width,
+            particle_spacing: 0.02,
+            ..sph_solver::scene::DamBreak::default()
+        }
+        .build();
+        let error = Solver::new(scene).expect_err("too large").to_string();
+        assert!(
+            error.contains("wall particles") || error.contains("neighbour grid"),
+            "{error}"
+        );
+        assert!(
+            start.elapsed().as_secs_f64() < 1.0,
+            "took {:?}",
+            start.elapsed()
+        );
+    }
+}
