@@ -13,6 +13,9 @@
 //! (The tree sum makes the compiler build [`F8`] code from 2-lane vectors;
 //! that is the fallback path only, for CPUs without AVX2.)
 
+// Lane loops index several arrays by the lane: a range loop says so best.
+#![allow(clippy::needless_range_loop)]
+
 use core::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
 
 /// Lanes per [`F8`].

@@ -613,3 +613,133 @@ fn wall_forces<G: GradientShape, P: PressureShape, W: WallForm, const AV: bool, 
         }
     }
 }
+
+#[cfg(all(test, target_arch = "x86_64"))]
+mod tests {
+    use super::*;
+    use sph_spatial::{GridConfig, OutOfBounds, Periodic};
+
+    /// Jittered particles in a box, periodic in x, with random velocities,
+    /// densities and pressures: the grid and the force inputs.
+    #[allow(clippy::needless_range_loop)]
+    fn inputs(n_side: usize) -> (Grid, Vec<Vec<f32>>) {
+        let h = 0.02f32;
+        let mut grid = Grid::new(GridConfig {
+            min: Vec2::ZERO,
+            max: Vec2::new(0.3, 0.3),
+            cell_size: h,
+            out_of_bounds: OutOfBounds::Clamp,
+            periodic: Periodic { x: true, y: false },
+        })
+        .unwrap();
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rand = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let dx = 0.3 / n_side as f32;
+        let mut positions = Vec::new();
+        for j in 0..n_side {
+            for i in 0..n_side {
+                positions.push(
+                    Vec2::new(i as f32 + 0.5, j as f32 + 0.5) * dx
+                        + Vec2::new(rand() - 0.5, rand() - 0.5) * (0.4 * dx),
+                );
+            }
+        }
+        grid.rebuild(&positions).unwrap();
+        let len = positions.len() + sph_spatial::SLOT_PADDING;
+        let mut fields = vec![vec![0.0f32; len]; 5];
+        for k in 0..positions.len() {
+            let rho = 1000.0 + 20.0 * rand();
+            fields[0][k] = rand() - 0.5;
+            fields[1][k] = rand() - 0.5;
+            fields[2][k] = 1e3 * rand() / (rho * rho);
+            fields[3][k] = 1.0 / rho;
+            fields[4][k] = rho;
+        }
+        (grid, fields)
+    }
+
+    #[test]
+    fn avx_and_portable_passes_give_the_same_bits() {
+        if !crate::lanes::avx::available() {
+            eprintln!("skipped: this CPU has no AVX2 + FMA");
+            return;
+        }
+        let (grid, f) = inputs(40);
+        let n = grid.len();
+        let c = PairConstants::new(0.02);
+        let mut portable = vec![0.0; n];
+        let mut avx = vec![0.0; n];
+        fluid_density_impl::<F8, Wendland>(&grid, &c, 0, &mut portable);
+        // SAFETY: AVX2 and FMA were detected above.
+        #[allow(unsafe_code)]
+        unsafe {
+            fluid_density_avx::<Wendland>(&grid, &c, 0, &mut avx)
+        };
+        assert!(
+            portable
+                .iter()
+                .zip(&avx)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        );
+        assert!(portable.iter().all(|d| *d > 0.0));
+
+        let inputs = FluidInputs {
+            grid: &grid,
+            velocity_x: &f[0],
+            velocity_y: &f[1],
+            pressure_term: &f[2],
+            inv_density: &f[3],
+            density: &f[4],
+            constants: c,
+            smoothing: 0.01,
+        };
+        let k = FluidCoefficients {
+            body: Vec2::new(0.0, -9.81),
+            mass: 0.1,
+            viscosity: 1e-2,
+            artificial: 2.0,
+            xsph: 0.5,
+            background: 1e4,
+        };
+        let run = |avx: bool| {
+            let (mut a, mut d, mut s) = (
+                vec![Vec2::ZERO; n],
+                vec![Vec2::ZERO; n],
+                vec![Vec2::ZERO; n],
+            );
+            let out = FluidOutputs {
+                acceleration: &mut a,
+                drift: &mut d,
+                shift: &mut s,
+            };
+            if avx {
+                // SAFETY: AVX2 and FMA were detected above.
+                #[allow(unsafe_code)]
+                unsafe {
+                    fluid_forces_avx::<SpikyShape, MullerForm, true, true, true>(
+                        &inputs, &k, 0, out,
+                    )
+                };
+            } else {
+                fluid_forces_impl::<F8, SpikyShape, MullerForm, true, true, true>(
+                    &inputs, &k, 0, out,
+                );
+            }
+            (a, d, s)
+        };
+        let (p, a) = (run(false), run(true));
+        let bits = |v: &[Vec2]| {
+            v.iter()
+                .flat_map(|x| [x.x.to_bits(), x.y.to_bits()])
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(bits(&p.0), bits(&a.0));
+        assert_eq!(bits(&p.1), bits(&a.1));
+        assert_eq!(bits(&p.2), bits(&a.2));
+    }
+}

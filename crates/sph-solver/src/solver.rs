@@ -840,7 +840,7 @@ fn check_size(scene: &Scene, grid: GridConfig) -> Result<(), SolverError> {
         .sum();
     // The sheet at dx/2 plus the dummy layers at dx (both sides at most).
     let walls = length / dx * (2.0 + 2.0 * layers);
-    if !(walls <= MAX_WALL_PARTICLES) {
+    if !walls.is_finite() || walls > MAX_WALL_PARTICLES {
         return Err(SolverError::InvalidScene(format!(
             "the walls are {length:.3e} m long, which at a particle spacing of {dx} m needs about \
              {walls:.2e} wall particles (at most {MAX_WALL_PARTICLES:.0e}); shorten the walls or \
@@ -852,7 +852,7 @@ fn check_size(scene: &Scene, grid: GridConfig) -> Result<(), SolverError> {
         * (extent.y / f64::from(grid.cell_size)).ceil();
     let allowed =
         GRID_CELL_FLOOR + GRID_CELLS_PER_PARTICLE * (scene.positions.len() as f64 + walls);
-    if !(cells <= allowed) {
+    if !cells.is_finite() || cells > allowed {
         return Err(SolverError::InvalidScene(format!(
             "the domain {}..{} needs a neighbour grid of {cells:.2e} cells of {} m for about \
              {:.2e} particles (at most {allowed:.2e}); make the domain fit the walls and the fluid",
