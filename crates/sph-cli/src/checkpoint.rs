@@ -228,12 +228,14 @@ mod tests {
     #[test]
     fn floats_round_trip_bit_for_bit() {
         let mut checkpoint = sample();
-        checkpoint.snapshot.densities[0] = f32::from_bits(0x7fc0_1234);
-        checkpoint.snapshot.pressures[0] = -0.0;
+        checkpoint.snapshot.max_density_error = f32::from_bits(0x7fc0_1234);
+        checkpoint.snapshot.time = -0.0;
         checkpoint.progress.dt_min = f64::INFINITY;
         let back = decode(&encode(&checkpoint), "c").expect("decodes");
-        assert_eq!(back.snapshot.densities[0].to_bits(), 0x7fc0_1234);
-        assert_eq!(back.snapshot.pressures[0].to_bits(), (-0.0f32).to_bits());
+        assert_eq!(back.snapshot.max_density_error.to_bits(), 0x7fc0_1234);
+        assert_eq!(back.snapshot.time.to_bits(), (-0.0f64).to_bits());
         assert_eq!(back.progress.dt_min, f64::INFINITY);
+        // The particles' own floats come back by their bits too.
+        assert_eq!(back.snapshot.particles, checkpoint.snapshot.particles);
     }
 }

@@ -5,15 +5,17 @@ use glam::Vec2;
 use crate::params::TimeStepLimit;
 
 /// The per-particle fields, listed once: the struct of arrays, the record of
-/// one particle, and every operation over all fields (push, retain, permute)
-/// come from this list, so a new field cannot be forgotten in one of them.
+/// one particle, and every operation over all fields (push, retain, permute;
+/// the snapshot and checkpoint serialise the struct by serde) come from this
+/// list, so a new field cannot be forgotten in one of them.
 macro_rules! particle_fields {
     ($($(#[$doc:meta])* $field:ident / $one:ident : $ty:ty),* $(,)?) => {
         /// Fluid particle state, one entry per particle in every array (struct of arrays).
         ///
         /// The solver keeps particles sorted by grid cell (re-sorted every
         /// step), so an index is not stable across steps; [`Particles::ids`] is.
-        #[derive(Clone, Debug, Default, PartialEq)]
+        /// Serialised as is in a [`SolverSnapshot`](crate::SolverSnapshot).
+        #[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
         pub struct Particles {
             $(pub(crate) $field: Vec<$ty>,)*
         }
@@ -42,7 +44,6 @@ macro_rules! particle_fields {
             }
 
             /// Whether every field has one entry per particle.
-            #[cfg(test)]
             pub(crate) fn is_consistent(&self) -> bool {
                 let n = self.positions.len();
                 true $(&& self.$field.len() == n)*

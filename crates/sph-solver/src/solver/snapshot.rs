@@ -62,18 +62,9 @@ pub struct SolverSnapshot {
     pub max_density_error: f32,
     /// Whether the fixed-step warning has been given.
     pub warned_fixed_step: bool,
-    /// Positions (m).
-    pub positions: Vec<Vec2>,
-    /// Velocities (m/s).
-    pub velocities: Vec<Vec2>,
-    /// Accelerations (m/s²).
-    pub accelerations: Vec<Vec2>,
-    /// Densities (kg/m³).
-    pub densities: Vec<f32>,
-    /// Pressures (Pa).
-    pub pressures: Vec<f32>,
-    /// Stable particle ids.
-    pub ids: Vec<u32>,
+    /// Every per-particle field (positions, velocities, accelerations,
+    /// densities, pressures, ids).
+    pub particles: Particles,
     /// The XSPH drift of the last force pass (empty when XSPH is off); the
     /// Verlet integrator reuses it in the next step.
     pub drift: Vec<Vec2>,
@@ -101,12 +92,7 @@ impl Solver {
             accelerations_valid: self.accelerations_valid,
             max_density_error: self.world.max_density_error,
             warned_fixed_step: self.warned_fixed_step,
-            positions: p.positions.clone(),
-            velocities: p.velocities.clone(),
-            accelerations: p.accelerations.clone(),
-            densities: p.densities.clone(),
-            pressures: p.pressures.clone(),
-            ids: p.ids.clone(),
+            particles: p.clone(),
             drift: self.scheme.advection().0.to_vec(),
             shift: self.scheme.advection().1.to_vec(),
             walls: self
@@ -145,21 +131,13 @@ impl Solver {
     /// leave the solver unchanged.
     pub fn restore(&mut self, snapshot: &SolverSnapshot) -> Result<(), SolverError> {
         let s = snapshot;
-        let n = s.positions.len();
+        let n = s.particles.len();
         let mismatch = |what: &str| {
             Err(SolverError::InvalidScene(format!(
                 "checkpoint does not fit this scene: {what}"
             )))
         };
-        if [
-            s.velocities.len(),
-            s.accelerations.len(),
-            s.densities.len(),
-            s.pressures.len(),
-            s.ids.len(),
-        ]
-        .iter()
-        .any(|&len| len != n)
+        if !s.particles.is_consistent()
             || !(s.drift.is_empty() || s.drift.len() == n)
             || !(s.shift.is_empty() || s.shift.len() == n)
         {
@@ -190,10 +168,11 @@ impl Solver {
             hold.validate(k)?;
         }
         if let Some(k) = s
+            .particles
             .positions
             .iter()
-            .chain(&s.velocities)
-            .chain(&s.accelerations)
+            .chain(&s.particles.velocities)
+            .chain(&s.particles.accelerations)
             .position(|v| !v.is_finite())
         {
             return mismatch(&format!("non-finite particle state (entry {k})"));
@@ -211,14 +190,7 @@ impl Solver {
             return mismatch("non-finite wall state");
         }
         self.world.boundaries.restore_walls(&s.walls, s.time)?;
-        self.world.particles = Particles {
-            positions: s.positions.clone(),
-            velocities: s.velocities.clone(),
-            accelerations: s.accelerations.clone(),
-            densities: s.densities.clone(),
-            pressures: s.pressures.clone(),
-            ids: s.ids.clone(),
-        };
+        self.world.particles = s.particles.clone();
         self.scheme.set_advection(s.drift.clone(), s.shift.clone());
         self.world.time = s.time;
         self.world.steps = s.steps;
