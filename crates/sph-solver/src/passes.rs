@@ -164,20 +164,43 @@ pub(crate) fn select_density_pass(p: &FluidParameters) -> FluidDensityPass {
     }
 }
 
-/// The force pass for the run's settings: matched once, here.
-pub(crate) fn select_force_pass(p: &FluidParameters) -> FluidForcePass {
+/// A family of passes instantiated for a gradient kernel and a pressure form.
+trait PassFamily {
+    /// The pass type (a function pointer).
+    type Pass;
+    /// The instantiation for `G`, `P` and the rest of `p`'s settings.
+    fn select<G: GradientShape, P: PressureShape>(p: &FluidParameters) -> Self::Pass;
+}
+
+/// Matches the run's gradient kernel and pressure form once and hands them
+/// to `F` as types.
+fn by_gradient_and_form<F: PassFamily>(p: &FluidParameters) -> F::Pass {
+    fn form<F: PassFamily, G: GradientShape>(p: &FluidParameters) -> F::Pass {
+        match p.pressure_force {
+            PressureForce::Symmetric => F::select::<G, SymmetricForm>(p),
+            PressureForce::Muller2003 => F::select::<G, MullerForm>(p),
+        }
+    }
     match (p.pressure_kernel, p.density_kernel) {
-        (PressureKernel::Spiky, _) => with_gradient::<SpikyShape>(p),
-        (PressureKernel::Density, DensityKernel::WendlandC2) => with_gradient::<Wendland>(p),
-        (PressureKernel::Density, DensityKernel::Poly6) => with_gradient::<Poly6Shape>(p),
+        (PressureKernel::Spiky, _) => form::<F, SpikyShape>(p),
+        (PressureKernel::Density, DensityKernel::WendlandC2) => form::<F, Wendland>(p),
+        (PressureKernel::Density, DensityKernel::Poly6) => form::<F, Poly6Shape>(p),
     }
 }
 
-fn with_gradient<G: GradientShape>(p: &FluidParameters) -> FluidForcePass {
-    match p.pressure_force {
-        PressureForce::Symmetric => with_form::<G, SymmetricForm>(p),
-        PressureForce::Muller2003 => with_form::<G, MullerForm>(p),
+/// The fluid force passes.
+struct FluidForces;
+
+impl PassFamily for FluidForces {
+    type Pass = FluidForcePass;
+    fn select<G: GradientShape, P: PressureShape>(p: &FluidParameters) -> FluidForcePass {
+        with_form::<G, P>(p)
     }
+}
+
+/// The force pass for the run's settings: matched once, here.
+pub(crate) fn select_force_pass(p: &FluidParameters) -> FluidForcePass {
+    by_gradient_and_form::<FluidForces>(p)
 }
 
 fn with_form<G: GradientShape, P: PressureShape>(p: &FluidParameters) -> FluidForcePass {
@@ -413,17 +436,16 @@ pub(crate) type WallForcePass =
 
 /// The wall force pass for the run's settings and wall model.
 pub(crate) fn select_wall_pass(p: &FluidParameters) -> WallForcePass {
-    match (p.pressure_kernel, p.density_kernel) {
-        (PressureKernel::Spiky, _) => wall_with_gradient::<SpikyShape>(p),
-        (PressureKernel::Density, DensityKernel::WendlandC2) => wall_with_gradient::<Wendland>(p),
-        (PressureKernel::Density, DensityKernel::Poly6) => wall_with_gradient::<Poly6Shape>(p),
-    }
+    by_gradient_and_form::<WallForces>(p)
 }
 
-fn wall_with_gradient<G: GradientShape>(p: &FluidParameters) -> WallForcePass {
-    match p.pressure_force {
-        PressureForce::Symmetric => wall_with_form::<G, SymmetricForm>(p),
-        PressureForce::Muller2003 => wall_with_form::<G, MullerForm>(p),
+/// The wall force passes.
+struct WallForces;
+
+impl PassFamily for WallForces {
+    type Pass = WallForcePass;
+    fn select<G: GradientShape, P: PressureShape>(p: &FluidParameters) -> WallForcePass {
+        wall_with_form::<G, P>(p)
     }
 }
 

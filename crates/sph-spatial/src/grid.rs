@@ -1157,6 +1157,55 @@ mod tests {
         (0..n).map(|_| Vec2::new(next(), next())).collect()
     }
 
+    /// The cell spans of every slot cover exactly its neighbours within the
+    /// cell size, each once, with the periodic image as the span's shift;
+    /// `block_occupied` and `may_have_neighbors` agree with the spans.
+    #[test]
+    fn cell_spans_cover_every_neighbour_once() {
+        for (px, py) in [(false, false), (true, false), (false, true), (true, true)] {
+            let h = 0.1;
+            let mut config = cfg(0.0, 1.0, h);
+            config.periodic = Periodic { x: px, y: py };
+            config.out_of_bounds = OutOfBounds::Clamp;
+            let mut grid = Grid::new(config).unwrap();
+            assert!(grid.supports_cell_spans());
+            let points = cloud(600, 0.0, 0.999, 7);
+            grid.rebuild(&points).unwrap();
+            let order: Vec<u32> = grid.slot_indices().to_vec();
+            let sorted: Vec<Vec2> = order.iter().map(|&k| points[k as usize]).collect();
+            grid.renumber_to_slots();
+            assert!(grid.is_in_slot_order());
+            for i in 0..sorted.len() {
+                let mut seen = vec![0u32; sorted.len()];
+                for span in grid.cell_spans(i).as_slice() {
+                    for j in span.start as usize..span.end as usize {
+                        let r = sorted[i] - (sorted[j] + span.shift);
+                        if r.length_squared() < h * h * 0.999 {
+                            seen[j] += 1;
+                        }
+                    }
+                }
+                for j in 0..sorted.len() {
+                    let near =
+                        grid.displacement(sorted[i], sorted[j]).length_squared() < h * h * 0.999;
+                    assert_eq!(
+                        seen[j],
+                        u32::from(near),
+                        "periodic {px}/{py}: pair {i}, {j}"
+                    );
+                }
+                let (cx, cy) = grid.slot_cell(i);
+                assert!(grid.block_occupied(cx, cy));
+                assert!(grid.may_have_neighbors(sorted[i], h));
+            }
+        }
+        // An empty grid has no spans and no neighbours anywhere.
+        let mut grid = Grid::new(cfg(0.0, 1.0, 0.1)).unwrap();
+        grid.rebuild(&[]).unwrap();
+        assert!(!grid.block_occupied(3, 3));
+        assert!(!grid.may_have_neighbors(Vec2::splat(0.5), 0.1));
+    }
+
     #[test]
     fn check_count_limit() {
         assert!(check_count(0).is_ok());
