@@ -1,5 +1,8 @@
-//! The time step: neighbour grid, density, forces, integration, walls,
-//! openings and checks, each a parallel per-particle gather.
+//! The solver: the [`World`] (particles, walls, grid, openings, holds, domain,
+//! counters) and the [`Scheme`](crate::scheme::Scheme) that advances it; the
+//! time step: grid and sort by cell, the scheme's density and forces, time
+//! step, integration, walls, openings and checks, each a parallel
+//! per-particle gather.
 
 use std::time::{Duration, Instant};
 

@@ -2,11 +2,12 @@
 //! checkpoints: a solver rebuilt from the same scene and given a snapshot
 //! continues bit for bit as the original would have.
 //!
-//! Everything a step reads from the previous one is here: particle arrays in
-//! their current (reordered) order, time and step count (the reorder cadence
-//! depends on it), ids, counters, the opening and hold states, wall vertices, and the
-//! flags of the Verlet integrator and the once-only warnings. Scratch buffers,
-//! grids and neighbour lists are rebuilt every step and are not.
+//! Everything a step reads from the previous one is here: the particles in
+//! their current order (sorted by cell at the last evaluation), time and step
+//! count, ids, counters, the opening and hold states, wall vertices, the
+//! scheme's advection corrections, and the flags of the Verlet integrator and
+//! the once-only warnings. Scratch buffers and the grids are rebuilt every
+//! step and are not.
 //!
 //! The snapshot types derive `Serialize`/`Deserialize` (vectors as `[x, y]`
 //! pairs of `f32`); a binary serde format that stores floats by their bits
