@@ -24,7 +24,7 @@ use crate::passes::{
 use crate::solver::World;
 
 /// Particles per parallel task of the pair passes.
-const PASS_CHUNK: usize = 512;
+const PASS_CHUNK: usize = 2048;
 
 /// A method: what it computes at the current positions, and the state it
 /// keeps between steps.
