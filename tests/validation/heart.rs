@@ -1,4 +1,4 @@
-//! The heart (HEART.md §7): every FitzHugh–Nagumo reference number, the
+//! The heart (docs/heart.md §7): every FitzHugh–Nagumo reference number, the
 //! multi-beat 0-D + cable checks (heart rate, volumes, pressures, steady
 //! state, mass balance) and the SPH blood checks (no leaks, exact particle
 //! bookkeeping, no particle crossing a shut port, chamber-area tracking,

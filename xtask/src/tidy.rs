@@ -178,8 +178,7 @@ mod tests {
 
     /// A clone of the repository has only its own documents: sources and docs
     /// cite `docs/physics.md` and ARCHITECTURE.md, never the briefing documents
-    /// beside the checkout. (Citations of the heart's design document are not
-    /// checked yet.)
+    /// beside the checkout; the heart cites `docs/heart.md`.
     #[test]
     fn no_citation_of_documents_outside_the_repository() {
         let root = root();
@@ -204,6 +203,7 @@ mod tests {
             concat!("../", "shared/"),
             concat!("PHYSICS", ".md"),
             concat!("DESIGN", ".md"),
+            concat!("HEART", ".md"),
         ];
         let mut offenders = Vec::new();
         for file in files {

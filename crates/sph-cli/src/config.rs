@@ -427,7 +427,7 @@ impl Default for TaylorGreenScene {
 #[serde(deny_unknown_fields)]
 struct NoFields {}
 
-/// `[heart]` (with `kind = "heart"`): the ventricle of HEART.md with SPH blood.
+/// `[heart]` (with `kind = "heart"`): the ventricle of docs/heart.md with SPH blood.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct HeartScene {

@@ -188,7 +188,7 @@ impl Heart {
     }
 }
 
-/// The heart takes its blood properties from HEART.md; only `fluid.dx`, `fluid.support_ratio` and `fluid.sound_speed` are read.
+/// The heart takes its blood properties from docs/heart.md; only `fluid.dx`, `fluid.support_ratio` and `fluid.sound_speed` are read.
 fn reject_unused_fluid_fields(fluid: &FluidSection) -> anyhow::Result<()> {
     let unused = FluidSection {
         dx: None,

@@ -63,7 +63,7 @@ pub const BUILT_IN: &[BuiltIn] = &[
     },
     BuiltIn {
         name: "heart",
-        summary: "a FitzHugh–Nagumo-paced left ventricle pumping SPH blood (HEART.md)",
+        summary: "a FitzHugh–Nagumo-paced left ventricle pumping SPH blood (docs/heart.md)",
         toml: include_str!("../../../scenes/heart.toml"),
     },
 ];

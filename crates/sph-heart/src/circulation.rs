@@ -1,4 +1,4 @@
-//! The 0-D chamber and circulation (HEART.md §3), in SI units.
+//! The 0-D chamber and circulation (docs/heart.md §3), in SI units.
 //!
 //! `P_LV = E(t)(V − V0)`, `E = Emin + (Emax − Emin) e(t)`;
 //! diode valves `Q_mv = max(P_LA − P_LV, 0)/R_mv`,

@@ -1,4 +1,4 @@
-//! Electrophysiology on the wall (HEART.md §2): the SA pacemaker, the
+//! Electrophysiology on the wall (docs/heart.md §2): the SA pacemaker, the
 //! excitable wall cable, apex pacing and active tension.
 //!
 //! Time here is in seconds (converted to FHN units by

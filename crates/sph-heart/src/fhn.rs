@@ -1,4 +1,4 @@
-//! The FitzHugh–Nagumo (FHN) model (HEART.md §1) in its own dimensionless
+//! The FitzHugh–Nagumo (FHN) model (docs/heart.md §1) in its own dimensionless
 //! units: the 0-D oscillator and the excitable cable.
 //!
 //! `dv/dt = D ∂²v/∂s² + v − v³/3 − w + I`, `dw/dt = ε (v + a − b w)` with
@@ -298,7 +298,7 @@ impl Cable {
     }
 
     /// The largest stable explicit Euler step (FHN time units): `0.2 ds²/D`
-    /// (HEART.md §2; the diffusion limit is `0.5 ds²/D`).
+    /// (docs/heart.md §2; the diffusion limit is `0.5 ds²/D`).
     pub fn max_euler_step(&self) -> f64 {
         0.2 * self.spacing * self.spacing / self.diffusion
     }
@@ -465,7 +465,7 @@ mod tests {
 
     #[test]
     fn period_at_i_05_by_rk4_and_euler() {
-        // HEART.md §1: T = 39.474415; RK4 dt ≤ 0.5 within 1e-4, Euler dt ≤ 0.1 within 0.5 %.
+        // docs/heart.md §1: T = 39.474415; RK4 dt ≤ 0.5 within 1e-4, Euler dt ≤ 0.1 within 0.5 %.
         check(
             "RK4 dt 0.5",
             period(0.5, 0.5, FhnIntegrator::Rk4),

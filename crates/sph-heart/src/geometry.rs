@@ -1,4 +1,4 @@
-//! Geometry and wall motion of the 2-D long-axis ventricle (HEART.md §4).
+//! Geometry and wall motion of the 2-D long-axis ventricle (docs/heart.md §4).
 //!
 //! The cavity is the lower half of an ellipse (semi-axes `a` base to apex,
 //! `b` across) under the valve plane y = 0. Wall node k has a material angle

@@ -1,6 +1,6 @@
 //! A FitzHugh–Nagumo-driven left ventricle (2-D long-axis view) whose
 //! prescribed wall motion pumps SPH blood through mitral and aortic ports
-//! (the design is `HEART.md`).
+//! (the design is `docs/heart.md`).
 //!
 //! The chain: **SA pacemaker → excitation wave along the wall → active
 //! tension → chamber volume (time-varying elastance, diode valves,
@@ -16,7 +16,7 @@
 //! - [`model`]: [`HeartModel`], the 0-D + cable heart that runs many beats
 //!   fast, with a 1 ms time series and per-beat [`BeatMetrics`].
 //! - [`sph`]: [`HeartSimulation`], the coupled 0-D + cable + wall + SPH run.
-//! - [`validation`]: the checks of HEART.md §7 as data.
+//! - [`validation`]: the checks of docs/heart.md §7 as data.
 //!
 //! Units: SI inside (s, m, m³, Pa); the FHN model in its own dimensionless
 //! units (1 time unit = 20.2663 ms, 1 length unit = 12.483 mm,

@@ -567,7 +567,7 @@ mod tests {
         let mut model = HeartModel::new(HeartParameters::default()).expect("model");
         model.run_beats(8);
         let beat = model.beats().last().expect("beats");
-        // HEART.md §3: EF near 0.55, pressures near 120/70 mmHg.
+        // docs/heart.md §3: EF near 0.55, pressures near 120/70 mmHg.
         assert!((beat.ef - 0.55).abs() < 0.03, "EF {}", beat.ef);
         assert!(
             (beat.pao_sys_mmhg - 120.0).abs() < 10.0,

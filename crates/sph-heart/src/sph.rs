@@ -1,4 +1,4 @@
-//! SPH blood in the beating ventricle (HEART.md §5): [`HeartSimulation`]
+//! SPH blood in the beating ventricle (docs/heart.md §5): [`HeartSimulation`]
 //! builds an [`sph_solver::Scene`] from the 0-D + cable model's wall and
 //! advances model, cable, wall and SPH together.
 //!
@@ -989,7 +989,7 @@ impl HeartSimulation {
         self.min_hinge_clearance
     }
 
-    /// Whether a hinge came closer than 1.5 dx to a port edge (the guard of HEART.md §4).
+    /// Whether a hinge came closer than 1.5 dx to a port edge (the guard of docs/heart.md §4).
     pub fn hinge_guard_violated(&self) -> bool {
         self.min_hinge_clearance < 1.5 * self.sph.particle_spacing
     }
@@ -1049,7 +1049,7 @@ impl HeartSimulation {
     }
 }
 
-/// The SPH checks of HEART.md §7 on a coarse run: `duration` seconds
+/// The SPH checks of docs/heart.md §7 on a coarse run: `duration` seconds
 /// starting `start_offset` seconds after an SA upstroke, at spacing
 /// `particle_spacing` (m). Leaks, exact bookkeeping, shut-port crossings,
 /// area tracking (2 %) and density error (3 %), each as a

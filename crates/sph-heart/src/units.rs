@@ -2,7 +2,7 @@
 //! dimensionless FitzHugh–Nagumo units, and the clinical units of reports
 //! (mL, mmHg, ms).
 
-/// Period of the SA oscillator at I = 0.5 in FHN time units (HEART.md §1).
+/// Period of the SA oscillator at I = 0.5 in FHN time units (docs/heart.md §1).
 pub const SA_PERIOD_FHN: f64 = 39.474415;
 
 /// One FHN time unit in seconds: `0.8 s / 39.474415` = 20.2663 ms, so that
@@ -37,7 +37,7 @@ mod tests {
 
     #[test]
     fn fhn_units_match_the_design() {
-        // 20.2663 ms and 0.5 m/s (HEART.md §1).
+        // 20.2663 ms and 0.5 m/s (docs/heart.md §1).
         assert!((FHN_TIME_UNIT * 1e3 - 20.2663).abs() < 1e-4);
         let velocity = 0.8118 * FHN_LENGTH_UNIT / FHN_TIME_UNIT;
         assert!((velocity - 0.5).abs() < 1e-3, "{velocity}");

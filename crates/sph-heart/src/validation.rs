@@ -1,4 +1,4 @@
-//! The checks of HEART.md §7 as data ([`Check`]), so that `cargo test` runs
+//! The checks of docs/heart.md §7 as data ([`Check`]), so that `cargo test` runs
 //! a short version and a validation runner (`cargo xtask validate`) can run
 //! long ones and print the table: [`fhn_checks`], [`heart_checks`],
 //! [`validation_checks`].
@@ -42,7 +42,7 @@ impl Check {
     }
 }
 
-/// The FHN reference numbers of HEART.md §1.
+/// The FHN reference numbers of docs/heart.md §1.
 pub fn fhn_checks() -> Vec<Check> {
     let p = FhnParameters::default();
     let period = |current: f64, dt: f64, integrator| {
@@ -179,7 +179,7 @@ pub fn fhn_checks() -> Vec<Check> {
     checks
 }
 
-/// The 0-D + cable checks of HEART.md §7 over `beats` beats (≥ 10 for the
+/// The 0-D + cable checks of docs/heart.md §7 over `beats` beats (≥ 10 for the
 /// 1:1 capture check; about 15 ms of CPU per beat).
 pub fn heart_checks(beats: usize) -> Vec<Check> {
     let mut checks = Vec::new();
