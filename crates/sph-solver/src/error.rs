@@ -71,24 +71,6 @@ impl Field {
     pub const fn scene(name: &'static str) -> Self {
         Self::new(Owner::Scene, name)
     }
-
-    /// A field named the older way, `prefix.name` with the prefix `fluid`,
-    /// `scene`, `wall`, `inflow` or `hold`; anything else is an argument of
-    /// a solver method named as written.
-    pub(crate) fn from_dotted(path: &'static str) -> Self {
-        let Some((prefix, name)) = path.split_once('.') else {
-            return Self::new(Owner::Solver, path);
-        };
-        let owner = match prefix {
-            "fluid" => Owner::FluidParameters,
-            "scene" => Owner::Scene,
-            "wall" => Owner::Wall,
-            "inflow" => Owner::Inflow,
-            "hold" => Owner::Hold,
-            _ => return Self::new(Owner::Solver, path),
-        };
-        Self::new(owner, name)
-    }
 }
 
 impl fmt::Display for Field {
@@ -197,39 +179,20 @@ pub(crate) fn invalid_field(
     }
 }
 
-/// [`invalid_field`] for a field named the older way, `"wall.restitution"`,
-/// `"scene.body_force"` ([`Field::from_dotted`]): the callers in `solver.rs`
-/// and `boundary/` still use it; new code names a [`Field`].
-pub(crate) fn invalid(
-    path: &'static str,
-    value: impl ToString,
-    allowed: impl ToString,
-) -> SolverError {
-    invalid_field(Field::from_dotted(path), value, allowed)
-}
-
 #[cfg(test)]
 mod tests {
-    use super::{Field, Owner, invalid};
+    use super::{Field, Owner, invalid_field};
 
     #[test]
-    fn older_dotted_names_become_fields() {
-        assert_eq!(
-            Field::from_dotted("wall.restitution"),
-            Field::new(Owner::Wall, "restitution")
-        );
-        assert_eq!(
-            Field::from_dotted("scene.body_force"),
-            Field::scene("body_force")
-        );
-        assert_eq!(
-            Field::from_dotted("velocity factor"),
-            Field::new(Owner::Solver, "velocity factor")
-        );
-        let e = invalid("wall.motion.frequency", 1, "x").to_string();
+    fn an_invalid_parameter_names_its_owner_and_field() {
+        let e = invalid_field(Field::new(Owner::Wall, "motion.frequency"), 1, "x").to_string();
         assert_eq!(
             e,
             "invalid parameter `Wall::motion.frequency` = 1: allowed x"
+        );
+        assert_eq!(
+            Field::scene("body_force"),
+            Field::new(Owner::Scene, "body_force")
         );
     }
 }

@@ -158,8 +158,8 @@ impl Solver {
             )));
         }
         if !scene.body_force.is_finite() {
-            return Err(crate::error::invalid(
-                "scene.body_force",
+            return Err(crate::error::invalid_field(
+                crate::error::Field::scene("body_force"),
                 scene.body_force,
                 "finite components",
             ));

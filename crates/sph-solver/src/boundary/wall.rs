@@ -5,7 +5,7 @@ use std::f32::consts::TAU;
 
 use glam::Vec2;
 
-use crate::error::{SolverError, invalid};
+use crate::error::{Field, Owner, SolverError, invalid_field};
 
 /// Which side of a wall the fluid is on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -338,29 +338,33 @@ impl Wall {
             }
         }
         if !(0.0..=1.0).contains(&self.restitution) {
-            return Err(invalid(
-                "wall.restitution",
+            return Err(invalid_field(
+                Field::new(Owner::Wall, "restitution"),
                 self.restitution,
                 "a number in [0, 1]",
             ));
         }
         if !(0.0..=1.0).contains(&self.friction) {
-            return Err(invalid(
-                "wall.friction",
+            return Err(invalid_field(
+                Field::new(Owner::Wall, "friction"),
                 self.friction,
                 "a number in [0, 1]",
             ));
         }
         if !(0.0..=1.0).contains(&self.no_slip) {
-            return Err(invalid("wall.no_slip", self.no_slip, "a number in [0, 1]"));
+            return Err(invalid_field(
+                Field::new(Owner::Wall, "no_slip"),
+                self.no_slip,
+                "a number in [0, 1]",
+            ));
         }
         match self.motion {
             WallMotion::Oscillate {
                 amplitude,
                 frequency,
             } if !(amplitude.is_finite() && frequency.is_finite() && frequency >= 0.0) => {
-                Err(invalid(
-                    "wall.motion.frequency",
+                Err(invalid_field(
+                    Field::new(Owner::Wall, "motion.frequency"),
                     frequency,
                     "a finite number ≥ 0 with a finite amplitude",
                 ))
@@ -374,8 +378,8 @@ impl Wall {
                 && stop.is_finite()
                 && start <= stop) =>
             {
-                Err(invalid(
-                    "wall.motion",
+                Err(invalid_field(
+                    Field::new(Owner::Wall, "motion"),
                     format!("velocity {velocity}, start {start}, stop {stop}"),
                     "finite values with start ≤ stop",
                 ))
