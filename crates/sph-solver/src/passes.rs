@@ -91,18 +91,30 @@ fn fluid_density_impl<L: Lanes, K: DensityShape>(
             let (start, len) = (span.start as usize, (span.end - span.start) as usize);
             let window = start..start + len + LANES - 1;
             let (wx, wy) = (&xs[window.clone()], &ys[window]);
+            // Full chunks with the mask constant 1 (the multiplications by it
+            // fold away; x · 1 = x exactly, so the bits are the same), then the
+            // last, partial chunk with the real mask.
+            macro_rules! chunk {
+                ($k:expr, $mask:expr) => {{
+                    let (k, mask) = ($k, $mask);
+                    let (dx, dy) = (px - L::load(wx, k), py - L::load(wy, k));
+                    let r2 = dx * dx + dy * dy;
+                    let t = if K::NEEDS_R {
+                        support_fraction(r2.sqrt(), c) * mask
+                    } else {
+                        mask
+                    };
+                    acc += K::weight(r2, t, mask, c);
+                }};
+            }
+            let full = len - len % LANES;
             let mut k = 0;
-            while k < len {
-                let mask = L::mask(len - k);
-                let (dx, dy) = (px - L::load(wx, k), py - L::load(wy, k));
-                let r2 = dx * dx + dy * dy;
-                let t = if K::NEEDS_R {
-                    support_fraction(r2.sqrt(), c) * mask
-                } else {
-                    mask
-                };
-                acc += K::weight(r2, t, mask, c);
+            while k < full {
+                chunk!(k, L::splat(1.0));
                 k += LANES;
+            }
+            if k < len {
+                chunk!(k, L::mask(len - k));
             }
         }
         *out = acc.sum();
@@ -366,43 +378,54 @@ pub(crate) fn fluid_sums<
             &inv_rhos[window.clone()],
             &rhos[window],
         );
+        // Full chunks with the mask constant 1 (folded away, same bits), then
+        // the last, partial chunk with the real mask.
+        macro_rules! chunk {
+            ($k:expr, $mask:expr) => {{
+                let (k, mask) = ($k, $mask);
+                let (dx, dy) = (qx - L::load(wx, k), qy - L::load(wy, k));
+                let r2 = dx * dx + dy * dy;
+                let r = r2.sqrt();
+                let t = support_fraction(r, c) * mask;
+                let grad = G::factor(r2, r, t, mask, c);
+                let (dvx, dvy) = (L::load(wvx, k) - vxi, L::load(wvy, k) - vyi);
+                let inv_rho_j = L::load(winv, k);
+                let s = P::pair(term_i, L::load(wterm, k), inv_rho_j) * grad;
+                px += s * dx;
+                py += s * dy;
+                let lap = viscosity_laplacian(t, c) * inv_rho_j;
+                vx += lap * dvx;
+                vy += lap * dvy;
+                if AV || XSPH {
+                    let density_sum = rho_i + L::load(wrho, k);
+                    if AV {
+                        // (v_i − v_j)·(x_i − x_j)
+                        let approach = -(dvx * dx + dvy * dy);
+                        let a = artificial_viscosity(approach, r2, smoothing, density_sum) * grad;
+                        ax += a * dx;
+                        ay += a * dy;
+                    }
+                    if XSPH {
+                        let w = xsph_weight(r2, mask, density_sum, c);
+                        xx += w * dvx;
+                        xy += w * dvy;
+                    }
+                }
+                if TVF {
+                    let b = (inv_rho_i2 + inv_rho_j * inv_rho_j) * grad;
+                    sx += b * dx;
+                    sy += b * dy;
+                }
+            }};
+        }
+        let full = len - len % LANES;
         let mut k = 0;
-        while k < len {
-            let mask = L::mask(len - k);
-            let (dx, dy) = (qx - L::load(wx, k), qy - L::load(wy, k));
-            let r2 = dx * dx + dy * dy;
-            let r = r2.sqrt();
-            let t = support_fraction(r, c) * mask;
-            let grad = G::factor(r2, r, t, mask, c);
-            let (dvx, dvy) = (L::load(wvx, k) - vxi, L::load(wvy, k) - vyi);
-            let inv_rho_j = L::load(winv, k);
-            let s = P::pair(term_i, L::load(wterm, k), inv_rho_j) * grad;
-            px += s * dx;
-            py += s * dy;
-            let lap = viscosity_laplacian(t, c) * inv_rho_j;
-            vx += lap * dvx;
-            vy += lap * dvy;
-            if AV || XSPH {
-                let density_sum = rho_i + L::load(wrho, k);
-                if AV {
-                    // (v_i − v_j)·(x_i − x_j)
-                    let approach = -(dvx * dx + dvy * dy);
-                    let a = artificial_viscosity(approach, r2, smoothing, density_sum) * grad;
-                    ax += a * dx;
-                    ay += a * dy;
-                }
-                if XSPH {
-                    let w = xsph_weight(r2, mask, density_sum, c);
-                    xx += w * dvx;
-                    xy += w * dvy;
-                }
-            }
-            if TVF {
-                let b = (inv_rho_i2 + inv_rho_j * inv_rho_j) * grad;
-                sx += b * dx;
-                sy += b * dy;
-            }
+        while k < full {
+            chunk!(k, L::splat(1.0));
             k += LANES;
+        }
+        if k < len {
+            chunk!(k, L::mask(len - k));
         }
     }
     let v = |x: L, y: L| Vec2::new(x.sum(), y.sum());
