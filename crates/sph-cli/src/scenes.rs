@@ -149,8 +149,7 @@ pub fn estimated_walls_and_cells(file: &SceneFile) -> (f64, f64) {
     let dx = f64::from(file.fluid.dx.unwrap_or_else(|| default_spacing(&file.kind)));
     let ratio = file.fluid.support_ratio.unwrap_or(2.0);
     let h = f64::from(ratio) * dx;
-    let layers = sph_solver::boundary::dummy_layer_count(ratio) as f64;
-    let walls = 2.0 * (width + height) / dx * (2.0 + layers);
+    let walls = sph_solver::boundary::estimated_wall_particles(2.0 * (width + height), dx, ratio);
     let cells = ((width + 4.0 * h) / h).ceil() * ((height + 4.0 * h) / h).ceil();
     (walls, cells)
 }

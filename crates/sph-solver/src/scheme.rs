@@ -140,16 +140,19 @@ impl Wcsph {
         let h = p.support_radius();
         let n = positions.len();
         world.near_wall.resize(n, false);
-        world
+        // The largest density comes out of the same pass (max does not depend
+        // on the order, so this stays deterministic).
+        let worst = world
             .particles
             .densities
             .par_chunks_mut(PASS_CHUNK)
             .zip(world.particles.pressures.par_chunks_mut(PASS_CHUNK))
             .zip(world.near_wall.par_chunks_mut(PASS_CHUNK))
             .enumerate()
-            .for_each(|(chunk, ((densities, pressures), near_wall))| {
+            .map(|(chunk, ((densities, pressures), near_wall))| {
                 let first = chunk * PASS_CHUNK;
                 density_pass(grid, &constants, first, densities);
+                let mut worst = f32::NEG_INFINITY;
                 let mut cached = ((u32::MAX, u32::MAX), false);
                 for (k, ((density, pressure), near_wall)) in densities
                     .iter_mut()
@@ -180,8 +183,11 @@ impl Wcsph {
                     *near_wall = near;
                     *density = mass * *density + rest_density * wall;
                     *pressure = p.pressure(*density);
+                    worst = worst.max(*density);
                 }
-            });
+                worst
+            })
+            .reduce(|| f32::NEG_INFINITY, f32::max);
         if world.boundaries.model() == WallModel::Dummy {
             let (grid, particles) = (&world.grid, &world.particles);
             world.boundaries.extrapolate(
@@ -197,10 +203,6 @@ impl Wcsph {
         }
         let densities = &world.particles.densities;
         let max_ratio = p.max_density_ratio;
-        let worst = densities
-            .par_iter()
-            .map(|d| *d)
-            .reduce(|| f32::NEG_INFINITY, f32::max);
         world.max_density_error = (worst / rest_density - 1.0).max(0.0);
         let bad = crate::state::first_index(densities, densities, |d, _| {
             !d.is_finite() || *d > max_ratio * rest_density

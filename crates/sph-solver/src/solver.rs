@@ -104,7 +104,6 @@ pub(crate) struct World {
     pub(crate) max_density_error: f32,
     /// Per particle: some wall particle within h (set by the density pass).
     pub(crate) near_wall: Vec<bool>,
-    order: Vec<u32>,
     permute_scratch: PermuteScratch,
 }
 
@@ -114,10 +113,9 @@ impl World {
     pub(crate) fn rebuild_grid(&mut self) -> Result<(), SolverError> {
         self.grid.rebuild(&self.particles.positions)?;
         if !self.grid.is_in_slot_order() {
-            self.order.clear();
-            self.order.extend_from_slice(self.grid.slot_indices());
+            // The grid and the particles are disjoint fields: no copy of the order.
             self.particles
-                .permute(&self.order, &mut self.permute_scratch);
+                .permute(self.grid.slot_indices(), &mut self.permute_scratch);
             self.grid.renumber_to_slots();
         }
         Ok(())
@@ -247,7 +245,6 @@ impl Solver {
             next_id: n as u32,
             max_density_error: 0.0,
             near_wall: Vec::new(),
-            order: Vec::new(),
             permute_scratch: PermuteScratch::default(),
         };
         Ok(Self {
@@ -827,7 +824,6 @@ const GRID_CELL_FLOOR: f64 = 4.0 * 1024.0 * 1024.0;
 fn check_size(scene: &Scene, grid: GridConfig) -> Result<(), SolverError> {
     let p = &scene.fluid;
     let dx = f64::from(p.particle_spacing);
-    let layers = crate::boundary::dummy_layer_count(p.support_ratio) as f64;
     let length: f64 = scene
         .walls
         .iter()
@@ -841,8 +837,7 @@ fn check_size(scene: &Scene, grid: GridConfig) -> Result<(), SolverError> {
             open + closing
         })
         .sum();
-    // The sheet at dx/2 plus the dummy layers at dx (both sides at most).
-    let walls = length / dx * (2.0 + 2.0 * layers);
+    let walls = crate::boundary::estimated_wall_particles(length, dx, p.support_ratio);
     if !walls.is_finite() || walls > MAX_WALL_PARTICLES {
         return Err(SolverError::InvalidScene(format!(
             "the walls are {length:.3e} m long, which at a particle spacing of {dx} m needs about \

@@ -926,35 +926,6 @@ impl Grid {
         self.spans_of_cell(cx, cy)
     }
 
-    /// `true` if some particle may lie within `radius` of `point`: a cheap
-    /// test on cell counts only (no positions are read) over exactly the
-    /// cells [`Grid::for_each_neighbor_of_point`] would scan, so `false`
-    /// guarantees that query reports nothing.
-    #[inline]
-    pub fn may_have_neighbors(&self, point: Vec2, radius: f32) -> bool {
-        if self.n == 0 || radius.is_nan() || radius <= 0.0 || !point.is_finite() {
-            return false;
-        }
-        let g = &self.geom;
-        let x = g.wrap(point);
-        let sx = g.ax.segments(x.x, radius);
-        let sy = g.ay.segments(x.y, radius);
-        let nx = g.ax.n as usize;
-        for ys in sy.as_slice() {
-            for cy in ys.a as usize..=ys.b as usize {
-                let row = cy * nx;
-                for xs in sx.as_slice() {
-                    if self.cell_start[row + xs.a as usize]
-                        < self.cell_start[row + xs.b as usize + 1]
-                    {
-                        return true;
-                    }
-                }
-            }
-        }
-        false
-    }
-
     /// The cell `(cx, cy)` of slot `slot` (as the last rebuild sorted it).
     ///
     /// # Panics
@@ -1159,7 +1130,7 @@ mod tests {
 
     /// The cell spans of every slot cover exactly its neighbours within the
     /// cell size, each once, with the periodic image as the span's shift;
-    /// `block_occupied` and `may_have_neighbors` agree with the spans.
+    /// `block_occupied` agrees with the spans.
     #[test]
     fn cell_spans_cover_every_neighbour_once() {
         for (px, py) in [(false, false), (true, false), (false, true), (true, true)] {
@@ -1196,14 +1167,12 @@ mod tests {
                 }
                 let (cx, cy) = grid.slot_cell(i);
                 assert!(grid.block_occupied(cx, cy));
-                assert!(grid.may_have_neighbors(sorted[i], h));
             }
         }
         // An empty grid has no spans and no neighbours anywhere.
         let mut grid = Grid::new(cfg(0.0, 1.0, 0.1)).unwrap();
         grid.rebuild(&[]).unwrap();
         assert!(!grid.block_occupied(3, 3));
-        assert!(!grid.may_have_neighbors(Vec2::splat(0.5), 0.1));
     }
 
     #[test]

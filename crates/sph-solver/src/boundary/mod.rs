@@ -721,6 +721,19 @@ fn shadowed(walls: &[Wall], anchor: &Anchor, x: Vec2, dx: f32) -> bool {
     })
 }
 
+/// About how many wall particles walls `wall_length` long (m) get at
+/// spacing `particle_spacing` and h/dx = `support_ratio`, before they are laid
+/// (an upper estimate, for refusing scenes too large to build).
+pub fn estimated_wall_particles(
+    wall_length: f64,
+    particle_spacing: f64,
+    support_ratio: f32,
+) -> f64 {
+    // The sheet at dx/2 plus the dummy layers at dx, on both sides at most.
+    let layers = dummy_layer_count(support_ratio) as f64;
+    wall_length / particle_spacing * (2.0 + 2.0 * layers)
+}
+
 /// The number of dummy layers behind a wall for support ratio h/dx:
 /// `ceil(h/dx)` (a ratio a hair over a whole number counts as that number).
 /// The deepest layer lies `(layers − ½) dx` behind the wall.
