@@ -157,17 +157,21 @@ pub fn estimated_walls_and_cells(file: &SceneFile) -> (f64, f64) {
 /// Peak memory estimate of a run (bytes): fluid, walls and grid.
 pub fn estimated_bytes(file: &SceneFile) -> f64 {
     let (walls, cells) = estimated_walls_and_cells(file);
-    estimated_particles(file) * BYTES_PER_PARTICLE + walls * BYTES_PER_WALL_PARTICLE + cells * 4.0
+    let particles = estimated_particles(file);
+    particles * BYTES_PER_PARTICLE
+        + walls * BYTES_PER_WALL_PARTICLE
+        + sph_solver::cell_store_bytes(cells, particles + walls)
 }
 
 /// Refuses a scene that would need more memory than the machine has free:
 /// fluid particles, wall particles and the neighbour grid together.
 pub fn check_memory(file: &SceneFile) -> anyhow::Result<()> {
     let (walls, cells) = estimated_walls_and_cells(file);
-    let container_bytes = walls * BYTES_PER_WALL_PARTICLE + cells * 4.0;
+    let container_bytes = walls * BYTES_PER_WALL_PARTICLE
+        + sph_solver::cell_store_bytes(cells, estimated_particles(file) + walls);
     if let Some((width, height, fields)) = container(&file.kind) {
         let available = available_memory().unwrap_or(f64::INFINITY);
-        if container_bytes > 0.5 * available || walls > 1e8 || cells > 4e9 {
+        if container_bytes > 0.5 * available || walls > 1e8 {
             return Err(input_error(format!(
                 "{fields} = {width} m × {height} m give about {walls:.2e} wall particles and a \
                  neighbour grid of {cells:.2e} cells, which need about {:.1} GiB ({:.1} GiB \

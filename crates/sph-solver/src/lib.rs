@@ -68,5 +68,5 @@ pub use params::{
 };
 pub use scene::{Domain, Scene};
 pub use solver::{InflowSnapshot, PhaseTimes, Solver, SolverSnapshot, WallSnapshot};
-pub use sph_spatial::Periodic;
+pub use sph_spatial::{Periodic, cell_store_bytes};
 pub use state::{Particles, StepStats};

@@ -187,7 +187,7 @@ impl Solver {
             hold.validate(k)?;
         }
         let grid_config = grid_config(&scene, h);
-        check_size(&scene, grid_config)?;
+        check_size(&scene)?;
         let boundaries = Boundaries::new(
             scene.walls.clone(),
             p.particle_spacing,
@@ -809,19 +809,12 @@ fn grid_config(scene: &Scene, h: f32) -> GridConfig {
 /// Most wall particles a scene may have (each costs about 60 bytes).
 const MAX_WALL_PARTICLES: f64 = 1e8;
 
-/// Neighbour-grid cells allowed per particle (fluid and wall) beyond a floor
-/// of [`GRID_CELL_FLOOR`]: the dense grid covers the domain, so a domain far
-/// larger than what it holds would cost memory for nothing.
-const GRID_CELLS_PER_PARTICLE: f64 = 64.0;
-
-/// Grid cells any scene may have, whatever its particle count (16 MiB).
-const GRID_CELL_FLOOR: f64 = 4.0 * 1024.0 * 1024.0;
-
 /// Refuses, before anything is allocated, a scene whose walls would need
-/// more than [`MAX_WALL_PARTICLES`] particles or whose domain would need a
-/// neighbour grid out of proportion to its particles: a tank 10⁶ m wide
-/// is refused at once instead of filling the memory.
-fn check_size(scene: &Scene, grid: GridConfig) -> Result<(), SolverError> {
+/// more than [`MAX_WALL_PARTICLES`] particles: walls 10⁶ m long are refused
+/// at once instead of filling the memory. (The neighbour grid needs no such
+/// rule: its cell store grows with the particles, not with the domain, see
+/// [`sph_spatial::cell_store_bytes`].)
+fn check_size(scene: &Scene) -> Result<(), SolverError> {
     let p = &scene.fluid;
     let dx = f64::from(p.particle_spacing);
     let length: f64 = scene
@@ -843,21 +836,6 @@ fn check_size(scene: &Scene, grid: GridConfig) -> Result<(), SolverError> {
             "the walls are {length:.3e} m long, which at a particle spacing of {dx} m needs about \
              {walls:.2e} wall particles (at most {MAX_WALL_PARTICLES:.0e}); shorten the walls or \
              choose a larger spacing"
-        )));
-    }
-    let extent = (grid.max - grid.min).as_dvec2();
-    let cells = (extent.x / f64::from(grid.cell_size)).ceil()
-        * (extent.y / f64::from(grid.cell_size)).ceil();
-    let allowed =
-        GRID_CELL_FLOOR + GRID_CELLS_PER_PARTICLE * (scene.positions.len() as f64 + walls);
-    if !cells.is_finite() || cells > allowed {
-        return Err(SolverError::InvalidScene(format!(
-            "the domain {}..{} needs a neighbour grid of {cells:.2e} cells of {} m for about \
-             {:.2e} particles (at most {allowed:.2e}); make the domain fit the walls and the fluid",
-            scene.domain.min,
-            scene.domain.max,
-            grid.cell_size,
-            scene.positions.len() as f64 + walls
         )));
     }
     Ok(())

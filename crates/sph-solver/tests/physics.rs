@@ -564,3 +564,45 @@ fn an_absurdly_large_tank_is_refused_at_once() {
         );
     }
 }
+
+/// A small tank in a domain 2·10⁵ m wide (10¹³ cells of h): the neighbour
+/// grid keeps only the occupied cells, so the run starts at once, and its
+/// particles move as in the tank's own domain (the cells lie elsewhere, so
+/// the sums run in another order: equal to rounding, not bit for bit).
+#[test]
+fn a_small_tank_in_a_huge_domain_runs_as_in_its_own() {
+    let tank = scene::hydrostatic_tank(0.3, 0.2, 0.025);
+    let mut huge = tank.clone();
+    huge.domain.min = Vec2::splat(-1.0e5);
+    huge.domain.max = Vec2::splat(1.0e5);
+    let start = std::time::Instant::now();
+    let mut small = Solver::new(tank).unwrap();
+    let mut large = Solver::new(huge).unwrap();
+    run(&mut small, 0.05);
+    run(&mut large, 0.05);
+    assert!(start.elapsed().as_secs_f64() < 30.0);
+    assert_eq!(outside_container(&large), 0);
+    // Both keep their particles in their own grid's order: match them by id.
+    let by_id = |s: &Solver| {
+        let p = s.particles();
+        let mut v: Vec<(u32, Vec2)> = p
+            .ids()
+            .iter()
+            .copied()
+            .zip(p.positions().iter().copied())
+            .collect();
+        v.sort_by_key(|e| e.0);
+        v
+    };
+    let (a, b) = (by_id(&small), by_id(&large));
+    assert_eq!(a.len(), b.len());
+    let worst = a
+        .iter()
+        .zip(&b)
+        .map(|(p, q)| {
+            assert_eq!(p.0, q.0);
+            p.1.distance(q.1)
+        })
+        .fold(0.0, f32::max);
+    assert!(worst < 1e-4, "positions differ by up to {worst} m");
+}

@@ -2,8 +2,13 @@
 //! neighbour queries that sweep contiguous row spans of cells.
 //!
 //! Layout after a rebuild (`nc = nx * ny` cells, row-major `c = cy * nx + cx`):
-//! * `cell_start[c] .. cell_start[c + 1]` is the slot range of cell `c`
-//!   (`cell_start.len() == nc + 1`, `cell_start[nc] == n`);
+//! * the slot range of each cell, in one of two stores chosen per rebuild:
+//!   *dense*, `cell_start[c] .. cell_start[c + 1]` for every cell
+//!   (`cell_start.len() == nc + 1`, `cell_start[nc] == n`), when the cells
+//!   are few against the particles; *sparse* otherwise, the occupied cells'
+//!   keys in ascending order with their first slots ([`SparseCells`]), found
+//!   by binary search, so memory grows with the particles and not with the
+//!   domain. Both stores give the same slots, in the same order;
 //! * `sorted_idx[slot]` is the original index of the particle in that slot,
 //!   ascending inside a cell (the counting sort is stable);
 //! * `sorted_x[slot]`, `sorted_y[slot]` is its position (wrapped on periodic
@@ -20,6 +25,47 @@ use rayon::prelude::*;
 
 /// The largest particle count a [`Grid`] accepts: indices are stored as `u32`.
 pub const MAX_PARTICLES: usize = u32::MAX as usize;
+
+/// The dense cell store is used while it has at most this many cells
+/// (16 MiB of offsets) or [`DENSE_CELLS_PER_PARTICLE`] per particle.
+const DENSE_CELL_FLOOR: u64 = 1 << 22;
+
+/// Cells per particle the dense store may have beyond [`DENSE_CELL_FLOOR`].
+const DENSE_CELLS_PER_PARTICLE: u64 = 16;
+
+/// Bytes the cell store of a grid with `cells` cells needs for `particles`
+/// particles (the dense offsets, or the sparse store's keys, starts and
+/// sort pairs, whichever [`Grid::rebuild`] picks), for memory estimates
+/// before a run.
+pub fn cell_store_bytes(cells: f64, particles: f64) -> f64 {
+    let dense_limit = (DENSE_CELL_FLOOR as f64).max(DENSE_CELLS_PER_PARTICLE as f64 * particles);
+    if cells <= dense_limit {
+        4.0 * (cells + 1.0)
+    } else {
+        (8.0 + 4.0 + 16.0) * particles
+    }
+}
+
+/// The occupied cells of a sparse grid: `keys` ascending, the slots of
+/// `keys[m]` are `start[m] .. start[m + 1]` (`start` has one more entry,
+/// the particle count).
+#[derive(Debug, Clone, Default)]
+struct SparseCells {
+    keys: Vec<u64>,
+    start: Vec<u32>,
+    /// (key, index) pairs, sorted by the rebuild (kept for its capacity).
+    pairs: Vec<(u64, u32)>,
+}
+
+impl SparseCells {
+    /// Slot range of the cells with keys `lo ..= hi`.
+    #[inline]
+    fn range(&self, lo: u64, hi: u64) -> (usize, usize) {
+        let a = self.keys.partition_point(|&k| k < lo);
+        let b = a + self.keys[a..].partition_point(|&k| k <= hi);
+        (self.start[a] as usize, self.start[b] as usize)
+    }
+}
 
 /// Particles per task when computing cell keys in parallel.
 const KEY_CHUNK: usize = 8192;
@@ -133,7 +179,7 @@ impl Axis {
             return Err(SpatialError::InvalidConfig {
                 field: "cell_size",
                 value: format!("{cell_size} (gives {n} cells along one axis)"),
-                allowed: "a cell count nx * ny of at most 4294967295",
+                allowed: "at most 4294967295 cells along one axis",
             });
         }
         let n = n as u32;
@@ -175,10 +221,12 @@ impl Axis {
     }
 
     /// Cell coordinate of an (already wrapped) coordinate, clamped into
-    /// `0 .. n`. `as u32` truncates, which is `floor` for `u >= 0`.
+    /// `0 .. n`. `as u32` truncates, which is `floor` for `u >= 0`. In `f64`,
+    /// so that far from `min` (a domain 10⁵ cells wide) two particles closer
+    /// than a cell still get cells at most one apart.
     #[inline]
     fn cell(&self, x: f32) -> u32 {
-        let u = (x - self.min) * self.inv_w;
+        let u = (f64::from(x) - f64::from(self.min)) * f64::from(self.inv_w);
         if u >= 0.0 {
             (u as u32).min(self.n - 1)
         } else {
@@ -272,7 +320,7 @@ impl Geom {
     /// Row-major cell key of `p`, or `None` if `p` is not finite or rejected
     /// as out of bounds.
     #[inline]
-    fn key(&self, p: Vec2) -> Option<u32> {
+    fn key(&self, p: Vec2) -> Option<u64> {
         if !p.is_finite() {
             return None;
         }
@@ -283,16 +331,19 @@ impl Geom {
             return None;
         }
         let q = self.wrap(p);
-        Some(self.ay.cell(q.y) * self.ax.n + self.ax.cell(q.x))
+        Some(u64::from(self.ay.cell(q.y)) * u64::from(self.ax.n) + u64::from(self.ax.cell(q.x)))
     }
 }
 
 /// A uniform cell grid over a rectangle, rebuilt from a position slice, that
 /// answers fixed-radius neighbour queries.
 ///
-/// Build cost is `O(n + cells)`; a query with `radius <= cell_size` scans
-/// 3 x 3 cells (see [`GridConfig::cell_size`]). Memory: 4 bytes per cell
-/// plus 16 bytes per particle. All results are deterministic: they depend
+/// Build cost is `O(n + cells)` with the dense cell store, `O(n log n)`
+/// with the sparse one (used when the domain has more than 16 cells per
+/// particle and more than 4 M cells); a query with `radius <= cell_size`
+/// scans 3 x 3 cells (see [`GridConfig::cell_size`]). Memory: 20 bytes per
+/// particle plus 4 bytes per cell (dense) or about 30 bytes per particle
+/// (sparse). All results are deterministic: they depend
 /// only on the configuration and the positions, never on the thread count.
 ///
 /// # Neighbour rule
@@ -307,8 +358,14 @@ pub struct Grid {
     config: GridConfig,
     geom: Geom,
     n: usize,
-    keys: Vec<u32>,
+    keys: Vec<u64>,
+    /// The dense store (empty while the sparse one is in use).
     cell_start: Vec<u32>,
+    /// The sparse store, in use when `Some`.
+    sparse: Option<SparseCells>,
+    /// Tests: use the sparse store whatever the cell count.
+    #[cfg(test)]
+    force_sparse: bool,
     sorted_idx: Vec<u32>,
     sorted_x: Vec<f32>,
     sorted_y: Vec<f32>,
@@ -318,7 +375,8 @@ pub struct Grid {
 
 impl Grid {
     /// Creates an empty grid after validating `config` (rules on
-    /// [`GridConfig`]). Allocates the `nx * ny + 1` cell offsets.
+    /// [`GridConfig`]). Allocates nothing: the cell store is sized by the
+    /// first [`Grid::rebuild`].
     ///
     /// # Errors
     /// [`SpatialError::InvalidConfig`] naming the first offending field.
@@ -372,14 +430,6 @@ impl Grid {
             config.periodic.y,
             "periodic.y",
         )?;
-        let ncells = u64::from(ax.n) * u64::from(ay.n);
-        if ncells > u64::from(u32::MAX) {
-            return Err(SpatialError::InvalidConfig {
-                field: "cell_size",
-                value: format!("{h} (gives {} x {} = {ncells} cells)", ax.n, ay.n),
-                allowed: "a cell count nx * ny of at most 4294967295",
-            });
-        }
         Ok(Self {
             config,
             geom: Geom {
@@ -389,7 +439,10 @@ impl Grid {
             },
             n: 0,
             keys: Vec::new(),
-            cell_start: vec![0; ncells as usize + 1],
+            cell_start: Vec::new(),
+            sparse: None,
+            #[cfg(test)]
+            force_sparse: false,
             sorted_idx: Vec::new(),
             sorted_x: Vec::new(),
             sorted_y: Vec::new(),
@@ -480,7 +533,7 @@ impl Grid {
     fn rebuild_impl(&mut self, positions: &[Vec2], parallel: bool) -> Result<(), SpatialError> {
         self.n = 0;
         if let Err(e) = check_count(positions.len()) {
-            self.cell_start.fill(0);
+            self.clear_cells();
             return Err(e);
         }
         let n = positions.len();
@@ -500,19 +553,109 @@ impl Grid {
             fill_keys(&geom, &mut self.keys, positions)
         };
         if let Some(index) = bad {
-            self.cell_start.fill(0);
+            self.clear_cells();
             return Err(self.classify(index, positions[index]));
         }
         self.sorted_idx.resize(n, 0);
         self.sorted_x.resize(n + SLOT_PADDING, 0.0);
         self.sorted_y.resize(n + SLOT_PADDING, 0.0);
-        if parallel {
-            self.scatter_parallel(positions);
+        if self.dense_fits(n) {
+            self.sparse = None;
+            let ncells = self.cell_count() as usize;
+            if self.cell_start.len() != ncells + 1 {
+                self.cell_start = vec![0; ncells + 1];
+            }
+            if parallel {
+                self.scatter_parallel(positions);
+            } else {
+                self.scatter_serial(positions);
+            }
         } else {
-            self.scatter_serial(positions);
+            self.cell_start = Vec::new();
+            self.scatter_sparse(positions, parallel);
         }
         self.n = n;
         Ok(())
+    }
+
+    /// `nx * ny`.
+    fn cell_count(&self) -> u64 {
+        u64::from(self.geom.ax.n) * u64::from(self.geom.ay.n)
+    }
+
+    /// Whether the dense cell store serves `n` particles (see
+    /// [`DENSE_CELL_FLOOR`]).
+    fn dense_fits(&self, n: usize) -> bool {
+        #[cfg(test)]
+        if self.force_sparse {
+            return false;
+        }
+        let limit = DENSE_CELL_FLOOR.max(DENSE_CELLS_PER_PARTICLE.saturating_mul(n as u64));
+        self.cell_count() <= limit
+    }
+
+    /// Whether the last rebuild used the sparse cell store.
+    pub fn is_sparse(&self) -> bool {
+        self.sparse.is_some()
+    }
+
+    /// Leaves every cell empty (after a failed rebuild).
+    fn clear_cells(&mut self) {
+        self.cell_start.fill(0);
+        if let Some(sparse) = &mut self.sparse {
+            sparse.keys.clear();
+            sparse.start.clear();
+            sparse.start.push(0);
+        }
+    }
+
+    /// The sparse build: the (key, index) pairs sorted (unique, so the order
+    /// is the counting sort's: cells ascending, indices ascending inside a
+    /// cell), then the occupied cells read off the sorted keys.
+    fn scatter_sparse(&mut self, positions: &[Vec2], parallel: bool) {
+        let geom = self.geom;
+        let mut sparse = self.sparse.take().unwrap_or_default();
+        let pairs = &mut sparse.pairs;
+        pairs.clear();
+        pairs.extend(self.keys.iter().enumerate().map(|(i, &k)| (k, i as u32)));
+        if parallel {
+            pairs.par_sort_unstable();
+        } else {
+            pairs.sort_unstable();
+        }
+        let n = pairs.len();
+        for (slot, &(_, i)) in pairs.iter().enumerate() {
+            let q = geom.wrap(positions[i as usize]);
+            self.sorted_idx[slot] = i;
+            self.sorted_x[slot] = q.x;
+            self.sorted_y[slot] = q.y;
+        }
+        sparse.keys.clear();
+        sparse.start.clear();
+        for (slot, &(k, _)) in pairs.iter().enumerate() {
+            if sparse.keys.last() != Some(&k) {
+                sparse.keys.push(k);
+                sparse.start.push(slot as u32);
+            }
+        }
+        sparse.start.push(n as u32);
+        self.sparse = Some(sparse);
+    }
+
+    /// Slot range of cells `a ..= b` of row `row` (`a <= b < nx`).
+    #[inline]
+    fn row_range(&self, row: u32, a: u32, b: u32) -> (usize, usize) {
+        let base = u64::from(row) * u64::from(self.geom.ax.n);
+        match &self.sparse {
+            None => {
+                let base = base as usize;
+                (
+                    self.cell_start[base + a as usize] as usize,
+                    self.cell_start[base + b as usize + 1] as usize,
+                )
+            }
+            Some(sparse) => sparse.range(base + u64::from(a), base + u64::from(b)),
+        }
     }
 
     /// The error for an invalid particle found by [`Geom::key`].
@@ -699,16 +842,13 @@ impl Grid {
         let r2 = radius * radius;
         let sx = g.ax.segments(x.x, radius);
         let sy = g.ay.segments(x.y, radius);
-        let nx = g.ax.n as usize;
         let (qx, qy, r2v) = (Vec4::splat(x.x), Vec4::splat(x.y), Vec4::splat(r2));
         let mut hits = [0u32; HITS];
         let mut k = 0usize;
         for ys in sy.as_slice() {
-            for cy in ys.a as usize..=ys.b as usize {
-                let row = cy * nx;
+            for cy in ys.a..=ys.b {
                 for xs in sx.as_slice() {
-                    let s = self.cell_start[row + xs.a as usize] as usize;
-                    let e = self.cell_start[row + xs.b as usize + 1] as usize;
+                    let (s, e) = self.row_range(cy, xs.a, xs.b);
                     let mut g0 = s;
                     while g0 < e {
                         if k > HITS - LANES {
@@ -789,6 +929,22 @@ impl Grid {
                     return;
                 }
                 out.reserve(self.n);
+                if let Some(sparse) = &self.sparse {
+                    // Only the occupied cells, by their Morton codes.
+                    let nx = u64::from(self.geom.ax.n);
+                    let mut cells: Vec<(u64, usize)> = sparse
+                        .keys
+                        .iter()
+                        .enumerate()
+                        .map(|(m, &k)| (morton((k % nx) as u32, (k / nx) as u32), m))
+                        .collect();
+                    cells.sort_unstable();
+                    for (_, m) in cells {
+                        let (s, e) = (sparse.start[m] as usize, sparse.start[m + 1] as usize);
+                        out.extend_from_slice(&self.sorted_idx[s..e]);
+                    }
+                    return;
+                }
                 let (nx, ny) = self.cell_dims();
                 let size = nx.max(ny).next_power_of_two();
                 self.z_visit(0, 0, size, out);
@@ -989,9 +1145,8 @@ impl Grid {
                 (r, 0.0)
             };
             for &(a, b, sx) in &cols[..ncols] {
-                let base = (row * nx) as usize;
-                let start = self.cell_start[base + a as usize];
-                let end = self.cell_start[base + b as usize + 1];
+                let (start, end) = self.row_range(row as u32, a as u32, b as u32);
+                let (start, end) = (start as u32, end as u32);
                 if start < end {
                     out.spans[out.len] = SlotSpan {
                         start,
@@ -1004,6 +1159,22 @@ impl Grid {
         }
         out
     }
+}
+
+/// The Morton code of cell `(cx, cy)`: the bits of `cx` and `cy`
+/// interleaved, x in the lower bit of each pair (the order of
+/// [`Grid::z_visit`]).
+fn morton(cx: u32, cy: u32) -> u64 {
+    fn spread(v: u32) -> u64 {
+        let mut x = u64::from(v);
+        x = (x | (x << 16)) & 0x0000_ffff_0000_ffff;
+        x = (x | (x << 8)) & 0x00ff_00ff_00ff_00ff;
+        x = (x | (x << 4)) & 0x0f0f_0f0f_0f0f_0f0f;
+        x = (x | (x << 2)) & 0x3333_3333_3333_3333;
+        x = (x | (x << 1)) & 0x5555_5555_5555_5555;
+        x
+    }
+    spread(cx) | (spread(cy) << 1)
 }
 
 /// For each 4-bit hit mask: the set lanes in ascending order (unused
@@ -1036,7 +1207,7 @@ fn min_image4(d: Vec4, half: f32, extent: f32) -> Vec4 {
 
 /// Writes the cell key of each position; returns the offset of the first
 /// invalid one, if any.
-fn fill_keys(geom: &Geom, keys: &mut [u32], positions: &[Vec2]) -> Option<usize> {
+fn fill_keys(geom: &Geom, keys: &mut [u64], positions: &[Vec2]) -> Option<usize> {
     for (o, (k, &p)) in keys.iter_mut().zip(positions).enumerate() {
         match geom.key(p) {
             Some(key) => *k = key,
@@ -1049,7 +1220,7 @@ fn fill_keys(geom: &Geom, keys: &mut [u32], positions: &[Vec2]) -> Option<usize>
 /// Shared inputs of the parallel scatter's recursive split.
 struct ScatterJob<'a> {
     geom: &'a Geom,
-    keys: &'a [u32],
+    keys: &'a [u64],
     positions: &'a [Vec2],
     /// First output slot of each part.
     bases: &'a [u32],
@@ -1173,6 +1344,82 @@ mod tests {
         let mut grid = Grid::new(cfg(0.0, 1.0, 0.1)).unwrap();
         grid.rebuild(&[]).unwrap();
         assert!(!grid.block_occupied(3, 3));
+    }
+
+    /// The sparse cell store gives the dense store's slots, spans,
+    /// neighbours and orders, on every combination of periodic axes.
+    #[test]
+    fn sparse_cells_give_the_dense_layout() {
+        for (px, py) in [(false, false), (true, false), (false, true), (true, true)] {
+            let mut config = cfg(0.0, 1.0, 0.05);
+            config.periodic = Periodic { x: px, y: py };
+            config.out_of_bounds = OutOfBounds::Clamp;
+            let points = cloud(3000, -0.02, 1.02, 11);
+            let mut dense = Grid::new(config).unwrap();
+            let mut sparse = Grid::new(config).unwrap();
+            sparse.force_sparse = true;
+            for parallel in [false, true] {
+                if parallel {
+                    dense.rebuild(&points).unwrap();
+                    sparse.rebuild(&points).unwrap();
+                } else {
+                    dense.rebuild_serial(&points).unwrap();
+                    sparse.rebuild_serial(&points).unwrap();
+                }
+                assert!(!dense.is_sparse() && sparse.is_sparse());
+                assert_eq!(dense.slot_indices(), sparse.slot_indices());
+                assert_eq!(dense.slot_x(), sparse.slot_x());
+                assert_eq!(dense.slot_y(), sparse.slot_y());
+                let (nx, ny) = dense.cell_dims();
+                for cy in 0..ny {
+                    for cx in 0..nx {
+                        assert_eq!(
+                            dense.spans_of_cell(cx, cy).as_slice(),
+                            sparse.spans_of_cell(cx, cy).as_slice(),
+                            "periodic {px}/{py}, cell {cx}, {cy}"
+                        );
+                    }
+                }
+                for i in (0..points.len()).step_by(37) {
+                    let (mut a, mut b) = (Vec::new(), Vec::new());
+                    dense.for_each_neighbor(&points, i, 0.08, |j, r, d| a.push((j, r, d)));
+                    sparse.for_each_neighbor(&points, i, 0.08, |j, r, d| b.push((j, r, d)));
+                    assert_eq!(a, b);
+                }
+                for order in [CellOrder::RowMajor, CellOrder::ZOrder] {
+                    assert_eq!(
+                        dense.sorting_permutation(order),
+                        sparse.sorting_permutation(order)
+                    );
+                }
+            }
+        }
+    }
+
+    /// A domain of 10¹⁶ cells with a few thousand particles builds in
+    /// memory proportional to the particles, and finds the same neighbours
+    /// as a brute-force search.
+    #[test]
+    fn a_huge_domain_costs_memory_per_particle_only() {
+        let mut grid = Grid::new(cfg(0.0, 1.0e6, 0.01)).unwrap();
+        let mut points = cloud(2000, 500.0, 500.5, 5);
+        points.extend(cloud(500, 9.0e5, 9.0e5 + 0.2, 6));
+        grid.rebuild(&points).unwrap();
+        assert!(grid.is_sparse());
+        assert!(grid.cell_start.capacity() == 0);
+        for i in (0..points.len()).step_by(13) {
+            let mut found = Vec::new();
+            grid.for_each_neighbor(&points, i, 0.01, |j, _, _| found.push(j));
+            found.sort_unstable();
+            let expected: Vec<usize> = (0..points.len())
+                .filter(|&j| (points[i] - points[j]).length_squared() < 0.01 * 0.01)
+                .collect();
+            assert_eq!(found, expected, "particle {i}");
+        }
+        assert_eq!(
+            grid.sorting_permutation(CellOrder::ZOrder).len(),
+            points.len()
+        );
     }
 
     #[test]

@@ -6,7 +6,11 @@
 //!   deterministic, stable, allocation-free once warm) with a cell-ordered
 //!   copy of the positions, so a query scans contiguous memory. A query with
 //!   `radius <= cell_size` visits 3 x 3 cells as three row spans, testing
-//!   four candidates per SIMD step.
+//!   four candidates per SIMD step. The cells' slot ranges are a dense array
+//!   over the whole domain while that is small against the particle count,
+//!   and otherwise a sparse list of the occupied cells (same slots, same
+//!   order), so memory grows with the particles, not with the domain
+//!   ([`cell_store_bytes`]).
 //! * [`NeighborLists`]: optional CSR neighbour lists built from a grid.
 //! * [`Grid::sorting_permutation`] and [`permute`]: reorder a solver's arrays
 //!   into cell order ([`CellOrder::RowMajor`] or [`CellOrder::ZOrder`]) for
@@ -67,6 +71,6 @@ mod permute;
 pub use config::{CellOrder, GridConfig, OutOfBounds, Periodic};
 pub use error::SpatialError;
 pub use glam::Vec2;
-pub use grid::{CellSpans, Grid, MAX_PARTICLES, SLOT_PADDING, SlotSpan};
+pub use grid::{CellSpans, Grid, MAX_PARTICLES, SLOT_PADDING, SlotSpan, cell_store_bytes};
 pub use lists::NeighborLists;
 pub use permute::permute;

@@ -288,8 +288,10 @@ fn invalid_configs_are_rejected_with_clear_messages() {
             "finite",
         ),
         (
+            // More cells along one axis than u32 counts (10¹² cells in all
+            // are fine: the sparse store holds only the occupied ones).
             GridConfig {
-                cell_size: 1e-6,
+                cell_size: 1e-10,
                 ..ok
             },
             "cell_size",
