@@ -6,6 +6,7 @@
 use std::path::Path;
 
 use glam::Vec2;
+use sph_heart::units::{to_ml, to_mmhg};
 use sph_heart::{HeartError, HeartParameters, HeartSimulation, SphParameters};
 use sph_render::{Range, Rect};
 use sph_solver::{Simulation, StepStats};
@@ -16,9 +17,6 @@ use crate::config::{
 use crate::output::{self, Panel};
 use crate::render::{Frame, Renderer};
 use crate::run::Scenario;
-
-/// Pa per mmHg.
-const PA_PER_MMHG: f64 = 133.322;
 
 /// The heart as a [`Scenario`].
 pub struct Heart {
@@ -103,7 +101,7 @@ impl Heart {
                 .heart
                 .reported_pressures()
                 .iter()
-                .map(|p| (p / PA_PER_MMHG) as f32)
+                .map(|p| to_mmhg(*p) as f32)
                 .collect(),
             walls: solver
                 .boundaries()
@@ -312,8 +310,7 @@ impl Scenario for Heart {
             s.model().activation_map_csv().as_bytes(),
         )?;
         let samples = s.samples();
-        let mmhg = |p: f64| p / PA_PER_MMHG;
-        let ml = |v: f64| v * 1e6;
+        let (mmhg, ml) = (to_mmhg, to_ml);
         output::plot_png(
             &dir.join("pv_loop.png"),
             &[Panel {

@@ -49,6 +49,7 @@
 //!    the wall loses its normal part by the restitution `e`:
 //!    `v_n' = −e v_n`, `v_t' = (1 − μ_f) v_t`.
 
+pub mod geometry;
 mod wall;
 
 pub use wall::{FluidSide, Wall, WallDistance, WallMotion};

@@ -515,28 +515,14 @@ impl Wall {
 
     /// Whether `p` is inside the closed polygon (crossing-number rule).
     pub fn contains(&self, p: Vec2) -> bool {
-        let n = self.vertices.len();
-        let mut inside = false;
-        for k in 0..n {
-            let a = self.vertices[k];
-            let b = self.vertices[(k + 1) % n];
-            if (a.y > p.y) != (b.y > p.y) {
-                let x = a.x + (p.y - a.y) / (b.y - a.y) * (b.x - a.x);
-                if p.x < x {
-                    inside = !inside;
-                }
-            }
-        }
-        inside
+        super::geometry::polygon_contains(&self.vertices, p)
     }
 
     /// Closest point on edge `e` to `p`: `(closest, along)`.
     #[inline]
     pub fn closest_on_edge(&self, e: usize, p: Vec2) -> (Vec2, f32) {
         let (a, b) = self.edge(e);
-        let ab = b - a;
-        let along = ((p - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0);
-        (a + along * ab, along)
+        super::geometry::closest_on_segment(p, a, b)
     }
 
     /// Exact signed distance from `p` to the whole wall, O(edges).
