@@ -38,7 +38,10 @@ mod tests {
                 "rayon",
             ],
         ),
-        ("sph-heart", &["sph-solver", "glam", "rayon", "thiserror"]),
+        (
+            "sph-heart",
+            &["sph-solver", "glam", "rayon", "serde", "thiserror"],
+        ),
         (
             "sph-cli",
             &[

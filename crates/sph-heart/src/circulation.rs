@@ -12,7 +12,7 @@ use crate::error::{HeartError, positive};
 use crate::units::{ML, MMHG};
 
 /// Circulation parameters (SI: Pa/m³, m³, Pa, Pa·s/m³, m³/Pa).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CirculationParameters {
     /// Maximal elastance Emax (Pa/m³). Default 2.3 mmHg/mL.
     pub e_max: f64,
@@ -102,7 +102,7 @@ impl CirculationParameters {
 }
 
 /// The state of the chamber and the arterial Windkessel.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CirculationState {
     /// Chamber volume V (m³).
     pub volume: f64,
@@ -113,7 +113,7 @@ pub struct CirculationState {
 }
 
 /// What one step of the circulation did.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CirculationStep {
     /// Volume through the mitral valve in the step (m³, ≥ 0).
     pub mitral_volume: f64,

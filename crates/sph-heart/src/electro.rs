@@ -20,7 +20,7 @@ use crate::fhn::{Cable, FhnIntegrator, FhnParameters, Oscillator};
 use crate::units::FHN_TIME_UNIT;
 
 /// How active tension follows the membrane variable.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum TensionLaw {
     /// Two-stage low-pass of `H = [v ≥ 0]` with time constants τ1, τ2 (s);
     /// the default with τ1 = τ2 = 30 ms.
@@ -53,7 +53,7 @@ impl Default for TensionLaw {
 }
 
 /// Parameters of the SA node, the wall cable, pacing and tension.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ElectroParameters {
     /// FHN parameters of every cell.
     pub fhn: FhnParameters,
@@ -136,7 +136,7 @@ impl ElectroParameters {
 }
 
 /// The SA node, the wall cable and the tension state.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Electrophysiology {
     parameters: ElectroParameters,
     time: f64,

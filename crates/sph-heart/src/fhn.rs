@@ -16,7 +16,7 @@
 use crate::error::{HeartError, positive};
 
 /// The FHN parameters (dimensionless).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FhnParameters {
     /// a (0.7).
     pub a: f64,
@@ -37,7 +37,7 @@ impl Default for FhnParameters {
 }
 
 /// Time integrator for FHN states.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum FhnIntegrator {
     /// Explicit (forward) Euler, first order.
     Euler,
@@ -101,7 +101,7 @@ impl FhnParameters {
 }
 
 /// One FHN cell: state `(v, w)` under a constant current.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Oscillator {
     /// Membrane variable v.
     pub v: f64,
@@ -227,7 +227,7 @@ pub fn kick_threshold(parameters: FhnParameters, dt: f64, tolerance: f64) -> f64
 /// An excitable FHN cable: `n` cell-centred nodes at spacing `ds` (FHN
 /// length units), node k at arc length `(k + ½) ds`, no-flux ends (mirror
 /// ghosts), diffusion `D`, and a per-node current.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Cable {
     v: Vec<f64>,
     w: Vec<f64>,
@@ -387,7 +387,7 @@ impl Cable {
 }
 
 /// A travelling-pulse measurement on a long uniform cable (I = 0).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PulseMeasurement {
     /// Conduction speed (FHN length per time unit), from the arrival times at
     /// 1/3 and 2/3 of the cable.

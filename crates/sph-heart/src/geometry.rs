@@ -21,7 +21,7 @@ use glam::DVec2;
 use crate::error::{HeartError, invalid, positive};
 
 /// Geometry of the ventricle, valve plane and stubs, in metres.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GeometryParameters {
     /// End-diastolic base-to-apex semi-axis a_ED (m). Default 0.08.
     pub long_axis: f64,
@@ -154,7 +154,7 @@ pub fn ellipse_arc(a: f64, b: f64, theta: f64) -> f64 {
 }
 
 /// One instant of the wall: node positions and the scalars that made them.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct WallShape {
     /// Polyline vertices (m): the left hinge, the cable nodes in order, the
     /// right hinge (`nodes + 2` points).
@@ -186,7 +186,7 @@ impl WallShape {
 }
 
 /// The ventricle's material description: the angles of the wall nodes.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct VentricleGeometry {
     parameters: GeometryParameters,
     theta: Vec<f64>,

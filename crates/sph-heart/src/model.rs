@@ -16,7 +16,7 @@ use crate::geometry::{GeometryParameters, VentricleGeometry, WallShape};
 use crate::units::{ML, MMHG, to_ml, to_mmhg};
 
 /// Everything the 0-D + cable model needs.
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct HeartParameters {
     /// SA node, wall cable, pacing and tension.
     pub electro: ElectroParameters,
@@ -29,7 +29,7 @@ pub struct HeartParameters {
 }
 
 /// Time step and output timing (s).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Timing {
     /// Largest model step (s). Default 1e-4 (the cable's Euler limit is 0.16 ms).
     pub time_step: f64,
@@ -50,7 +50,7 @@ impl Default for Timing {
 }
 
 /// One row of the time series.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Sample {
     /// Time (s).
     pub time: f64,
@@ -78,7 +78,7 @@ pub struct Sample {
 
 /// Clinical figures of one beat (SA upstroke to the next). Volumes are
 /// area–length volumes.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BeatMetrics {
     /// Beat number (1-based).
     pub index: usize,
@@ -138,7 +138,7 @@ impl BeatMetrics {
 }
 
 /// Running sums of the beat in progress.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 struct BeatAccumulator {
     start: f64,
     volume_start: f64,
@@ -161,7 +161,7 @@ struct BeatAccumulator {
 }
 
 /// The 0-D + cable heart: runs many beats fast, without SPH.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct HeartModel {
     parameters: HeartParameters,
     geometry: VentricleGeometry,

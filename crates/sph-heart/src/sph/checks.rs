@@ -13,7 +13,7 @@ use crate::model::HeartParameters;
 use crate::units::{to_ml, to_mmhg};
 
 /// One row of the coupled time series (every 1 ms).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SphSample {
     /// Time since the model started (s).
     pub time: f64,

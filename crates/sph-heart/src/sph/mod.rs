@@ -83,16 +83,19 @@
 //! - `assembly`: the fit checks, the blood's solver parameters, the scene;
 //! - `fill`: the lattices and the relaxation;
 //! - `stepping`: one coupled step;
-//! - `checks`: samples, running figures, CSV and [`sph_checks`].
+//! - `checks`: samples, running figures, CSV and [`sph_checks`];
+//! - `snapshot`: the whole state as plain data ([`HeartSnapshot`]) and
+//!   [`HeartSimulation::resume`].
 
 mod assembly;
 mod checks;
 mod fill;
 mod parameters;
 mod ports;
+mod snapshot;
 mod stepping;
 
-use glam::Vec2;
+use glam::{DVec2, Vec2};
 use sph_solver::Solver;
 
 use crate::error::HeartError;
@@ -103,6 +106,7 @@ pub use checks::{REPORT, SphSample, sph_checks};
 pub use fill::{RELAXATION_PORT_STEPS, RELAXATION_STEPS};
 pub use parameters::SphParameters;
 pub use ports::SceneHandles;
+pub use snapshot::{HeartSnapshot, HeartState};
 
 /// The coupled simulation: 0-D model + cable + wall + SPH.
 #[derive(Debug)]
@@ -112,6 +116,8 @@ pub struct HeartSimulation {
     sph: SphParameters,
     /// Where the walls, holds and openings sit in the solver.
     handles: SceneHandles,
+    /// The ventricle's vertices the scene was built with.
+    scene_wall: Vec<DVec2>,
     dt: f64,
     shape: WallShape,
     initial_particles: usize,
@@ -166,6 +172,7 @@ impl HeartSimulation {
             dt: sph.time_step(),
             sph,
             handles,
+            scene_wall: shape.points.clone(),
             shape,
             initial_particles,
             start_time,

@@ -7,7 +7,7 @@ use glam::DVec2;
 use crate::error::{HeartError, invalid, positive};
 
 /// SPH settings of the heart scene (SI).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SphParameters {
     /// Particle spacing dx (m). Default 1e-3 (about 3,400 chamber particles).
     pub particle_spacing: f64,
