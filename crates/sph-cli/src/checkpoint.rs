@@ -13,13 +13,17 @@
 //! | … | payload: the [`Checkpoint`] in postcard's format |
 //!
 //! The payload is the serde encoding of [`Checkpoint`] (program version,
-//! scene checksum, [`Progress`], snapshot) by [postcard](https://postcard.jamesmunns.com/wire-format)
+//! scene checksum, [`Progress`], snapshot, scene state) by [postcard](https://postcard.jamesmunns.com/wire-format)
 //! 1.x: integers as varints, floats as their little-endian IEEE bits (so the
 //! state comes back exactly), sequences and strings as a varint length and
 //! their elements, fields in declaration order. Any change to those types
 //! changes the format: bump [`FORMAT_VERSION`] with it.
 //!
-//! Versions: 1–2 were hand-written field by field; 3 is postcard.
+//! Versions: 1–2 were hand-written field by field; 3 is postcard; 4 adds
+//! the scene's own state ([`SceneState`]: the heart's model, cable, valves,
+//! Windkessel, beat under way and running figures), so that a heart resumes
+//! without replaying from t = 0. A version-3 file is refused like any other
+//! version.
 
 use serde::{Deserialize, Serialize};
 use sph_solver::SolverSnapshot;
@@ -28,7 +32,7 @@ use crate::config::input_error;
 
 const MAGIC: &[u8; 8] = b"SPH2DCKP";
 /// The format version; a file of another version is refused.
-pub const FORMAT_VERSION: u32 = 3;
+pub const FORMAT_VERSION: u32 = 4;
 const HEADER: usize = 8 + 4 + 8 + 4;
 
 /// The runner's progress at the checkpoint.
@@ -69,6 +73,15 @@ pub struct Checkpoint {
     pub progress: Progress,
     /// The solver state.
     pub snapshot: SolverSnapshot,
+    /// The state a scene keeps beside the solver's (None for the plain scenes).
+    pub scene_state: Option<SceneState>,
+}
+
+/// A scene's own evolving state, beside the solver's.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum SceneState {
+    /// The heart: the coupled run's model and figures, the flow snapshots.
+    Heart(Box<crate::heart::HeartCheckpoint>),
 }
 
 /// CRC-32 of a scene text.
@@ -158,6 +171,7 @@ mod tests {
                 ..Progress::default()
             },
             snapshot: solver.snapshot(),
+            scene_state: None,
         }
     }
 
@@ -193,6 +207,14 @@ mod tests {
         assert!(
             e.contains("format version 2, written by an older sph")
                 && e.contains(&format!("reads only format version {FORMAT_VERSION}")),
+            "{e}"
+        );
+        // A version-3 file (before the heart's own state was saved) is refused too.
+        let mut unsaved = bytes.clone();
+        unsaved[8..12].copy_from_slice(&3u32.to_le_bytes());
+        let e = decode(&unsaved, "c").expect_err("version").to_string();
+        assert!(
+            e.contains("format version 3, written by an older sph"),
             "{e}"
         );
         let e = decode(b"hello world, this is not a checkpoint", "c")

@@ -215,6 +215,23 @@ fn scenario(file: &SceneFile) -> anyhow::Result<Box<dyn Scenario>> {
     })
 }
 
+/// The scene of `file` in the state of `checkpoint`. The heart is rebuilt
+/// around its saved state (no warm-up, fill or relaxation); a plain scene
+/// is built and restored.
+fn resumed_scenario(
+    file: &SceneFile,
+    checkpoint: &checkpoint::Checkpoint,
+) -> anyhow::Result<Box<dyn Scenario>> {
+    Ok(match &file.kind {
+        config::SceneKind::Heart(heart) => Box::new(heart::Heart::resume(heart, file, checkpoint)?),
+        _ => {
+            let mut sim = scenario(file)?;
+            sim.restore(checkpoint)?;
+            sim
+        }
+    })
+}
+
 fn set_threads(threads: usize) -> anyhow::Result<()> {
     if threads > 0 {
         rayon::ThreadPoolBuilder::new()
@@ -317,8 +334,7 @@ fn resume_command(
         return Err(input_error("--beats is for the heart scene"));
     }
     set_threads(file.run.threads)?;
-    let mut sim = scenario(&file)?;
-    sim.restore(&checkpoint.snapshot)?;
+    let mut sim = resumed_scenario(&file, &checkpoint)?;
     // An extended end time changes the effective scene: keep the run
     // directory's scene.toml and checkpoint in step.
     let effective = if overrides.is_empty() {

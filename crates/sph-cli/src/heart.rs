@@ -6,11 +6,14 @@
 use std::path::Path;
 
 use glam::Vec2;
+use serde::{Deserialize, Serialize};
+use sph_heart::sph::{HeartSnapshot, HeartState};
 use sph_heart::units::{to_ml, to_mmhg};
 use sph_heart::{HeartError, HeartParameters, HeartSimulation, SphParameters};
 use sph_render::{Range, Rect};
 use sph_solver::{Simulation, StepStats};
 
+use crate::checkpoint::{Checkpoint, SceneState};
 use crate::config::{
     ColorBy, ColormapName, FluidSection, HeartScene, OutputSection, SceneFile, input_error,
 };
@@ -33,6 +36,7 @@ pub struct Heart {
 }
 
 /// Particle fields at one instant, for the flow snapshots.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 struct FlowSnapshot {
     time: f64,
     /// The flow (m³/s) that chose this instant.
@@ -47,35 +51,8 @@ struct FlowSnapshot {
 impl Heart {
     /// Builds the coupled simulation (runs the 0-D warm-up beats first).
     pub fn new(scene: &HeartScene, file: &SceneFile) -> anyhow::Result<Self> {
-        reject_unused_fluid_fields(&file.fluid)?;
-        let defaults = SphParameters::default();
-        let fluid = &file.fluid;
-        // The heart's own ranges, under the names the user wrote.
-        if let Some(ratio) = fluid.support_ratio {
-            crate::config::within("fluid.support_ratio", ratio.into(), 1.5, 4.0)?;
-        }
-        if let Some(c0) = fluid.sound_speed {
-            crate::config::positive("fluid.sound_speed", c0.into())?;
-        }
-        let sound_speed = fluid.sound_speed.map_or(defaults.sound_speed, f64::from);
-        let sph = SphParameters {
-            particle_spacing: fluid.dx.map_or(defaults.particle_spacing, f64::from),
-            support_ratio: fluid.support_ratio.map(f64::from),
-            sound_speed,
-            // The time step's speed allowance keeps its ratio to c0 (1/10).
-            expected_speed: defaults.expected_speed * sound_speed / defaults.sound_speed,
-            warmup_beats: scene.warmup_beats,
-            ..defaults
-        };
-        let heart = HeartSimulation::new(HeartParameters::default(), sph).map_err(|e| {
-            input_error(match &e {
-                HeartError::Solver(solver) => format!(
-                    "invalid heart scene: SPH solver: {}",
-                    crate::scenes::solver_message(solver)
-                ),
-                other => format!("invalid heart scene: {other}"),
-            })
-        })?;
+        let sph = sph_parameters(scene, file)?;
+        let heart = HeartSimulation::new(HeartParameters::default(), sph).map_err(heart_error)?;
         Ok(Self {
             beats: scene.beats,
             mitral_open: heart.model().valves_open().0,
@@ -85,6 +62,93 @@ impl Heart {
             end_diastole: None,
         })
     }
+
+    /// The simulation of a checkpoint written by a run of the same scene,
+    /// continued from there: the scene is rebuilt around the saved state, with
+    /// no warm-up, fill, relaxation or replay.
+    pub fn resume(
+        scene: &HeartScene,
+        file: &SceneFile,
+        checkpoint: &Checkpoint,
+    ) -> anyhow::Result<Self> {
+        let sph = sph_parameters(scene, file)?;
+        let (heart, flows) = resume_simulation(HeartParameters::default(), sph, checkpoint)?;
+        Ok(Self {
+            heart,
+            beats: scene.beats,
+            peak: flows.peak,
+            filling: flows.filling,
+            end_diastole: flows.end_diastole,
+            mitral_open: flows.mitral_open,
+        })
+    }
+}
+
+/// The heart's state in a checkpoint beyond the solver's
+/// ([`Checkpoint::snapshot`]): the coupled run's [`HeartState`] and the
+/// runner's flow snapshots for the PNGs written at the end.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HeartCheckpoint {
+    heart: HeartState,
+    peak: Option<FlowSnapshot>,
+    filling: Option<FlowSnapshot>,
+    end_diastole: Option<FlowSnapshot>,
+    mitral_open: bool,
+}
+
+/// The heart's [`SphParameters`] from the scene file (its `fluid.dx`,
+/// `fluid.support_ratio` and `fluid.sound_speed`, checked under their names).
+fn sph_parameters(scene: &HeartScene, file: &SceneFile) -> anyhow::Result<SphParameters> {
+    reject_unused_fluid_fields(&file.fluid)?;
+    let defaults = SphParameters::default();
+    let fluid = &file.fluid;
+    // The heart's own ranges, under the names the user wrote.
+    if let Some(ratio) = fluid.support_ratio {
+        crate::config::within("fluid.support_ratio", ratio.into(), 1.5, 4.0)?;
+    }
+    if let Some(c0) = fluid.sound_speed {
+        crate::config::positive("fluid.sound_speed", c0.into())?;
+    }
+    let sound_speed = fluid.sound_speed.map_or(defaults.sound_speed, f64::from);
+    Ok(SphParameters {
+        particle_spacing: fluid.dx.map_or(defaults.particle_spacing, f64::from),
+        support_ratio: fluid.support_ratio.map(f64::from),
+        sound_speed,
+        // The time step's speed allowance keeps its ratio to c0 (1/10).
+        expected_speed: defaults.expected_speed * sound_speed / defaults.sound_speed,
+        warmup_beats: scene.warmup_beats,
+        ..defaults
+    })
+}
+
+/// A heart error as an input error of the scene.
+fn heart_error(e: HeartError) -> anyhow::Error {
+    input_error(match &e {
+        HeartError::Solver(solver) => format!(
+            "invalid heart scene: SPH solver: {}",
+            crate::scenes::solver_message(solver)
+        ),
+        other => format!("invalid heart scene: {other}"),
+    })
+}
+
+/// The coupled run and the runner's flow snapshots of `checkpoint`.
+fn resume_simulation(
+    heart: HeartParameters,
+    sph: SphParameters,
+    checkpoint: &Checkpoint,
+) -> anyhow::Result<(HeartSimulation, HeartCheckpoint)> {
+    let Some(SceneState::Heart(state)) = &checkpoint.scene_state else {
+        return Err(input_error(
+            "the checkpoint holds no heart state (it was not written by a heart run)",
+        ));
+    };
+    let snapshot = HeartSnapshot {
+        solver: checkpoint.snapshot.clone(),
+        heart: state.heart.clone(),
+    };
+    let simulation = HeartSimulation::resume(heart, sph, &snapshot).map_err(heart_error)?;
+    Ok((simulation, (**state).clone()))
 }
 
 impl Heart {
@@ -262,26 +326,28 @@ impl Scenario for Heart {
         }
     }
 
-    /// The heart's 0-D model, cable and coupling state are not serialised:
-    /// a fresh simulation replays the steps up to the checkpoint (the run is
-    /// deterministic) and must then hold exactly the checkpoint's SPH state.
-    fn restore(&mut self, snapshot: &sph_solver::SolverSnapshot) -> anyhow::Result<()> {
-        if self.heart.solver().step_count() > snapshot.steps {
-            return Err(input_error("the checkpoint is older than this simulation"));
-        }
-        eprintln!(
-            "resume: replaying {} steps of the heart to the checkpoint (its 0-D and cable state is rebuilt by replay)",
-            snapshot.steps - self.heart.solver().step_count()
-        );
-        while self.heart.solver().step_count() < snapshot.steps {
-            self.step()?;
-        }
-        if self.heart.solver().snapshot() != *snapshot {
-            return Err(anyhow::anyhow!(
-                "replaying the heart did not reproduce the checkpoint's state (a different build or platform?)"
-            ));
-        }
+    /// The whole heart comes back from the checkpoint ([`HeartCheckpoint`]):
+    /// nothing is replayed.
+    fn restore(&mut self, checkpoint: &Checkpoint) -> anyhow::Result<()> {
+        let heart = *self.heart.model().parameters();
+        let sph = *self.heart.sph_parameters();
+        let (simulation, flows) = resume_simulation(heart, sph, checkpoint)?;
+        self.heart = simulation;
+        self.peak = flows.peak;
+        self.filling = flows.filling;
+        self.end_diastole = flows.end_diastole;
+        self.mitral_open = flows.mitral_open;
         Ok(())
+    }
+
+    fn scene_state(&self) -> Option<SceneState> {
+        Some(SceneState::Heart(Box::new(HeartCheckpoint {
+            heart: self.heart.state(),
+            peak: self.peak.clone(),
+            filling: self.filling.clone(),
+            end_diastole: self.end_diastole.clone(),
+            mitral_open: self.mitral_open,
+        })))
     }
 
     fn wall_scalars(&self) -> Vec<Option<Vec<f32>>> {

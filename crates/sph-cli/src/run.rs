@@ -13,9 +13,9 @@ use std::time::{Duration, Instant};
 use anyhow::Context as _;
 use glam::Vec2;
 use sph_render::{Range, Rect};
-use sph_solver::{Domain, Scene, Simulation, Solver, SolverSnapshot, StepStats};
+use sph_solver::{Domain, Scene, Simulation, Solver, StepStats};
 
-use crate::checkpoint::{self, Checkpoint, Progress};
+use crate::checkpoint::{self, Checkpoint, Progress, SceneState};
 use crate::config::{ColorBy, ParticleData, SceneFile, input_error};
 use crate::output::{self, DiagnosticsRow, Panel, ParticleFrame};
 use crate::render::{Frame, Renderer};
@@ -57,7 +57,11 @@ pub trait Scenario {
     }
     /// Puts the simulation into the state of a checkpoint taken from a run
     /// of the same scene.
-    fn restore(&mut self, snapshot: &SolverSnapshot) -> anyhow::Result<()>;
+    fn restore(&mut self, checkpoint: &Checkpoint) -> anyhow::Result<()>;
+    /// The state the scene keeps beside the solver's, for a checkpoint.
+    fn scene_state(&self) -> Option<SceneState> {
+        None
+    }
     /// Writes scene-specific outputs at the end.
     fn finish(&self, _dir: &Path) -> anyhow::Result<()> {
         Ok(())
@@ -104,9 +108,9 @@ impl Scenario for Plain {
     fn push(&mut self, center: Vec2, radius: f32, delta_v: Vec2) {
         self.simulation.push_particles(center, radius, delta_v);
     }
-    fn restore(&mut self, snapshot: &SolverSnapshot) -> anyhow::Result<()> {
+    fn restore(&mut self, checkpoint: &Checkpoint) -> anyhow::Result<()> {
         self.simulation
-            .restore(snapshot)
+            .restore(&checkpoint.snapshot)
             .map_err(|e| input_error(scenes::solver_message(&e)))
     }
     fn world(&self) -> Rect {
@@ -580,6 +584,7 @@ fn save_checkpoint(
         scene_checksum: checkpoint::scene_checksum(scene_text),
         progress,
         snapshot: sim.simulation().snapshot(),
+        scene_state: sim.scene_state(),
     };
     output::atomic_write(&dir.join(CHECKPOINT_FILE), &checkpoint::encode(&checkpoint))
 }
@@ -756,6 +761,7 @@ fn summary(
         scene_checksum: 0,
         progress: Progress::default(),
         snapshot: simulation.snapshot(),
+        scene_state: sim.scene_state(),
     }));
     let mut map = serde_json::json!({
         "scene": file.kind.name(),

@@ -250,18 +250,22 @@ fn ctrl_c_writes_a_checkpoint_and_resume_finishes_the_same_run() {
     );
 }
 
+/// The coarsest heart (dx = 2 mm, one warm-up beat) for one whole beat,
+/// interrupted by Ctrl-C mid-beat and resumed from its checkpoint: the
+/// model, cable, valves, Windkessel and the beat under way come back from
+/// the file (nothing is replayed), and the run ends as the uninterrupted one.
 #[test]
-fn the_heart_resumes_by_replay_and_ends_bit_identical() {
+fn the_heart_interrupted_mid_beat_resumes_from_its_checkpoint_bit_identical() {
     let tmp = tempfile::tempdir().expect("temp dir");
-    let (whole, split) = (tmp.path().join("whole"), tmp.path().join("split"));
-    let heart = |dir: &Path, end: &str| {
-        run(&[
+    let (whole, cut) = (tmp.path().join("whole"), tmp.path().join("cut"));
+    let args = |dir: &Path| -> Vec<String> {
+        [
             "run",
             "heart",
             "--out",
             dir.to_str().unwrap(),
             "--end-time",
-            end,
+            "5",
             "--set",
             "fluid.dx=0.002",
             "--set",
@@ -275,33 +279,56 @@ fn the_heart_resumes_by_replay_and_ends_bit_identical() {
             "--set",
             "output.height=96",
             "--quiet",
-        ])
+        ]
+        .map(String::from)
+        .to_vec()
     };
-    let output = heart(&whole, "0.2");
+    let output = sph().args(args(&whole)).output().expect("sph starts");
     assert!(output.status.success(), "{}", stderr(&output));
-    let output = heart(&split, "0.1");
+
+    let mut child = sph().args(args(&cut)).spawn().expect("sph starts");
+    let started = Instant::now();
+    // Frame 8 is t = 0.4 s, half-way through the 0.8 s beat.
+    while !cut.join("frames/frame_00008.png").exists() {
+        assert!(
+            started.elapsed() < Duration::from_secs(300),
+            "no frame 8 after five minutes"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let killed = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .expect("kill runs");
+    assert!(killed.success());
+    let status = child.wait().expect("sph exits");
+    assert_eq!(status.code(), Some(130), "Ctrl-C exits with 130");
+    assert!(!cut.join("summary.json").exists(), "the run did not end");
+
+    let output = run(&["resume", cut.to_str().unwrap(), "--quiet"]);
     assert!(output.status.success(), "{}", stderr(&output));
-    let output = run(&[
-        "resume",
-        split.to_str().unwrap(),
-        "--end-time",
-        "0.2",
-        "--quiet",
-    ]);
-    assert!(output.status.success(), "{}", stderr(&output));
-    assert!(stderr(&output).contains("replaying"));
-    let (a, b) = (summary(&whole), summary(&split));
+    assert!(!stderr(&output).contains("replay"), "{}", stderr(&output));
+    let (a, b) = (summary(&whole), summary(&cut));
     assert_eq!(a["state_checksum"], b["state_checksum"]);
     assert_eq!(a["steps"], b["steps"]);
-    for table in ["diagnostics.csv", "frames.csv", "timeseries.csv"] {
+    assert_eq!(a["beats"], b["beats"]);
+    let beats = fs::read_to_string(whole.join("beats.csv")).unwrap();
+    assert_eq!(beats.lines().count(), 2, "one beat: {beats}");
+    for table in [
+        "timeseries.csv",
+        "beats.csv",
+        "activation.csv",
+        "diagnostics.csv",
+        "frames.csv",
+    ] {
         assert_eq!(
             fs::read_to_string(whole.join(table)).unwrap(),
-            fs::read_to_string(split.join(table)).unwrap(),
+            fs::read_to_string(cut.join(table)).unwrap(),
             "{table}"
         );
     }
-    // 0.2 s from the SA upstroke: the last of diastole (the largest mitral
-    // inflow of this run), end-diastole (mitral closure), the start of ejection.
+    // The flow snapshots taken before the cut (the first mitral closure,
+    // peak ejection) travel in the checkpoint too.
     for image in [
         "snapshot_speed.png",
         "snapshot_filling_vorticity.png",
@@ -309,7 +336,7 @@ fn the_heart_resumes_by_replay_and_ends_bit_identical() {
     ] {
         assert_eq!(
             fs::read(whole.join(image)).unwrap(),
-            fs::read(split.join(image)).unwrap(),
+            fs::read(cut.join(image)).unwrap(),
             "{image}"
         );
     }
