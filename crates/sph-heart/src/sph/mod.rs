@@ -3,24 +3,24 @@
 //! advances model, cable, wall and SPH together.
 //!
 //! # Walls ([`SceneHandles::ventricle`], [`SceneHandles::valve_plane`])
-//! Both walls are one-sided ([`FluidSide`]): dummy layers on the solid side
+//! Both walls are one-sided ([`FluidSide`](sph_solver::boundary::FluidSide)): dummy layers on the solid side
 //! only, corners filled as a closed container's are.
-//! - The ventricle: a [`WallMotion::Kinematic`] polyline, left hinge →
-//!    apex → right hinge (blood on its left), set every step with
-//!    [`Solver::set_wall_state`] to the model's wall at the start of the
-//!    step, with vertex velocities `(x(t + dt) − x(t))/dt` (finite difference
-//!    over the step, so the solver's own vertex motion lands exactly on the
-//!    next wall).
+//! - The ventricle: a [`WallMotion::Kinematic`](sph_solver::boundary::WallMotion::Kinematic) polyline, left hinge →
+//!   apex → right hinge (blood on its left), set every step with
+//!   [`Solver::set_wall_state`] to the model's wall at the start of the
+//!   step, with vertex velocities `(x(t + dt) − x(t))/dt` (finite difference
+//!   over the step, so the solver's own vertex motion lands exactly on the
+//!   next wall).
 //! - The valve plane and stubs, static (blood on its right): the plane
-//!    y = 0 from −2.7 to +2.7 cm with the two ports cut out, the atrial stub
-//!    (2 cm) above the mitral port and the aortic root (3 cm) above the
-//!    aortic port, both capped at the top. The four port lips are rounded
-//!    ([`SphParameters::outer_lip_radius`], [`SphParameters::inner_lip_radius`]):
-//!    at a square lip the blood entering the aortic port turns around a
-//!    corner whose potential flow is singular, and the density peaked there.
+//!   y = 0 from −2.7 to +2.7 cm with the two ports cut out, the atrial stub
+//!   (2 cm) above the mitral port and the aortic root (3 cm) above the
+//!   aortic port, both capped at the top. The four port lips are rounded
+//!   ([`SphParameters::outer_lip_radius`], [`SphParameters::inner_lip_radius`]):
+//!   at a square lip the blood entering the aortic port turns around a
+//!   corner whose potential flow is singular, and the density peaked there.
 //!
 //! # Valves: held plugs ([`SceneHandles`])
-//! A shut port is **its stub's blood held still** ([`Hold`]): the plugs
+//! A shut port is **its stub's blood held still** ([`Hold`](sph_solver::Hold)): the plugs
 //! [`SceneHandles::mitral_plug`] and [`SceneHandles::aortic_plug`] cover the atrial stub and the aortic
 //! root (over the rounded lips) and are active exactly while the 0-D valve is
 //! shut. To the chamber's blood a plug is liquid that stands still, so its
@@ -31,12 +31,12 @@
 //! counts them (0).
 //!
 //! # Openings
-//! An [`Inflow`] across the atrial stub dx/2 below its cap (where a lattice's
+//! An [`Inflow`](sph_solver::Inflow) across the atrial stub dx/2 below its cap (where a lattice's
 //! first row sits next to a wall), open exactly in the steps when the 0-D
 //! mitral flow is positive, emitting at velocity `(dA/dt)/width` downward
 //! (its rows are spaced so that each particle stands for dx², so the emitted
 //! area rate equals the chamber's area rate exactly); its buffer strip moves
-//! kinematically. An [`Outflow`] box in the top 4 dx of the aortic root,
+//! kinematically. An [`Outflow`](sph_solver::Outflow) box in the top 4 dx of the aortic root,
 //! open exactly when the aortic flow is positive, below it the outlet buffer
 //! [`SceneHandles::aortic_outlet`], 4 dx of the root moving up kinematically at
 //! `−(dA/dt)/width`: a velocity outlet that takes exactly what the wall
