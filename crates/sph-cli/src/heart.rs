@@ -359,9 +359,12 @@ impl Scenario for Heart {
             wall.push(*first as f32);
             wall.extend(v.iter().map(|x| *x as f32));
             wall.push(*last as f32);
-            let ventricle = self.heart.solver().boundaries().walls()[0].vertices().len();
-            if wall.len() == ventricle {
-                scalars[0] = Some(wall);
+            let ventricle = self.heart.handles().ventricle;
+            let vertices = self.heart.solver().boundaries().walls()[ventricle]
+                .vertices()
+                .len();
+            if wall.len() == vertices {
+                scalars[ventricle] = Some(wall);
             }
         }
         scalars

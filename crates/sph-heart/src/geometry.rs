@@ -319,7 +319,7 @@ mod tests {
     fn half_ellipse_volume_and_area_length_rule() {
         let g = GeometryParameters::default();
         // (2/3) π a b² = 122.15 mL.
-        assert!((g.end_diastolic_volume() * 1e6 - 122.15).abs() < 0.01);
+        assert!((crate::units::to_ml(g.end_diastolic_volume()) - 122.15).abs() < 0.01);
         let area = PI * g.long_axis * g.short_axis / 2.0;
         let v = area_length_volume(area, g.long_axis);
         assert!((v - g.end_diastolic_volume()).abs() < 1e-12);
