@@ -21,7 +21,7 @@ use glam::DVec2;
 use crate::error::{HeartError, invalid, positive};
 
 /// Geometry of the ventricle, valve plane and stubs, in metres.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GeometryParameters {
     /// End-diastolic base-to-apex semi-axis a_ED (m). Default 0.08.
     pub long_axis: f64,
@@ -154,7 +154,7 @@ pub fn ellipse_arc(a: f64, b: f64, theta: f64) -> f64 {
 }
 
 /// One instant of the wall: node positions and the scalars that made them.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct WallShape {
     /// Polyline vertices (m): the left hinge, the cable nodes in order, the
     /// right hinge (`nodes + 2` points).
@@ -186,7 +186,7 @@ impl WallShape {
 }
 
 /// The ventricle's material description: the angles of the wall nodes.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct VentricleGeometry {
     parameters: GeometryParameters,
     theta: Vec<f64>,
@@ -319,7 +319,7 @@ mod tests {
     fn half_ellipse_volume_and_area_length_rule() {
         let g = GeometryParameters::default();
         // (2/3) π a b² = 122.15 mL.
-        assert!((g.end_diastolic_volume() * 1e6 - 122.15).abs() < 0.01);
+        assert!((crate::units::to_ml(g.end_diastolic_volume()) - 122.15).abs() < 0.01);
         let area = PI * g.long_axis * g.short_axis / 2.0;
         let v = area_length_volume(area, g.long_axis);
         assert!((v - g.end_diastolic_volume()).abs() < 1e-12);
