@@ -176,6 +176,17 @@ pub enum ColorBy {
 }
 
 impl ColorBy {
+    /// The quantity and its unit, as the colour bar names them.
+    pub fn quantity(self) -> &'static str {
+        match self {
+            Self::Speed => "speed m/s",
+            Self::Density => "density kg/m3",
+            Self::Pressure => "pressure Pa",
+            Self::Vorticity => "vorticity 1/s",
+            Self::None => "",
+        }
+    }
+
     /// The next field in declaration order (after `None`, `Speed` again).
     pub fn next(self) -> Self {
         match self {
@@ -572,6 +583,9 @@ pub struct OutputSection {
     pub renderer: RendererChoice,
     /// Diagnostics rows per simulated second.
     pub diagnostics_rate: f64,
+    /// The colour range `[min, max]` of `color_by`, in its unit (absent:
+    /// the scene's own range).
+    pub color_range: Option<[f32; 2]>,
 }
 
 impl Default for OutputSection {
@@ -588,6 +602,7 @@ impl Default for OutputSection {
             particles: ParticleData::Vtk,
             renderer: RendererChoice::Auto,
             diagnostics_rate: 200.0,
+            color_range: None,
         }
     }
 }
@@ -944,6 +959,13 @@ fn check(file: &SceneFile) -> anyhow::Result<()> {
     within("output.width", out.width.into(), 16.0, 8192.0)?;
     within("output.height", out.height.into(), 16.0, 8192.0)?;
     within("output.diagnostics_rate", out.diagnostics_rate, 0.0, 1e6)?;
+    if let Some([lo, hi]) = out.color_range
+        && !(lo.is_finite() && hi.is_finite() && lo < hi)
+    {
+        return Err(input_error(format!(
+            "`output.color_range` = [{lo}, {hi}]: allowed two finite numbers [min, max] with min < max"
+        )));
+    }
     Ok(())
 }
 

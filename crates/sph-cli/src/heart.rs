@@ -21,6 +21,10 @@ use crate::output::{self, Panel};
 use crate::render::{Frame, Renderer};
 use crate::run::Scenario;
 
+/// Top of the speed colour range of heart frames (m/s): the mitral and
+/// aortic jets reach about 2 m/s.
+const JET_SPEED: f32 = 2.0;
+
 /// The heart as a [`Scenario`].
 pub struct Heart {
     heart: HeartSimulation,
@@ -201,24 +205,30 @@ impl Heart {
         prefix: &str,
         peak: &FlowSnapshot,
     ) -> anyhow::Result<()> {
-        for (name, scalars, range, colormap) in [
+        for (name, scalars, range, colormap, quantity) in [
             (
                 "speed",
                 &peak.speed,
-                Range::Fixed { min: 0.0, max: 0.5 },
+                Range::Fixed {
+                    min: 0.0,
+                    max: JET_SPEED,
+                },
                 ColormapName::Viridis,
+                "speed m/s",
             ),
             (
                 "vorticity",
                 &peak.vorticity,
                 Range::Symmetric,
                 ColormapName::Coolwarm,
+                "vorticity 1/s",
             ),
             (
                 "pressure",
                 &peak.pressure_mmhg,
                 Range::Auto,
                 ColormapName::Plasma,
+                "pressure mmHg",
             ),
         ] {
             let frame = Frame {
@@ -226,6 +236,7 @@ impl Heart {
                 positions: &peak.positions,
                 scalars: Some(scalars),
                 range,
+                quantity,
                 walls: peak.walls.clone(),
                 wall_scalars: Vec::new(),
                 time: peak.time,
@@ -319,7 +330,10 @@ impl Scenario for Heart {
 
     fn range(&self, field: ColorBy) -> Range {
         match field {
-            ColorBy::Speed => Range::Fixed { min: 0.0, max: 0.5 },
+            ColorBy::Speed => Range::Fixed {
+                min: 0.0,
+                max: JET_SPEED,
+            },
             ColorBy::Density | ColorBy::Pressure | ColorBy::Vorticity | ColorBy::None => {
                 Range::Auto
             }

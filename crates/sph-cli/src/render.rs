@@ -90,6 +90,7 @@ impl Renderer {
         };
         style.colormap = output.colormap.colormap();
         style.range = frame.range;
+        style.color_bar_label = frame.quantity.to_string();
         // Membrane potentials of the FitzHugh–Nagumo cable span about −2..2.
         style.wall_range = Range::Fixed {
             min: -2.0,
@@ -132,6 +133,8 @@ pub struct Frame<'a> {
     pub scalars: Option<&'a [f32]>,
     /// Its colour range.
     pub range: Range,
+    /// The scalar's quantity and unit (the colour bar's label).
+    pub quantity: &'static str,
     /// Wall polylines and whether each is closed.
     pub walls: Vec<(Vec<Vec2>, bool)>,
     /// A scalar per vertex for walls that are coloured (indexed like `walls`).

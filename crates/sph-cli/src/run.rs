@@ -465,7 +465,11 @@ fn write_frame(
             world: sim.world(),
             positions: particles.positions,
             scalars: scalars.as_deref(),
-            range: sim.range(out.color_by),
+            range: out.color_range.map_or_else(
+                || sim.range(out.color_by),
+                |[min, max]| Range::Fixed { min, max },
+            ),
+            quantity: out.color_by.quantity(),
             walls: wall_outlines(simulation),
             wall_scalars: sim.wall_scalars(),
             time: simulation.time(),

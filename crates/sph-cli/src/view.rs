@@ -260,6 +260,7 @@ impl App {
         }
         .colormap();
         style.range = self.sim.range(field);
+        style.color_bar_label = field.quantity().to_string();
         if scalars.is_none() {
             style.color_bar = None;
         }

@@ -233,15 +233,20 @@ impl Frame {
             };
             used.then_some((lo, hi, lut))
         });
+        let glyph = font::GLYPH_HEIGHT * text_scale;
+        let label = style.color_bar_label.as_str();
         if let Some((lo, hi, lut)) = bar {
             let top_label = font::format_value(hi);
             let bottom_label = font::format_value(lo);
             let label_width = font::text_width(&top_label, text_scale)
-                .max(font::text_width(&bottom_label, text_scale));
+                .max(font::text_width(&bottom_label, text_scale))
+                .max(font::text_width(label, text_scale));
             let bar_width = 4 * text_scale + 4;
             let width_needed = label_width.max(bar_width) + 2 * pad;
-            let glyph = font::GLYPH_HEIGHT * text_scale;
-            let bar_top = 2 * pad + glyph;
+            // The quantity (if any) on top, then the top value, the bar, the
+            // bottom value.
+            let quantity = if label.is_empty() { 0 } else { pad + glyph };
+            let bar_top = 2 * pad + glyph + quantity;
             let bar_bottom = height.saturating_sub(2 * pad + glyph);
             if width_needed * 2 < width && bar_bottom > bar_top + 4 {
                 panel_width = width_needed;
@@ -263,7 +268,14 @@ impl Frame {
                 );
                 ramp.lut = lut;
                 over.push(ramp);
-                for (label, y) in [(&top_label, pad), (&bottom_label, bar_bottom + pad)] {
+                let mut labels = vec![
+                    (top_label.as_str(), pad + quantity),
+                    (bottom_label.as_str(), bar_bottom + pad),
+                ];
+                if !label.is_empty() {
+                    labels.push((label, pad));
+                }
+                for (label, y) in labels {
                     let x = x0 + (panel_width - font::text_width(label, text_scale)) / 2;
                     over.extend(
                         font::layout(label, x, y, text_scale)
@@ -274,9 +286,29 @@ impl Frame {
             }
         }
 
-        let available = Vec2::new((width - panel_width) as f32, height as f32);
+        // Strips above and below the world rectangle for the time and the
+        // length scale, so that no label lies on the geometry.
+        let strip = glyph + 2 * pad;
+        let time_label = scene
+            .time
+            .filter(|_| style.show_time)
+            .map(|t| format!("t = {t:.3} s"));
+        let header = if time_label.is_some() && height > 4 * strip {
+            strip
+        } else {
+            0
+        };
+        let footer = if style.scale_bar.is_some() && height > 4 * strip {
+            strip
+        } else {
+            0
+        };
+        let available = Vec2::new(
+            (width - panel_width) as f32,
+            (height - header - footer) as f32,
+        );
         let scale = (available.x / size.x).min(available.y / size.y);
-        let offset = (available - size * scale) * 0.5;
+        let offset = (available - size * scale) * 0.5 + Vec2::new(0.0, header as f32);
         let viewport = [
             offset.x.round().max(0.0) as u32,
             offset.y.round().max(0.0) as u32,
@@ -285,15 +317,52 @@ impl Frame {
         ];
         let under = vec![OverlayRect::solid(viewport, style.background.to_array())];
 
-        if style.show_time
-            && let Some(time) = scene.time
+        if let Some(label) = time_label
+            && header > 0
         {
-            let label = format!("t = {time:.3} s");
             over.extend(
-                font::layout(&label, viewport[0] + pad, viewport[1] + pad, text_scale)
-                    .into_iter()
-                    .map(|r| OverlayRect::solid(r, text)),
+                font::layout(
+                    &label,
+                    viewport[0],
+                    viewport[1].saturating_sub(pad + glyph),
+                    text_scale,
+                )
+                .into_iter()
+                .map(|r| OverlayRect::solid(r, text)),
             );
+        }
+        if let Some(unit) = style.scale_bar
+            && footer > 0
+        {
+            // The largest 1, 2 or 5 × 10ⁿ that is at most a quarter of the
+            // world's width.
+            let target = 0.25 * size.x;
+            let decade = 10f32.powf(target.log10().floor());
+            let length = [5.0, 2.0, 1.0]
+                .into_iter()
+                .map(|m| m * decade)
+                .find(|&l| l <= target)
+                .unwrap_or(decade);
+            let pixels = (length * scale).round() as u32;
+            let (x0, y0) = (viewport[0], viewport[3] + pad);
+            let thickness = text_scale.max(2);
+            if pixels >= 2 {
+                over.push(OverlayRect::solid(
+                    [
+                        x0,
+                        y0 + glyph / 2 - thickness / 2,
+                        x0 + pixels,
+                        y0 + glyph / 2 - thickness / 2 + thickness,
+                    ],
+                    text,
+                ));
+                let label = format!("{} {unit}", font::format_value(length));
+                over.extend(
+                    font::layout(&label, x0 + pixels + pad, y0, text_scale)
+                        .into_iter()
+                        .map(|r| OverlayRect::solid(r, text)),
+                );
+            }
         }
 
         let frame_to_pixels = |p: Vec2| {
@@ -562,11 +631,64 @@ mod camera_tests {
         let scene = Scene::new(Rect::new(Vec2::ZERO, Vec2::new(2.0, 1.0)), &positions);
         let mut style = Style::points(0.01);
         style.color_bar = None;
+        style.scale_bar = None;
         let camera = Camera::new(&scene, &style, 400, 400).expect("valid");
         // 2 × 1 world into 400 × 400: 200 px per unit, centred vertically.
         assert_eq!(camera.scale(), 200.0);
         assert_eq!(camera.to_pixel(Vec2::new(0.0, 1.0)), Vec2::new(0.0, 100.0));
         let p = Vec2::new(1.3, 0.2);
         assert!((camera.to_world(camera.to_pixel(p)) - p).length() < 1e-5);
+    }
+
+    /// The time, the length scale and the colour bar with its quantity lie
+    /// outside the world rectangle, at any image shape: no label is drawn
+    /// over the geometry. The scale bar's length is 1, 2 or 5 × 10ⁿ.
+    #[test]
+    fn labels_and_scales_stay_off_the_geometry() {
+        let positions = [Vec2::new(0.5, 0.5), Vec2::new(1.5, 0.7)];
+        let scalars = [0.0, 3.0];
+        for (world, width, height) in [
+            (Vec2::new(4.0, 3.0), 960, 540),
+            (Vec2::new(4.0, 3.0), 400, 400),
+            (Vec2::new(1.0, 2.0), 600, 800),
+            (Vec2::new(0.03, 0.01), 300, 900),
+        ] {
+            let scene = Scene::new(Rect::new(Vec2::ZERO, world), &positions)
+                .with_scalars(&scalars)
+                .with_time(1.25);
+            let mut style = Style::points(0.01);
+            style.color_bar_label = "speed m/s".into();
+            let frame = Frame::prepare(&scene, &style, width, height, MAX_SIDE).expect("valid");
+            let v = frame.viewport;
+            assert!(frame.over.len() > 10, "labels drawn");
+            for r in &frame.over {
+                let overlaps = r.min[0] < v[2] as f32
+                    && r.max[0] > v[0] as f32
+                    && r.min[1] < v[3] as f32
+                    && r.max[1] > v[1] as f32;
+                assert!(
+                    !overlaps,
+                    "{world} at {width}x{height}: {:?} over {v:?}",
+                    r.min
+                );
+                assert!(r.max[0] <= width as f32 && r.max[1] <= height as f32);
+            }
+            // The scale bar: the widest solid rectangle below the viewport.
+            let bar = frame
+                .over
+                .iter()
+                .filter(|r| r.min[1] >= v[3] as f32)
+                .map(|r| r.max[0] - r.min[0])
+                .fold(0.0, f32::max);
+            let length = bar / frame.scale;
+            let mantissa = length / 10f32.powf(length.log10().floor());
+            assert!(
+                [1.0f32, 2.0, 5.0]
+                    .iter()
+                    .any(|m| (m - mantissa).abs() < 0.05),
+                "{world}: scale bar of {length}"
+            );
+            assert!(length <= 0.25 * world.x * 1.01);
+        }
     }
 }

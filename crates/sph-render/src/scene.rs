@@ -247,7 +247,14 @@ pub struct Style {
     pub wall_range: Range,
     /// Draws a colour bar with its range at the right, if set.
     pub color_bar: Option<ColorBarSource>,
-    /// Prints `t = … s` at the top left when the scene has a time.
+    /// The colour bar's quantity and unit, written above it (e.g.
+    /// `speed m/s`); empty for none.
+    pub color_bar_label: String,
+    /// Draws a length scale (a bar of 1, 2 or 5 × 10ⁿ world units with its
+    /// length, `unit` after the number) below the world rectangle.
+    pub scale_bar: Option<&'static str>,
+    /// Prints `t = … s` above the world rectangle, at its left, when the
+    /// scene has a time.
     pub show_time: bool,
     /// Colour of the labels.
     pub text_color: Color,
@@ -271,6 +278,8 @@ impl Style {
             wall_colormap: Colormap::Plasma,
             wall_range: Range::Auto,
             color_bar: Some(ColorBarSource::Particles),
+            color_bar_label: String::new(),
+            scale_bar: Some("m"),
             show_time: true,
             text_color: Color::rgb8(230, 230, 235),
         }
