@@ -60,6 +60,8 @@ mod tests {
                 "crc32fast",
                 "postcard",
                 "winit",
+                "roxmltree",
+                "svgtypes",
             ],
         ),
     ];

@@ -2,6 +2,7 @@
 //! vertex lists, with signed distance, fluid-side normals and prescribed motion.
 
 use std::f32::consts::TAU;
+use std::sync::Arc;
 
 use glam::Vec2;
 
@@ -27,7 +28,7 @@ pub enum FluidSide {
 
 /// How a wall moves. Every motion is kinematic: the wall pushes the fluid, the
 /// fluid does not push the wall.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum WallMotion {
     /// Does not move.
     Static,
@@ -59,13 +60,79 @@ pub enum WallMotion {
         /// Time the motion stops (s).
         stop: f32,
     },
+    /// Rigid rotation about `center` at `angular_velocity` (rad/s,
+    /// counter-clockwise positive) between `start` and `stop` (s): the wall
+    /// turns by `angular_velocity (clamp(t, start, stop) − start)`.
+    Rotate {
+        /// Centre of rotation (m).
+        center: Vec2,
+        /// Angular velocity ω (rad/s).
+        angular_velocity: f32,
+        /// Time the rotation starts (s).
+        start: f32,
+        /// Time the rotation stops (s).
+        stop: f32,
+    },
+    /// Rigid translation by a piecewise-linear table of displacements from
+    /// the rest position over time: `offsets[k]` at `times[k]` (strictly
+    /// increasing), linear in between, the first before `times[0]` and the
+    /// last after the last time. The velocity is each piece's slope (zero
+    /// outside the table).
+    Table {
+        /// Times (s), strictly increasing.
+        times: Arc<[f32]>,
+        /// Displacements from the rest position (m), one per time.
+        offsets: Arc<[Vec2]>,
+    },
 }
 
 impl WallMotion {
-    /// Displacement from the rest position and velocity at time `t`.
+    /// A [`WallMotion::Table`] from `(time, displacement)` pairs.
+    pub fn table(points: &[(f32, Vec2)]) -> Self {
+        Self::Table {
+            times: points.iter().map(|p| p.0).collect(),
+            offsets: points.iter().map(|p| p.1).collect(),
+        }
+    }
+
+    /// Position and velocity at time `t` of the wall point whose rest
+    /// position is `rest`.
+    pub fn place(&self, rest: Vec2, t: f32) -> (Vec2, Vec2) {
+        match *self {
+            Self::Rotate {
+                center,
+                angular_velocity,
+                start,
+                stop,
+            } => {
+                let angle = angular_velocity * (t.clamp(start, stop) - start);
+                let arm = Vec2::from_angle(angle).rotate(rest - center);
+                let moving = (start..stop).contains(&t);
+                (
+                    center + arm,
+                    if moving {
+                        angular_velocity * arm.perp()
+                    } else {
+                        Vec2::ZERO
+                    },
+                )
+            }
+            _ => {
+                let (offset, velocity) = self.at(t);
+                (rest + offset, velocity)
+            }
+        }
+    }
+
+    /// Displacement from the rest position and velocity at time `t` of a
+    /// translating motion (a rotation's are per point: [`WallMotion::place`]).
     pub fn at(&self, t: f32) -> (Vec2, Vec2) {
         match *self {
-            Self::Static | Self::Kinematic => (Vec2::ZERO, Vec2::ZERO),
+            Self::Static | Self::Kinematic | Self::Rotate { .. } => (Vec2::ZERO, Vec2::ZERO),
+            Self::Table {
+                ref times,
+                ref offsets,
+            } => table_at(times, offsets, t),
             Self::Slide { velocity } => (Vec2::ZERO, velocity),
             Self::Oscillate {
                 amplitude,
@@ -89,12 +156,32 @@ impl WallMotion {
     }
 }
 
+/// The displacement and velocity of a piecewise-linear table at `t`.
+fn table_at(times: &[f32], offsets: &[Vec2], t: f32) -> (Vec2, Vec2) {
+    let (Some(&first), Some(&last)) = (times.first(), times.last()) else {
+        return (Vec2::ZERO, Vec2::ZERO);
+    };
+    if !(t > first) {
+        return (offsets[0], Vec2::ZERO);
+    }
+    if t >= last {
+        return (offsets[offsets.len() - 1], Vec2::ZERO);
+    }
+    // The piece k .. k + 1 holding t (times[k] < t < times[last]).
+    let k = times.partition_point(|&s| s <= t) - 1;
+    let span = times[k + 1] - times[k];
+    let velocity = (offsets[k + 1] - offsets[k]) / span;
+    (offsets[k] + velocity * (t - times[k]), velocity)
+}
+
 impl WallMotion {
-    /// Acceleration at time `t` of a prescribed motion (m/s²): the harmonic
-    /// oscillation's `−(2π f)² A sin(2π f t)`; zero otherwise (the jumps of a
-    /// translation's start and stop are impulses, and a caller-driven wall's
-    /// acceleration is not known).
-    pub fn acceleration_at(&self, t: f32) -> Vec2 {
+    /// Acceleration at time `t` of a prescribed motion (m/s²) at the wall
+    /// point now at `point`: the harmonic oscillation's
+    /// `−(2π f)² A sin(2π f t)`, a rotation's centripetal `−ω² (x − c)`; zero
+    /// otherwise (the jumps of a translation's start and stop and of a
+    /// table's pieces are impulses, and a caller-driven wall's acceleration
+    /// is not known).
+    pub fn acceleration_at(&self, t: f32, point: Vec2) -> Vec2 {
         match *self {
             Self::Oscillate {
                 amplitude,
@@ -103,7 +190,46 @@ impl WallMotion {
                 let w = TAU * frequency;
                 -w * w * (w * t).sin() * amplitude
             }
+            Self::Rotate {
+                center,
+                angular_velocity,
+                start,
+                stop,
+            } if (start..stop).contains(&t) => {
+                -angular_velocity * angular_velocity * (point - center)
+            }
             _ => Vec2::ZERO,
+        }
+    }
+
+    /// The fastest any point of a wall with vertices `rest` moves (m/s).
+    pub fn max_speed(&self, rest: &[Vec2]) -> f32 {
+        match *self {
+            Self::Static | Self::Kinematic => 0.0,
+            Self::Oscillate {
+                amplitude,
+                frequency,
+            } => TAU * frequency * amplitude.length(),
+            Self::Slide { velocity } | Self::Translate { velocity, .. } => velocity.length(),
+            Self::Rotate {
+                center,
+                angular_velocity,
+                ..
+            } => {
+                angular_velocity.abs()
+                    * rest
+                        .iter()
+                        .map(|x| x.distance(center))
+                        .fold(0.0, f32::max)
+            }
+            Self::Table {
+                ref times,
+                ref offsets,
+            } => times
+                .windows(2)
+                .zip(offsets.windows(2))
+                .map(|(t, x)| x[0].distance(x[1]) / (t[1] - t[0]))
+                .fold(0.0, f32::max),
         }
     }
 }
@@ -240,10 +366,21 @@ impl Wall {
 
     /// Sets the prescribed motion (and the vertex velocities at t = 0).
     pub fn with_motion(mut self, motion: WallMotion) -> Self {
+        for ((x, v), rest) in self
+            .vertices
+            .iter_mut()
+            .zip(self.velocities.iter_mut())
+            .zip(&self.rest)
+        {
+            (*x, *v) = motion.place(*rest, 0.0);
+        }
         self.motion = motion;
-        let (_, velocity) = motion.at(0.0);
-        self.velocities.fill(velocity);
         self
+    }
+
+    /// The vertices at rest (before any prescribed motion).
+    pub fn rest_vertices(&self) -> &[Vec2] {
+        &self.rest
     }
 
     /// Current vertex positions (m).
@@ -296,12 +433,15 @@ impl Wall {
     /// finite difference of the vertex velocities of its last two states.
     #[inline]
     pub fn acceleration_at(&self, e: usize, along: f32, t: f32) -> Vec2 {
+        let n = self.vertices.len();
         match self.motion {
             WallMotion::Kinematic => {
-                let n = self.vertices.len();
                 self.accelerations[e].lerp(self.accelerations[(e + 1) % n], along)
             }
-            motion => motion.acceleration_at(t),
+            ref motion => {
+                let point = self.vertices[e].lerp(self.vertices[(e + 1) % n], along);
+                motion.acceleration_at(t, point)
+            }
         }
     }
 
@@ -382,6 +522,40 @@ impl Wall {
                     Field::new(Owner::Wall, "motion"),
                     format!("velocity {velocity}, start {start}, stop {stop}"),
                     "finite values with start ≤ stop",
+                ))
+            }
+            WallMotion::Rotate {
+                center,
+                angular_velocity,
+                start,
+                stop,
+            } if !(center.is_finite()
+                && angular_velocity.is_finite()
+                && start.is_finite()
+                && stop.is_finite()
+                && start <= stop) =>
+            {
+                Err(invalid_field(
+                    Field::new(Owner::Wall, "motion"),
+                    format!(
+                        "center {center}, angular velocity {angular_velocity}, start {start}, stop {stop}"
+                    ),
+                    "finite values with start ≤ stop",
+                ))
+            }
+            WallMotion::Table {
+                ref times,
+                ref offsets,
+            } if times.is_empty()
+                || times.len() != offsets.len()
+                || !times.iter().all(|t| t.is_finite())
+                || !offsets.iter().all(|x| x.is_finite())
+                || times.windows(2).any(|t| t[0] >= t[1]) =>
+            {
+                Err(invalid_field(
+                    Field::new(Owner::Wall, "motion"),
+                    format!("a table of {} times and {} offsets", times.len(), offsets.len()),
+                    "as many finite offsets as times, at least one, the times strictly increasing",
                 ))
             }
             _ => Ok(()),
@@ -469,16 +643,14 @@ impl Wall {
                 }
                 self.velocities.iter().any(|v| *v != Vec2::ZERO)
             }
-            motion => {
-                let (offset, velocity) = motion.at(t);
+            ref motion => {
                 for ((x, v), rest) in self
                     .vertices
                     .iter_mut()
                     .zip(self.velocities.iter_mut())
                     .zip(&self.rest)
                 {
-                    *x = *rest + offset;
-                    *v = velocity;
+                    (*x, *v) = motion.place(*rest, t);
                 }
                 true
             }
@@ -738,5 +910,54 @@ mod tests {
         assert_eq!(motion.at(0.5), (Vec2::ZERO, Vec2::ZERO));
         assert_eq!(motion.at(1.5), (Vec2::new(0.5, 0.0), Vec2::X));
         assert_eq!(motion.at(3.0), (Vec2::X, Vec2::ZERO));
+    }
+
+    #[test]
+    fn a_rotation_turns_the_wall_about_its_centre_in_its_window() {
+        let motion = WallMotion::Rotate {
+            center: Vec2::new(1.0, 0.0),
+            angular_velocity: std::f32::consts::FRAC_PI_2,
+            start: 1.0,
+            stop: 2.0,
+        };
+        let rest = Vec2::new(2.0, 0.0);
+        assert_eq!(motion.place(rest, 0.5), (rest, Vec2::ZERO));
+        // At the stop, t = 2: a quarter turn.
+        let (x, v) = motion.place(rest, 2.0);
+        assert!((x - Vec2::new(1.0, 1.0)).length() < 1e-6, "{x}");
+        assert_eq!(v, Vec2::ZERO);
+        let (x, v) = motion.place(rest, 1.0);
+        assert!((x - rest).length() < 1e-6);
+        assert!((v - Vec2::new(0.0, std::f32::consts::FRAC_PI_2)).length() < 1e-6);
+        let a = motion.acceleration_at(1.5, Vec2::new(2.0, 0.0));
+        assert!((a.x + std::f32::consts::FRAC_PI_2.powi(2)).abs() < 1e-5, "{a}");
+        let square = Wall::rectangle(Vec2::ZERO, Vec2::ONE, FluidSide::Inside)
+            .with_motion(motion.clone());
+        assert!(square.validate(0).is_ok());
+        assert!((motion.max_speed(square.rest_vertices()) - std::f32::consts::FRAC_PI_2 * 2f32.sqrt()).abs() < 1e-5);
+        let mut wall = square;
+        assert!(wall.advance(2.0, 0.1));
+        // The corner (1, 1) turned a quarter about (1, 0) lands at (0, 0).
+        assert!(wall.vertices()[2].length() < 1e-6, "{:?}", wall.vertices());
+    }
+
+    #[test]
+    fn a_table_is_piecewise_linear_and_holds_its_ends() {
+        let motion = WallMotion::table(&[
+            (1.0, Vec2::ZERO),
+            (2.0, Vec2::new(1.0, 0.0)),
+            (4.0, Vec2::new(1.0, 2.0)),
+        ]);
+        assert_eq!(motion.at(0.0), (Vec2::ZERO, Vec2::ZERO));
+        assert_eq!(motion.at(1.5), (Vec2::new(0.5, 0.0), Vec2::X));
+        assert_eq!(motion.at(3.0), (Vec2::new(1.0, 1.0), Vec2::Y));
+        assert_eq!(motion.at(9.0), (Vec2::new(1.0, 2.0), Vec2::ZERO));
+        assert_eq!(motion.max_speed(&[]), 1.0);
+        let wall = Wall::segment(Vec2::ZERO, Vec2::Y).with_motion(motion);
+        assert!(wall.validate(0).is_ok());
+        let bad = Wall::segment(Vec2::ZERO, Vec2::Y)
+            .with_motion(WallMotion::table(&[(1.0, Vec2::ZERO), (1.0, Vec2::X)]));
+        let e = bad.validate(0).expect_err("times not increasing").to_string();
+        assert!(e.contains("Wall::motion") && e.contains("strictly increasing"), "{e}");
     }
 }
