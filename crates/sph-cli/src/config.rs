@@ -14,6 +14,7 @@
 //! run from it.
 
 use std::fmt;
+use std::path::Path;
 
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -78,6 +79,8 @@ pub enum SceneKind {
     TaylorGreen(TaylorGreenScene),
     /// The beating left ventricle with SPH blood.
     Heart(HeartScene),
+    /// A scene described element by element ([`crate::custom`]).
+    Custom(Box<crate::custom::CustomScene>),
 }
 
 /// A scene kind by name: what `[scene] kind` holds (its serde names).
@@ -102,6 +105,8 @@ pub enum Kind {
     TaylorGreen,
     /// [`SceneKind::Heart`].
     Heart,
+    /// [`SceneKind::Custom`].
+    Custom,
 }
 
 impl SceneKind {
@@ -117,6 +122,7 @@ impl SceneKind {
             Self::Couette(_) => Kind::Couette,
             Self::TaylorGreen(_) => Kind::TaylorGreen,
             Self::Heart(_) => Kind::Heart,
+            Self::Custom(_) => Kind::Custom,
         }
     }
 
@@ -595,6 +601,18 @@ impl Default for OutputSection {
 /// Parses `text` (named `source` in messages), applies `overrides`
 /// (`path=value`), and checks every field.
 pub fn load(text: &str, source: &str, overrides: &[String]) -> anyhow::Result<SceneFile> {
+    let dir = Path::new(source).parent().unwrap_or(Path::new(""));
+    load_in(text, source, dir, overrides)
+}
+
+/// [`load`] with the directory that the files a custom scene names are
+/// relative to (the scene file's own directory for [`load`]).
+pub fn load_in(
+    text: &str,
+    source: &str,
+    dir: &Path,
+    overrides: &[String],
+) -> anyhow::Result<SceneFile> {
     let mut table: Table = text
         .parse()
         .map_err(|e: toml::de::Error| input_error(format!("{source}: invalid TOML: {e}")))?;
@@ -603,6 +621,7 @@ pub fn load(text: &str, source: &str, overrides: &[String]) -> anyhow::Result<Sc
         let path = apply_override(&mut table, assignment)?;
         overridden.push(path);
     }
+    crate::custom::absolutize(&mut table, dir);
     let context = Context {
         text,
         source,
@@ -614,9 +633,9 @@ pub fn load(text: &str, source: &str, overrides: &[String]) -> anyhow::Result<Sc
 }
 
 /// Where a value came from, for messages.
-struct Context<'a> {
+pub(crate) struct Context<'a> {
     text: &'a str,
-    source: &'a str,
+    pub(crate) source: &'a str,
     overridden: &'a [String],
 }
 
@@ -629,7 +648,7 @@ impl Context<'_> {
         locate(self.text, path).map_or(String::new(), |line| format!(" (line {line})"))
     }
 
-    fn error(&self, path: &str, message: impl fmt::Display) -> anyhow::Error {
+    pub(crate) fn error(&self, path: &str, message: impl fmt::Display) -> anyhow::Error {
         input_error(format!(
             "{}: `{path}`{}: {message}",
             self.source,
@@ -641,6 +660,9 @@ impl Context<'_> {
 /// The 1-based line on which `path` (`section.key`, or `section.sub.key`) is
 /// assigned in `text`, found by tracking `[section]` headers.
 fn locate(text: &str, path: &str) -> Option<usize> {
+    if let Some(line) = crate::custom::locate(text, path) {
+        return Some(line);
+    }
     let (section, key) = path.rsplit_once('.').unwrap_or(("", path));
     let mut current = String::new();
     for (k, line) in text.lines().enumerate() {
@@ -705,7 +727,7 @@ fn apply_override(table: &mut Table, assignment: &str) -> anyhow::Result<String>
 }
 
 /// Deserialises `value` as `T`, naming the failing field by its dotted path under `prefix`.
-fn section<T: DeserializeOwned>(
+pub(crate) fn section<T: DeserializeOwned>(
     value: Option<&Value>,
     prefix: &str,
     context: &Context<'_>,
@@ -749,10 +771,14 @@ const SECTIONS: [&str; 6] = ["scene", "fluid", "boundary", "run", "output", "hea
 
 fn typed(table: &Table, context: &Context<'_>) -> anyhow::Result<SceneFile> {
     for key in table.keys() {
-        if !SECTIONS.contains(&key.as_str()) {
+        if !SECTIONS.contains(&key.as_str()) && !crate::custom::SECTIONS.contains(&key.as_str()) {
             return Err(context.error(
                 key,
-                format!("unknown section, expected one of {}", SECTIONS.join(", ")),
+                format!(
+                    "unknown section, expected one of {}, {}",
+                    SECTIONS.join(", "),
+                    crate::custom::SECTIONS.join(", ")
+                ),
             ));
         }
     }
@@ -811,7 +837,18 @@ fn typed(table: &Table, context: &Context<'_>) -> anyhow::Result<SceneFile> {
             section::<NoFields>(s, "scene", context)?;
             SceneKind::Heart(section(table.get("heart"), "heart", context)?)
         }
+        Kind::Custom => SceneKind::Custom(Box::new(crate::custom::parse(table, &scene, context)?)),
     };
+    if !matches!(kind, SceneKind::Custom(_))
+        && let Some(key) = crate::custom::SECTIONS
+            .iter()
+            .find(|key| table.contains_key(**key))
+    {
+        return Err(context.error(
+            key,
+            format!("`{key}` belongs to `kind = \"custom\"` scenes only"),
+        ));
+    }
     if table.contains_key("heart") && !matches!(kind, SceneKind::Heart(_)) {
         return Err(context.error(
             "heart",
@@ -914,6 +951,8 @@ fn check(file: &SceneFile) -> anyhow::Result<()> {
             within("heart.beats", s.beats as f64, 1.0, 100.0)?;
             within("heart.warmup_beats", s.warmup_beats as f64, 0.0, 100.0)?;
         }
+        // Checked element by element as it was read.
+        SceneKind::Custom(_) => {}
     }
     let fluid = &file.fluid;
     if let Some(dx) = fluid.dx {
@@ -1091,7 +1130,7 @@ mod tests {
             e.contains("`scene.container` (line 3): unknown variant `square`, expected `circle` or `polygon`"),
             "{e}"
         );
-        assert_eq!(kinds().len(), 9);
+        assert_eq!(kinds().len(), 10);
         assert_eq!(kinds()[0], "dam_break");
         let mut field = ColorBy::Speed;
         for name in variant_names::<ColorBy>() {

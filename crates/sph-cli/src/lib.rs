@@ -1,7 +1,7 @@
 //! # sph-cli
 //!
-//! The `sph` runner as a library: scene files ([`config`]), the built-in
-//! scenes ([`scenes`]), the run loop ([`run`]), output writers ([`output`]),
+//! The `sph` runner as a library: scene files ([`config`]), custom scenes
+//! ([`custom`]), the built-in scenes ([`scenes`]), the run loop ([`run`]), output writers ([`output`]),
 //! checkpoints ([`checkpoint`]), frames ([`render`]), the heart scene
 //! ([`heart`]), the live viewer ([`view`]) and the command line ([`cli`]). The binary `sph` is
 //! [`cli::main`].
@@ -18,6 +18,8 @@
 pub mod checkpoint;
 pub mod cli;
 pub mod config;
+pub mod custom;
+pub mod expr;
 pub mod heart;
 pub mod output;
 pub mod render;

@@ -85,6 +85,7 @@ pub fn default_spacing(kind: &SceneKind) -> f32 {
         SceneKind::Couette(c) => c.width / 20.0,
         SceneKind::TaylorGreen(_) => 1.0 / 50.0,
         SceneKind::Heart(_) => 1e-3,
+        SceneKind::Custom(_) => crate::custom::DEFAULT_SPACING,
     }
 }
 
@@ -105,6 +106,7 @@ pub fn estimated_particles(file: &SceneFile) -> f64 {
         SceneKind::TaylorGreen(_) => 1.0,
         // The ventricle: about 40 cm² of blood at end-diastole.
         SceneKind::Heart(_) => 40e-4,
+        SceneKind::Custom(c) => crate::custom::estimate(c).0,
     };
     area / (dx * dx)
 }
@@ -143,6 +145,17 @@ const BYTES_PER_WALL_PARTICLE: f64 = 80.0;
 /// solver will lay them out (the sheet at dx/2, the dummy layers at dx; one
 /// cell per support radius, over the container with a margin).
 pub fn estimated_walls_and_cells(file: &SceneFile) -> (f64, f64) {
+    if let SceneKind::Custom(custom) = &file.kind {
+        let dx = file.fluid.dx.unwrap_or(crate::custom::DEFAULT_SPACING);
+        let ratio = file.fluid.support_ratio.unwrap_or(2.0);
+        let h = f64::from(ratio * dx);
+        let (_, length) = crate::custom::estimate(custom);
+        let walls = sph_solver::boundary::estimated_wall_particles(length, f64::from(dx), ratio);
+        let domain = crate::custom::domain(custom, dx);
+        let extent = (domain.max - domain.min).as_dvec2();
+        let cells = ((extent.x + 4.0 * h) / h).ceil() * ((extent.y + 4.0 * h) / h).ceil();
+        return (walls, cells);
+    }
     let Some((width, height, _)) = container(&file.kind) else {
         return (0.0, 0.0);
     };
@@ -241,8 +254,9 @@ pub fn build(file: &SceneFile) -> anyhow::Result<Scene> {
                 "the heart scene is run by its own driver, not as a plain solver scene",
             ));
         }
+        SceneKind::Custom(custom) => crate::custom::build(custom, file, dx)?,
     };
-    if scene.positions.is_empty() {
+    if scene.positions.is_empty() && scene.inflows.is_empty() {
         return Err(input_error(format!(
             "the scene has no fluid particles: its water region is smaller than `fluid.dx` = {dx} m"
         )));
@@ -264,7 +278,14 @@ pub fn build(file: &SceneFile) -> anyhow::Result<Scene> {
     }
     apply_fluid(&mut scene.fluid, file);
     let b = &file.boundary;
-    for wall in &mut scene.walls {
+    // A custom scene's walls took `[boundary]` as the default of what each
+    // does not set itself.
+    let walls = if matches!(file.kind, SceneKind::Custom(_)) {
+        &mut [][..]
+    } else {
+        &mut scene.walls[..]
+    };
+    for wall in walls {
         if let Some(e) = b.restitution {
             wall.restitution = e;
         }

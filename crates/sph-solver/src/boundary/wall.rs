@@ -216,11 +216,7 @@ impl WallMotion {
                 angular_velocity,
                 ..
             } => {
-                angular_velocity.abs()
-                    * rest
-                        .iter()
-                        .map(|x| x.distance(center))
-                        .fold(0.0, f32::max)
+                angular_velocity.abs() * rest.iter().map(|x| x.distance(center)).fold(0.0, f32::max)
             }
             Self::Table {
                 ref times,
@@ -554,7 +550,11 @@ impl Wall {
             {
                 Err(invalid_field(
                     Field::new(Owner::Wall, "motion"),
-                    format!("a table of {} times and {} offsets", times.len(), offsets.len()),
+                    format!(
+                        "a table of {} times and {} offsets",
+                        times.len(),
+                        offsets.len()
+                    ),
                     "as many finite offsets as times, at least one, the times strictly increasing",
                 ))
             }
@@ -930,11 +930,18 @@ mod tests {
         assert!((x - rest).length() < 1e-6);
         assert!((v - Vec2::new(0.0, std::f32::consts::FRAC_PI_2)).length() < 1e-6);
         let a = motion.acceleration_at(1.5, Vec2::new(2.0, 0.0));
-        assert!((a.x + std::f32::consts::FRAC_PI_2.powi(2)).abs() < 1e-5, "{a}");
-        let square = Wall::rectangle(Vec2::ZERO, Vec2::ONE, FluidSide::Inside)
-            .with_motion(motion.clone());
+        assert!(
+            (a.x + std::f32::consts::FRAC_PI_2.powi(2)).abs() < 1e-5,
+            "{a}"
+        );
+        let square =
+            Wall::rectangle(Vec2::ZERO, Vec2::ONE, FluidSide::Inside).with_motion(motion.clone());
         assert!(square.validate(0).is_ok());
-        assert!((motion.max_speed(square.rest_vertices()) - std::f32::consts::FRAC_PI_2 * 2f32.sqrt()).abs() < 1e-5);
+        assert!(
+            (motion.max_speed(square.rest_vertices()) - std::f32::consts::FRAC_PI_2 * 2f32.sqrt())
+                .abs()
+                < 1e-5
+        );
         let mut wall = square;
         assert!(wall.advance(2.0, 0.1));
         // The corner (1, 1) turned a quarter about (1, 0) lands at (0, 0).
@@ -957,7 +964,13 @@ mod tests {
         assert!(wall.validate(0).is_ok());
         let bad = Wall::segment(Vec2::ZERO, Vec2::Y)
             .with_motion(WallMotion::table(&[(1.0, Vec2::ZERO), (1.0, Vec2::X)]));
-        let e = bad.validate(0).expect_err("times not increasing").to_string();
-        assert!(e.contains("Wall::motion") && e.contains("strictly increasing"), "{e}");
+        let e = bad
+            .validate(0)
+            .expect_err("times not increasing")
+            .to_string();
+        assert!(
+            e.contains("Wall::motion") && e.contains("strictly increasing"),
+            "{e}"
+        );
     }
 }
