@@ -1115,6 +1115,7 @@ fn read_csv(
     let text = std::fs::read_to_string(file)
         .map_err(|e| context.error(path, format!("cannot read {}: {e}", file.display())))?;
     let mut rows = Vec::new();
+    let mut header = false;
     for (k, line) in text.lines().enumerate() {
         let line = line.split('#').next().unwrap_or("").trim();
         if line.is_empty() {
@@ -1127,7 +1128,7 @@ fn read_csv(
             .collect();
         match values {
             Ok(values) if values.len() >= columns => rows.push(values),
-            Err(_) if rows.is_empty() && k == 0 => {} // a header
+            Err(_) if rows.is_empty() && !header => header = true,
             _ => {
                 return Err(context.error(
                     path,
@@ -1411,8 +1412,8 @@ pub fn domain(custom: &CustomScene, dx: f32) -> Domain {
 /// side it is on or closer than `clearance` to, and the signed distance.
 /// Containers: it must be at least `clearance` inside one of them.
 /// Obstacles: at least `clearance` outside each. One-sided open walls: not
-/// within `reach` behind one or closer than `clearance` in front. Plates:
-/// not closer than `clearance`.
+/// behind one (beyond its ends: not within `reach` behind it) or closer
+/// than `clearance` in front. Plates: not closer than `clearance`.
 fn misplaced(x: Vec2, walls: &[Wall], clearance: f32, reach: f32) -> Option<(usize, f32)> {
     let mut best_container: Option<(usize, f32)> = None;
     for (k, wall) in walls.iter().enumerate() {
@@ -1429,7 +1430,12 @@ fn misplaced(x: Vec2, walls: &[Wall], clearance: f32, reach: f32) -> Option<(usi
                 }
             }
             FluidSide::Left | FluidSide::Right => {
-                if d < clearance && d > -reach {
+                // Beyond either end of the line its side is a guess: there
+                // only the wall particles' reach counts.
+                let w = wall.signed_distance(x);
+                let beyond = (w.edge == 0 && w.along <= 0.0)
+                    || (w.edge + 1 == wall.edge_count() && w.along >= 1.0);
+                if d < clearance && (!beyond || d > -reach) {
                     return Some((k, d));
                 }
             }
