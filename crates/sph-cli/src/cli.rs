@@ -249,7 +249,7 @@ fn run_command(args: RunArgs) -> anyhow::Result<ExitCode> {
     set_threads(file.run.threads)?;
     let out = args
         .out
-        .unwrap_or_else(|| PathBuf::from("out").join(file.kind.name()));
+        .unwrap_or_else(|| PathBuf::from("out").join(file.kind.title()));
     let effective = effective_text(&file)?;
     let mut sim = scenario(&file)?;
     run::prepare_directory(&out, &effective, args.force)?;

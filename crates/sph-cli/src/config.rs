@@ -130,6 +130,15 @@ impl SceneKind {
     pub fn name(&self) -> &'static str {
         name(&self.kind())
     }
+
+    /// The scene's own name: a custom scene's `scene.name`, else the `kind`
+    /// string (the default output directory, `summary.json`'s `scene`).
+    pub fn title(&self) -> &str {
+        match self {
+            Self::Custom(custom) => &custom.name,
+            other => other.name(),
+        }
+    }
 }
 
 /// The serde name of a scene-file enum value (`"dam_break"`, `"surface"`).

@@ -1756,6 +1756,22 @@ mod tests {
     }
 
     #[test]
+    fn the_readme_example_builds() {
+        let readme = include_str!("../../../README.md");
+        let start = readme
+            .find("```toml\n[scene]\nkind = \"custom\"")
+            .expect("README has a custom scene example");
+        let text = &readme[start + 8..];
+        let text = &text[..text.find("```").expect("closed")];
+        let file = load(text, "README.md", &[]).unwrap_or_else(|e| panic!("{e}"));
+        let scene = scenes::build(&file).unwrap_or_else(|e| panic!("{e}"));
+        assert!(scene.positions.len() > 1000);
+        assert_eq!(scene.walls.len(), 3);
+        assert_eq!(scene.walls[1].restitution, 0.2);
+        sph_solver::Solver::new(scene).expect("valid");
+    }
+
+    #[test]
     fn the_polygon_sloshing_tank_has_a_twin_too() {
         let built_in = load(
             scenes::built_in("sloshing").expect("built in").toml,

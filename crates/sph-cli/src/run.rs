@@ -397,7 +397,7 @@ pub fn drive(
     let simulation = sim.simulation();
     let line = format!(
         "{}: {} particles, {} steps, {:.3} s simulated in {:.1} s wall, {:.3e} particle-steps/s, escaped {}",
-        file.kind.name(),
+        file.kind.title(),
         simulation.particles().len(),
         simulation.step_count(),
         simulation.time(),
@@ -758,7 +758,7 @@ fn summary(
         snapshot: simulation.snapshot(),
     }));
     let mut map = serde_json::json!({
-        "scene": file.kind.name(),
+        "scene": file.kind.title(),
         "particles": {
             "initial": simulation.particles().len() as u64 + counters.removed - counters.created,
             "final": simulation.particles().len(),

@@ -291,7 +291,7 @@ impl App {
         }
         state.window.set_title(&format!(
             "sph view — {} — t = {:.3} s — {} — {:.0} fps — [space] {} [s] step [r] reset [c] {} [m] {} [drag] push [q] quit",
-            self.file.kind.name(),
+            self.file.kind.title(),
             simulation.time(),
             if self.controls.paused { "paused" } else { "running" },
             self.fps,
