@@ -377,6 +377,7 @@ fn finish(outcome: Outcome, out: &Path) -> anyhow::Result<ExitCode> {
                     "snapshot_end_diastole_*.png",
                     "the same at end-diastole (mitral closure)",
                 ),
+                ("resolved.toml", "every parameter as the solver got it"),
                 ("summary.json", "summary"),
                 ("checkpoint.bin", "checkpoint (`sph resume`)"),
             ] {

@@ -257,7 +257,7 @@ pub enum RendererChoice {
 }
 
 /// `kind = "dam_break"`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct DamBreakScene {
     /// Column width W (m).
@@ -282,7 +282,7 @@ impl Default for DamBreakScene {
 }
 
 /// `kind = "hydrostatic_tank"`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct TankScene {
     /// Tank width (m).
@@ -301,7 +301,7 @@ impl Default for TankScene {
 }
 
 /// `kind = "drop_into_pool"`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct DropScene {
     /// Tank width (m).
@@ -326,7 +326,7 @@ impl Default for DropScene {
 }
 
 /// `kind = "sloshing"`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct SloshingScene {
     /// The container's shape.
@@ -357,7 +357,7 @@ impl Default for SloshingScene {
 }
 
 /// `kind = "piston"`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct PistonScene {
     /// Channel length (m).
@@ -385,7 +385,7 @@ impl Default for PistonScene {
 }
 
 /// `kind = "poiseuille"`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct PoiseuilleScene {
     /// Channel width L (m).
@@ -404,7 +404,7 @@ impl Default for PoiseuilleScene {
 }
 
 /// `kind = "couette"`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct CouetteScene {
     /// Channel width L (m).
@@ -424,7 +424,7 @@ impl Default for CouetteScene {
 
 /// `kind = "taylor_green"`: the periodic unit square; `fluid.dx` sets the
 /// particle count (1/dx per side).
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct TaylorGreenScene {
     /// Reynolds number U L/ν with U = 1 m/s, L = 1 m.
@@ -443,7 +443,7 @@ impl Default for TaylorGreenScene {
 struct NoFields {}
 
 /// `[heart]` (with `kind = "heart"`): the ventricle of docs/heart.md with SPH blood.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct HeartScene {
     /// Beats simulated with SPH blood (each about 0.8 s).
@@ -540,7 +540,7 @@ pub struct BoundarySection {
 }
 
 /// `[run]`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct RunSection {
     /// Simulated time to reach (s). For the heart it is ignored (`scene.beats`).
@@ -562,7 +562,7 @@ impl Default for RunSection {
 }
 
 /// `[output]`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct OutputSection {
     /// Frames per simulated second (0 = no frames).

@@ -23,6 +23,7 @@ pub mod expr;
 pub mod heart;
 pub mod output;
 pub mod render;
+pub mod resolved;
 pub mod run;
 pub mod scenes;
 pub mod view;

@@ -66,11 +66,17 @@ pub trait Scenario {
     fn summary(&self) -> serde_json::Map<String, serde_json::Value> {
         serde_json::Map::new()
     }
+    /// Each wall's restitution, friction and no-slip, as the solver got them
+    /// (for `resolved.toml`; empty where the scene does not say).
+    fn wall_contacts(&self) -> Vec<[f32; 3]> {
+        Vec::new()
+    }
 }
 
 /// A plain solver scene.
 pub struct Plain {
     simulation: Box<dyn Simulation>,
+    contacts: Vec<[f32; 3]>,
     domain: Domain,
     expected_speed: f32,
     rest_density: f32,
@@ -83,10 +89,16 @@ impl Plain {
         let domain = scene.domain;
         let expected_speed = scene.expected_speed;
         let rest_density = scene.fluid.rest_density;
+        let contacts = scene
+            .walls
+            .iter()
+            .map(|w| [w.restitution, w.friction, w.no_slip])
+            .collect();
         let solver = Solver::new(scene)
             .map_err(|e| input_error(format!("invalid scene: {}", scenes::solver_message(&e))))?;
         Ok(Self {
             simulation: Box::new(solver),
+            contacts,
             domain,
             expected_speed,
             rest_density,
@@ -97,6 +109,9 @@ impl Plain {
 impl Scenario for Plain {
     fn simulation(&self) -> &dyn Simulation {
         self.simulation.as_ref()
+    }
+    fn wall_contacts(&self) -> Vec<[f32; 3]> {
+        self.contacts.clone()
     }
     fn step(&mut self) -> anyhow::Result<StepStats> {
         Ok(self.simulation.step()?)
@@ -202,6 +217,7 @@ pub fn prepare_directory(dir: &Path, scene_text: &str, force: bool) -> anyhow::R
 /// Files a run writes at the top of its directory (cleared before a new run).
 const OUTPUT_FILES: &[&str] = &[
     CHECKPOINT_FILE,
+    crate::resolved::FILE,
     "frames.csv",
     "diagnostics.csv",
     "diagnostics.png",
@@ -271,6 +287,10 @@ pub fn drive(
     if out.particles != ParticleData::None && out.fps > 0.0 {
         fs::create_dir_all(dir.join("particles"))?;
     }
+    output::atomic_write(
+        &dir.join(crate::resolved::FILE),
+        crate::resolved::text(file, sim)?.as_bytes(),
+    )?;
     let mut state = match resumed {
         Some(progress) => State {
             diagnostics: read_diagnostics(dir, progress.diagnostics_rows)?,
