@@ -796,6 +796,7 @@ fn summary(
             "mean": if p.dt_count > 0 { p.dt_sum / p.dt_count as f64 } else { 0.0 },
         },
         "escaped": escaped(sim),
+        "density_error": density_error_statistics(&state.diagnostics),
         // Relative to the initial mass plus what the openings added and removed.
         "mass_drift": if p.initial_mass > 0.0 {
             let exchanged = f64::from(simulation.particle_mass()) * (counters.created as f64 - counters.removed as f64);
@@ -811,6 +812,24 @@ fn summary(
         m.extend(sim.summary());
     }
     map
+}
+
+/// The largest density error |ρ/ρ0 − 1| of the diagnostics rows: its
+/// maximum, mean and 99th percentile (nearest rank) over the rows.
+fn density_error_statistics(rows: &[DiagnosticsRow]) -> serde_json::Value {
+    let mut errors: Vec<f64> = rows.iter().map(|r| r.max_density_error).collect();
+    if errors.is_empty() {
+        return serde_json::json!({ "max": 0.0, "mean": 0.0, "p99": 0.0, "rows": 0 });
+    }
+    errors.sort_by(f64::total_cmp);
+    let n = errors.len();
+    let rank = ((0.99 * n as f64).ceil() as usize).clamp(1, n);
+    serde_json::json!({
+        "max": errors[n - 1],
+        "mean": errors.iter().sum::<f64>() / n as f64,
+        "p99": errors[rank - 1],
+        "rows": n,
+    })
 }
 
 /// A progress bar on a terminal, a plain line every few seconds otherwise.
@@ -879,5 +898,33 @@ impl ProgressDisplay {
         if let Some(bar) = &self.bar {
             bar.finish_and_clear();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn density_error_statistics_are_max_mean_and_the_99th_percentile() {
+        let rows: Vec<DiagnosticsRow> = (1..=200)
+            .map(|k| DiagnosticsRow {
+                time: 0.0,
+                dt: 0.0,
+                limit: String::new(),
+                kinetic: 0.0,
+                potential: 0.0,
+                max_density_error: f64::from(k) / 1000.0,
+                particles: 0,
+                created: 0,
+                removed: 0,
+                escaped: 0,
+            })
+            .collect();
+        let s = density_error_statistics(&rows);
+        assert_eq!(s["max"], 0.2);
+        assert_eq!(s["p99"], 0.198);
+        assert!((s["mean"].as_f64().unwrap() - 0.1005).abs() < 1e-12);
+        assert_eq!(density_error_statistics(&[])["max"], 0.0);
     }
 }

@@ -68,6 +68,16 @@ fn every_example_runs() {
         assert!(output.status.success(), "{name}: {}", stderr(&output));
         let s = summary(&out);
         assert_eq!(s["escaped"], 0, "{name}");
+        let e = &s["density_error"];
+        let (max, p99, mean) = (
+            e["max"].as_f64().unwrap(),
+            e["p99"].as_f64().unwrap(),
+            e["mean"].as_f64().unwrap(),
+        );
+        assert!(
+            max >= p99 && p99 >= 0.0 && mean <= max && max < 0.5,
+            "{name}: {e}"
+        );
         assert!(
             s["particles"]["initial"].as_u64().unwrap() > 50,
             "{name}: {s}"
