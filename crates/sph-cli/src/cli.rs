@@ -158,13 +158,23 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
             let (text, source) = read_scene(&scene)?;
             let file = config::load(&text, &source, &set)?;
             let (particles, fluid) = check_buildable(&file)?;
+            // The heart runs for its beats (`run.end_time` only caps its SPH time).
+            let until = match &file.kind {
+                config::SceneKind::Heart(h) => format!(
+                    "for {} beat{} with SPH blood after {} beats of the 0-D model (at most {} s of SPH time, `run.end_time`)",
+                    h.beats,
+                    if h.beats == 1 { "" } else { "s" },
+                    h.warmup_beats,
+                    file.run.end_time
+                ),
+                _ => format!("to t = {} s", file.run.end_time),
+            };
             println!(
-                "{source}: ok — {} with {particles} particles (dx = {} m, h/dx = {}, c0 = {} m/s), to t = {} s",
-                file.kind.name(),
+                "{source}: ok — {} with {particles} particles (dx = {} m, h/dx = {}, c0 = {} m/s), {until}",
+                file.kind.title(),
                 fluid.particle_spacing,
                 fluid.support_ratio,
                 fluid.sound_speed,
-                file.run.end_time
             );
             let (walls, cells) = scenes::estimated_walls_and_cells(&file);
             if walls > 0.0 {
