@@ -276,6 +276,7 @@ pub fn build(file: &SceneFile) -> anyhow::Result<Scene> {
             fluid.max_density_ratio = chosen.max_density_ratio;
         }
     }
+    follow_gravity(&mut scene, file);
     apply_fluid(&mut scene.fluid, file);
     let b = &file.boundary;
     // A custom scene's walls took `[boundary]` as the default of what each
@@ -297,6 +298,45 @@ pub fn build(file: &SceneFile) -> anyhow::Result<Scene> {
         }
     }
     Ok(scene)
+}
+
+/// The height whose fall sets a built-in scene's expected speed
+/// `√(2 g head)` (plus what its moving walls add), as its builder takes it:
+/// the column, the water depth, the drop's height, the filled height of the
+/// sloshing tank, half the piston's water depth (its wave speed `√(g h)`).
+/// None for the scenes without a gravity head.
+fn gravity_head(kind: &SceneKind) -> Option<f32> {
+    match kind {
+        SceneKind::DamBreak(s) => Some(s.column_height),
+        SceneKind::HydrostaticTank(s) => Some(s.depth),
+        SceneKind::DropIntoPool(s) => Some(s.height.max(s.depth)),
+        SceneKind::Sloshing(s) => Some(2.0 * s.radius * s.fill),
+        SceneKind::Piston(s) => Some(0.5 * s.height),
+        _ => None,
+    }
+}
+
+/// With `fluid.gravity` given and `fluid.sound_speed` not, the built-in
+/// scene's expected speed and default c0 (10 ×) follow that gravity, not
+/// the standard gravity its builder assumed.
+fn follow_gravity(scene: &mut Scene, file: &SceneFile) {
+    let (Some(gravity), None, Some(head)) = (
+        file.fluid.gravity,
+        file.fluid.sound_speed,
+        gravity_head(&file.kind),
+    ) else {
+        return;
+    };
+    let g = Vec2::from(gravity).length();
+    if !(g.is_finite() && g > 0.0) {
+        return; // no head to fall: the builder's c0 stays
+    }
+    let standard = (2.0 * scene::STANDARD_GRAVITY * head).sqrt();
+    let expected = scene.expected_speed - standard + (2.0 * g * head).sqrt();
+    if expected > 0.0 {
+        scene.expected_speed = expected;
+        scene.fluid.sound_speed = 10.0 * expected;
+    }
 }
 
 /// Every given `[fluid]` field onto `fluid`.
@@ -627,6 +667,86 @@ mod tests {
             expected.sort_unstable();
             assert_eq!(quoted, expected, "{scene}: {line}");
         }
+    }
+
+    #[test]
+    fn the_default_sound_speed_follows_the_scenes_gravity() {
+        for name in [
+            "dam_break",
+            "hydrostatic_tank",
+            "drop_into_pool",
+            "sloshing",
+            "piston",
+        ] {
+            let toml = built_in(name).expect("built in").toml;
+            let standard = build(&load(toml, name, &["fluid.dx=0.05".into()]).expect("valid"))
+                .expect("builds");
+            // Standard gravity given explicitly: nothing changes.
+            let same = build(
+                &load(
+                    toml,
+                    name,
+                    &["fluid.dx=0.05".into(), "fluid.gravity=[0, -9.81]".into()],
+                )
+                .expect("valid"),
+            )
+            .expect("builds");
+            assert!(
+                (same.fluid.sound_speed - standard.fluid.sound_speed).abs()
+                    <= 1e-5 * standard.fluid.sound_speed,
+                "{name}"
+            );
+            // The Moon: the head's part of the expected speed scales by √(1.62/9.81).
+            let moon = build(
+                &load(
+                    toml,
+                    name,
+                    &["fluid.dx=0.05".into(), "fluid.gravity=[0, -1.62]".into()],
+                )
+                .expect("valid"),
+            )
+            .expect("builds");
+            let head = gravity_head(&load(toml, name, &[]).expect("valid").kind).expect("head");
+            let expected =
+                standard.expected_speed - (2.0 * 9.81 * head).sqrt() + (2.0 * 1.62 * head).sqrt();
+            assert!(
+                (moon.fluid.sound_speed - 10.0 * expected).abs() <= 1e-4 * expected,
+                "{name}: {} vs {}",
+                moon.fluid.sound_speed,
+                10.0 * expected
+            );
+            assert!(
+                moon.fluid.sound_speed < standard.fluid.sound_speed,
+                "{name}"
+            );
+            // A sound speed given stays as given.
+            let given = build(
+                &load(
+                    toml,
+                    name,
+                    &[
+                        "fluid.dx=0.05".into(),
+                        "fluid.gravity=[0, -1.62]".into(),
+                        "fluid.sound_speed=77".into(),
+                    ],
+                )
+                .expect("valid"),
+            )
+            .expect("builds");
+            assert_eq!(given.fluid.sound_speed, 77.0, "{name}");
+        }
+        // The dam break on the Moon: c0 = 10 √(2 g H).
+        let file = load(
+            built_in("dam_break").expect("built in").toml,
+            "dam_break",
+            &["fluid.gravity=[0, -1.62]".into()],
+        )
+        .expect("valid");
+        let c0 = build(&file).expect("builds").fluid.sound_speed;
+        assert!(
+            (c0 - 10.0 * (2.0f32 * 1.62 * 2.0).sqrt()).abs() < 1e-3,
+            "{c0}"
+        );
     }
 
     #[test]
