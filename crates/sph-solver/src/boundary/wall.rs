@@ -161,7 +161,7 @@ fn table_at(times: &[f32], offsets: &[Vec2], t: f32) -> (Vec2, Vec2) {
     let (Some(&first), Some(&last)) = (times.first(), times.last()) else {
         return (Vec2::ZERO, Vec2::ZERO);
     };
-    if !(t > first) {
+    if t.is_nan() || t <= first {
         return (offsets[0], Vec2::ZERO);
     }
     if t >= last {
