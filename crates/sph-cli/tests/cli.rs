@@ -373,6 +373,9 @@ fn the_commands_help_and_list() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
     for entry in fs::read_dir(root).expect("scenes/") {
         let path = entry.unwrap().path();
+        if path.is_dir() {
+            continue; // scenes/examples/: tests/custom.rs runs them
+        }
         let output = run(&["check", path.to_str().unwrap()]);
         assert!(
             output.status.success(),
