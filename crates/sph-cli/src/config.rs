@@ -650,7 +650,7 @@ pub(crate) struct Context<'a> {
 
 impl Context<'_> {
     /// " (line N)" or " (set by --set)" for `path`, or "" if unknown.
-    fn location(&self, path: &str) -> String {
+    pub(crate) fn location(&self, path: &str) -> String {
         if self.overridden.iter().any(|p| p == path) {
             return " (set by --set)".into();
         }

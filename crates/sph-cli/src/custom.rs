@@ -73,6 +73,9 @@ pub struct CustomScene {
     pub inflows: Vec<Inflow>,
     /// `[[outflow]]`.
     pub outflows: Vec<Outflow>,
+    /// Where the elements that [`build`] may refuse are in the file
+    /// (" (line N)"), by path.
+    pub locations: std::collections::BTreeMap<String, String>,
 }
 
 /// The outline of a wall or a fluid block.
@@ -587,7 +590,16 @@ pub(crate) fn parse(
             "a custom scene needs at least one `[[fluid_block]]` or `[[inflow]]`",
         ));
     }
+    let mut locations = std::collections::BTreeMap::new();
+    for path in (0..blocks.len())
+        .flat_map(|j| ["", ".velocity", ".shift"].map(|field| format!("fluid_block[{j}]{field}")))
+        .chain((0..inflows.len()).map(|i| format!("inflow[{i}].start")))
+    {
+        let location = context.location(&path);
+        locations.insert(path, location);
+    }
     Ok(CustomScene {
+        locations,
         source: context.source.to_string(),
         name,
         expected_speed: header.expected_speed,
@@ -1450,7 +1462,11 @@ fn misplaced(x: Vec2, walls: &[Wall], clearance: f32, reach: f32) -> Option<(usi
 /// domain or on a wall's solid side and an inflow not in an opening.
 pub fn build(custom: &CustomScene, file: &SceneFile, dx: f32) -> anyhow::Result<Scene> {
     let source = &custom.source;
-    let error = |path: &str, message: String| input_error(format!("{source}: `{path}`: {message}"));
+    let error = |path: &str, message: String| {
+        let at = custom.locations.get(path).map_or("", String::as_str);
+        input_error(format!("{source}: `{path}`{at}: {message}"))
+    };
+
     let mut fluid = FluidParameters::water(dx);
     fluid.artificial_viscosity = IMPACT_ARTIFICIAL_VISCOSITY;
     if let Some(g) = file.fluid.gravity {

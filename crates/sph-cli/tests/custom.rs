@@ -206,7 +206,7 @@ fn bad_geometry_gets_exit_code_2_and_names_the_element() {
             format!(
                 "{head}[domain]\nmin = [-0.1, -0.1]\nmax = [1.1, 1.1]\n{tank}[[fluid_block]]\nshape = \"box\"\nmin = [0.5, 0.5]\nmax = [1.5, 0.9]\n"
             ),
-            &["`fluid_block[0]`", "outside the domain"],
+            &["`fluid_block[0]` (line 10)", "outside the domain"],
         ),
         (
             "overlap",
@@ -244,7 +244,11 @@ fn bad_geometry_gets_exit_code_2_and_names_the_element() {
             format!(
                 "{head}{tank}[[inflow]]\nstart = [0, 0.2]\nend = [0, 0.8]\nvelocity = [1, 0]\n"
             ),
-            &["`inflow[0].start`", "lies on or crosses wall[0]", "opening"],
+            &[
+                "`inflow[0].start` (line 8)",
+                "lies on or crosses wall[0]",
+                "opening",
+            ],
         ),
         (
             "inflow_along",
