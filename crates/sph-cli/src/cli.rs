@@ -152,6 +152,9 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
             for b in scenes::BUILT_IN {
                 println!("  {:<18} {}", b.name, b.summary);
             }
+            println!(
+                "Your own: a scene file with `kind = \"custom\"` (docs/custom_scenes.md; examples in scenes/examples/)."
+            );
             Ok(ExitCode::SUCCESS)
         }
         Command::Check { scene, set } => {

@@ -88,6 +88,8 @@ fn every_example_runs() {
         }
         assert!(out.join("frames/frame_00001.png").exists(), "{name}");
     }
+    let listed = sph().arg("scenes").output().expect("sph starts");
+    assert!(String::from_utf8_lossy(&listed.stdout).contains("kind = \"custom\""));
     // The twins of the built-in scenes load and build too.
     for entry in fs::read_dir(examples().join("twins")).expect("twins/") {
         let path = entry.expect("entry").path();
