@@ -370,6 +370,12 @@ fn the_commands_help_and_list() {
         text.contains("(dx = 0.0015 m, h/dx = 2.5, c0 = 17 m/s)"),
         "{text}"
     );
+    // The heart runs for its beats: check says so, not the end time that caps it.
+    assert!(
+        text.contains("for 1 beat with SPH blood after 5 beats of the 0-D model"),
+        "{text}"
+    );
+    assert!(!text.contains("to t = 100"), "{text}");
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
     for entry in fs::read_dir(root).expect("scenes/") {
         let path = entry.unwrap().path();
