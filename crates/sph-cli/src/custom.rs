@@ -45,6 +45,10 @@ use crate::expr::Expr;
 /// The top-level tables of a custom scene (besides the common ones).
 pub const SECTIONS: [&str; 5] = ["domain", "wall", "fluid_block", "inflow", "outflow"];
 
+/// The most points an outline may have (its self-crossing check compares
+/// every pair of edges).
+pub const MAX_POINTS: usize = 20_000;
+
 /// The particle spacing of a custom scene without `fluid.dx` (m).
 pub const DEFAULT_SPACING: f32 = 0.02;
 
@@ -743,6 +747,15 @@ fn outline(
                 }
             };
             let what = if closed { "polygon" } else { "polyline" };
+            if points.len() > MAX_POINTS {
+                return Err(context.error(
+                    &field("points"),
+                    format!(
+                        "{} points: a {what} has at most {MAX_POINTS} (fewer `curve_segments` for an SVG)",
+                        points.len()
+                    ),
+                ));
+            }
             let needed = if closed { 3 } else { 2 };
             if points.len() < needed {
                 return Err(context.error(
@@ -863,8 +876,24 @@ fn wall(entry: WallEntry, path: &str, context: &Context<'_>) -> anyhow::Result<W
         path_id: entry.path_id,
     };
     let mut outline = outline(shape, geometry, closed, path, context)?;
-    if let (Outline::Circle { max_edge, .. }, Some(edge)) = (&mut outline, entry.max_edge) {
-        *max_edge = Some(positive(edge, &field("max_edge"), context)?);
+    if let (
+        Outline::Circle {
+            max_edge, radius, ..
+        },
+        Some(edge),
+    ) = (&mut outline, entry.max_edge)
+    {
+        let edge = positive(edge, &field("max_edge"), context)?;
+        if std::f32::consts::TAU * *radius / edge > MAX_POINTS as f32 {
+            return Err(context.error(
+                &field("max_edge"),
+                format!(
+                    "{edge} m gives a circle of radius {radius} m more than {MAX_POINTS} edges: allowed ≥ {} m",
+                    std::f32::consts::TAU * *radius / MAX_POINTS as f32
+                ),
+            ));
+        }
+        *max_edge = Some(edge);
     }
     let solid = entry
         .solid

@@ -111,6 +111,7 @@ impl Expr {
         let mut parser = Parser {
             chars: text.chars().collect(),
             at: 0,
+            depth: 0,
         };
         let expr = parser.sum()?;
         parser.skip_space();
@@ -162,7 +163,12 @@ impl Expr {
 struct Parser {
     chars: Vec<char>,
     at: usize,
+    /// Nesting depth (parentheses, calls, signs), bounded by [`MAX_DEPTH`].
+    depth: usize,
 }
+
+/// The deepest nesting an expression may have.
+const MAX_DEPTH: usize = 64;
 
 impl Parser {
     fn error(&self, message: String) -> ParseError {
@@ -209,6 +215,16 @@ impl Parser {
 
     /// unary := '-' unary | '+' unary | power
     fn unary(&mut self) -> Result<Expr, ParseError> {
+        self.depth += 1;
+        let result = self.unary_inner();
+        self.depth -= 1;
+        result
+    }
+
+    fn unary_inner(&mut self) -> Result<Expr, ParseError> {
+        if self.depth > MAX_DEPTH {
+            return Err(self.error(format!("nested deeper than {MAX_DEPTH} levels")));
+        }
         match self.peek() {
             Some('-') => {
                 self.at += 1;
@@ -356,5 +372,10 @@ mod tests {
         assert!(Expr::parse("1 +").is_err());
         assert!(Expr::parse("1 2").is_err());
         assert!(Expr::parse("").is_err());
+        let deep = format!("{}x{}", "(".repeat(10_000), ")".repeat(10_000));
+        let e = Expr::parse(&deep).unwrap_err().to_string();
+        assert!(e.contains("nested deeper"), "{e}");
+        assert!(Expr::parse(&"-".repeat(100_000)).is_err());
+        assert!(Expr::parse(&format!("{}1", "2^".repeat(100_000))).is_err());
     }
 }

@@ -296,6 +296,22 @@ fn bad_geometry_gets_exit_code_2_and_names_the_element() {
             &["`fluid_block[0].velocity[0]`", "unknown name `z`"],
         ),
         (
+            "max_edge",
+            format!(
+                "{head}[[wall]]\nshape = \"circle\"\ncenter = [0.5, 0.5]\nradius = 0.5\nmax_edge = 1e-9\n{water}"
+            ),
+            &["`wall[0].max_edge`", "edges"],
+        ),
+        (
+            "deep_expression",
+            format!(
+                "{head}{tank}{water}velocity = [\"{}x{}\", 0]\n",
+                "(".repeat(5000),
+                ")".repeat(5000)
+            ),
+            &["`fluid_block[0].velocity[0]`", "nested deeper"],
+        ),
+        (
             "no_fluid",
             format!("{head}{tank}"),
             &["`fluid_block`", "at least one"],
