@@ -190,6 +190,24 @@ pub fn check_memory(file: &SceneFile) -> anyhow::Result<()> {
             )));
         }
     }
+    if let SceneKind::Custom(custom) = &file.kind {
+        let available = available_memory().unwrap_or(f64::INFINITY);
+        if container_bytes > 0.5 * available || walls > 1e8 || cells > 4e9 {
+            let dx = file.fluid.dx.unwrap_or(crate::custom::DEFAULT_SPACING);
+            let domain = crate::custom::domain(custom, dx);
+            return Err(input_error(format!(
+                "the walls ({:.3e} m long) and the domain {}..{} give about {walls:.2e} wall \
+                 particles and a neighbour grid of {cells:.2e} cells at `fluid.dx` = {dx} m, which \
+                 need about {:.1} GiB ({:.1} GiB available); choose a smaller domain (`[domain]`, \
+                 the walls) or a larger `fluid.dx`",
+                crate::custom::estimate(custom).1,
+                domain.min,
+                domain.max,
+                container_bytes / 1024f64.powi(3),
+                available / 1024f64.powi(3)
+            )));
+        }
+    }
     let particles = estimated_particles(file);
     let needed = particles * BYTES_PER_PARTICLE + container_bytes;
     let available = available_memory().unwrap_or(f64::INFINITY);

@@ -312,6 +312,16 @@ fn bad_geometry_gets_exit_code_2_and_names_the_element() {
             &["`fluid_block[0].velocity[0]`", "nested deeper"],
         ),
         (
+            "huge_domain",
+            format!("{head}[domain]\nmin = [-1e6, -1e6]\nmax = [1e6, 1e6]\n{tank}{water}"),
+            &["the domain", "neighbour grid", "GiB"],
+        ),
+        (
+            "huge_block",
+            format!("{head}[[fluid_block]]\nshape = \"box\"\nmin = [0, 0]\nmax = [1e5, 1e5]\n"),
+            &["`fluid.dx`", "particles", "GiB"],
+        ),
+        (
             "no_fluid",
             format!("{head}{tank}"),
             &["`fluid_block`", "at least one"],
