@@ -63,6 +63,8 @@ mod tests {
                 "crc32fast",
                 "postcard",
                 "winit",
+                "roxmltree",
+                "svgtypes",
             ],
         ),
     ];

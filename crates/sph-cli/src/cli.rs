@@ -152,19 +152,32 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
             for b in scenes::BUILT_IN {
                 println!("  {:<18} {}", b.name, b.summary);
             }
+            println!(
+                "Your own: a scene file with `kind = \"custom\"` (docs/custom_scenes.md; examples in scenes/examples/)."
+            );
             Ok(ExitCode::SUCCESS)
         }
         Command::Check { scene, set } => {
             let (text, source) = read_scene(&scene)?;
             let file = config::load(&text, &source, &set)?;
             let (particles, fluid) = check_buildable(&file)?;
+            // The heart runs for its beats (`run.end_time` only caps its SPH time).
+            let until = match &file.kind {
+                config::SceneKind::Heart(h) => format!(
+                    "for {} beat{} with SPH blood after {} beats of the 0-D model (at most {} s of SPH time, `run.end_time`)",
+                    h.beats,
+                    if h.beats == 1 { "" } else { "s" },
+                    h.warmup_beats,
+                    file.run.end_time
+                ),
+                _ => format!("to t = {} s", file.run.end_time),
+            };
             println!(
-                "{source}: ok — {} with {particles} particles (dx = {} m, h/dx = {}, c0 = {} m/s), to t = {} s",
-                file.kind.name(),
+                "{source}: ok — {} with {particles} particles (dx = {} m, h/dx = {}, c0 = {} m/s), {until}",
+                file.kind.title(),
                 fluid.particle_spacing,
                 fluid.support_ratio,
                 fluid.sound_speed,
-                file.run.end_time
             );
             let (walls, cells) = scenes::estimated_walls_and_cells(&file);
             if walls > 0.0 {
@@ -266,7 +279,7 @@ fn run_command(args: RunArgs) -> anyhow::Result<ExitCode> {
     set_threads(file.run.threads)?;
     let out = args
         .out
-        .unwrap_or_else(|| PathBuf::from("out").join(file.kind.name()));
+        .unwrap_or_else(|| PathBuf::from("out").join(file.kind.title()));
     let effective = effective_text(&file)?;
     let mut sim = scenario(&file)?;
     run::prepare_directory(&out, &effective, args.force)?;
@@ -393,6 +406,7 @@ fn finish(outcome: Outcome, out: &Path) -> anyhow::Result<ExitCode> {
                     "snapshot_end_diastole_*.png",
                     "the same at end-diastole (mitral closure)",
                 ),
+                ("resolved.toml", "every parameter as the solver got it"),
                 ("summary.json", "summary"),
                 ("checkpoint.bin", "checkpoint (`sph resume`)"),
             ] {

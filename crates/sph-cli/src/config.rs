@@ -14,6 +14,7 @@
 //! run from it.
 
 use std::fmt;
+use std::path::Path;
 
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -78,6 +79,8 @@ pub enum SceneKind {
     TaylorGreen(TaylorGreenScene),
     /// The beating left ventricle with SPH blood.
     Heart(HeartScene),
+    /// A scene described element by element ([`crate::custom`]).
+    Custom(Box<crate::custom::CustomScene>),
 }
 
 /// A scene kind by name: what `[scene] kind` holds (its serde names).
@@ -102,6 +105,8 @@ pub enum Kind {
     TaylorGreen,
     /// [`SceneKind::Heart`].
     Heart,
+    /// [`SceneKind::Custom`].
+    Custom,
 }
 
 impl SceneKind {
@@ -117,12 +122,22 @@ impl SceneKind {
             Self::Couette(_) => Kind::Couette,
             Self::TaylorGreen(_) => Kind::TaylorGreen,
             Self::Heart(_) => Kind::Heart,
+            Self::Custom(_) => Kind::Custom,
         }
     }
 
     /// The `kind` string.
     pub fn name(&self) -> &'static str {
         name(&self.kind())
+    }
+
+    /// The scene's own name: a custom scene's `scene.name`, else the `kind`
+    /// string (the default output directory, `summary.json`'s `scene`).
+    pub fn title(&self) -> &str {
+        match self {
+            Self::Custom(custom) => &custom.name,
+            other => other.name(),
+        }
     }
 }
 
@@ -253,7 +268,7 @@ pub enum RendererChoice {
 }
 
 /// `kind = "dam_break"`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct DamBreakScene {
     /// Column width W (m).
@@ -278,7 +293,7 @@ impl Default for DamBreakScene {
 }
 
 /// `kind = "hydrostatic_tank"`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct TankScene {
     /// Tank width (m).
@@ -297,7 +312,7 @@ impl Default for TankScene {
 }
 
 /// `kind = "drop_into_pool"`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct DropScene {
     /// Tank width (m).
@@ -322,7 +337,7 @@ impl Default for DropScene {
 }
 
 /// `kind = "sloshing"`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct SloshingScene {
     /// The container's shape.
@@ -353,7 +368,7 @@ impl Default for SloshingScene {
 }
 
 /// `kind = "piston"`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct PistonScene {
     /// Channel length (m).
@@ -381,7 +396,7 @@ impl Default for PistonScene {
 }
 
 /// `kind = "poiseuille"`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct PoiseuilleScene {
     /// Channel width L (m).
@@ -400,7 +415,7 @@ impl Default for PoiseuilleScene {
 }
 
 /// `kind = "couette"`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct CouetteScene {
     /// Channel width L (m).
@@ -420,7 +435,7 @@ impl Default for CouetteScene {
 
 /// `kind = "taylor_green"`: the periodic unit square; `fluid.dx` sets the
 /// particle count (1/dx per side).
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct TaylorGreenScene {
     /// Reynolds number U L/ν with U = 1 m/s, L = 1 m.
@@ -439,7 +454,7 @@ impl Default for TaylorGreenScene {
 struct NoFields {}
 
 /// `[heart]` (with `kind = "heart"`): the ventricle of docs/heart.md with SPH blood.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct HeartScene {
     /// Beats simulated with SPH blood (each about 0.8 s).
@@ -536,7 +551,7 @@ pub struct BoundarySection {
 }
 
 /// `[run]`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct RunSection {
     /// Simulated time to reach (s). For the heart it is ignored (`scene.beats`).
@@ -558,7 +573,7 @@ impl Default for RunSection {
 }
 
 /// `[output]`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct OutputSection {
     /// Frames per simulated second (0 = no frames).
@@ -610,6 +625,18 @@ impl Default for OutputSection {
 /// Parses `text` (named `source` in messages), applies `overrides`
 /// (`path=value`), and checks every field.
 pub fn load(text: &str, source: &str, overrides: &[String]) -> anyhow::Result<SceneFile> {
+    let dir = Path::new(source).parent().unwrap_or(Path::new(""));
+    load_in(text, source, dir, overrides)
+}
+
+/// [`load`] with the directory that the files a custom scene names are
+/// relative to (the scene file's own directory for [`load`]).
+pub fn load_in(
+    text: &str,
+    source: &str,
+    dir: &Path,
+    overrides: &[String],
+) -> anyhow::Result<SceneFile> {
     let mut table: Table = text
         .parse()
         .map_err(|e: toml::de::Error| input_error(format!("{source}: invalid TOML: {e}")))?;
@@ -618,6 +645,7 @@ pub fn load(text: &str, source: &str, overrides: &[String]) -> anyhow::Result<Sc
         let path = apply_override(&mut table, assignment)?;
         overridden.push(path);
     }
+    crate::custom::absolutize(&mut table, dir);
     let context = Context {
         text,
         source,
@@ -629,22 +657,22 @@ pub fn load(text: &str, source: &str, overrides: &[String]) -> anyhow::Result<Sc
 }
 
 /// Where a value came from, for messages.
-struct Context<'a> {
+pub(crate) struct Context<'a> {
     text: &'a str,
-    source: &'a str,
+    pub(crate) source: &'a str,
     overridden: &'a [String],
 }
 
 impl Context<'_> {
     /// " (line N)" or " (set by --set)" for `path`, or "" if unknown.
-    fn location(&self, path: &str) -> String {
+    pub(crate) fn location(&self, path: &str) -> String {
         if self.overridden.iter().any(|p| p == path) {
             return " (set by --set)".into();
         }
         locate(self.text, path).map_or(String::new(), |line| format!(" (line {line})"))
     }
 
-    fn error(&self, path: &str, message: impl fmt::Display) -> anyhow::Error {
+    pub(crate) fn error(&self, path: &str, message: impl fmt::Display) -> anyhow::Error {
         input_error(format!(
             "{}: `{path}`{}: {message}",
             self.source,
@@ -656,6 +684,9 @@ impl Context<'_> {
 /// The 1-based line on which `path` (`section.key`, or `section.sub.key`) is
 /// assigned in `text`, found by tracking `[section]` headers.
 fn locate(text: &str, path: &str) -> Option<usize> {
+    if let Some(line) = crate::custom::locate(text, path) {
+        return Some(line);
+    }
     let (section, key) = path.rsplit_once('.').unwrap_or(("", path));
     let mut current = String::new();
     for (k, line) in text.lines().enumerate() {
@@ -720,7 +751,7 @@ fn apply_override(table: &mut Table, assignment: &str) -> anyhow::Result<String>
 }
 
 /// Deserialises `value` as `T`, naming the failing field by its dotted path under `prefix`.
-fn section<T: DeserializeOwned>(
+pub(crate) fn section<T: DeserializeOwned>(
     value: Option<&Value>,
     prefix: &str,
     context: &Context<'_>,
@@ -764,10 +795,14 @@ const SECTIONS: [&str; 6] = ["scene", "fluid", "boundary", "run", "output", "hea
 
 fn typed(table: &Table, context: &Context<'_>) -> anyhow::Result<SceneFile> {
     for key in table.keys() {
-        if !SECTIONS.contains(&key.as_str()) {
+        if !SECTIONS.contains(&key.as_str()) && !crate::custom::SECTIONS.contains(&key.as_str()) {
             return Err(context.error(
                 key,
-                format!("unknown section, expected one of {}", SECTIONS.join(", ")),
+                format!(
+                    "unknown section, expected one of {}, {}",
+                    SECTIONS.join(", "),
+                    crate::custom::SECTIONS.join(", ")
+                ),
             ));
         }
     }
@@ -826,7 +861,18 @@ fn typed(table: &Table, context: &Context<'_>) -> anyhow::Result<SceneFile> {
             section::<NoFields>(s, "scene", context)?;
             SceneKind::Heart(section(table.get("heart"), "heart", context)?)
         }
+        Kind::Custom => SceneKind::Custom(Box::new(crate::custom::parse(table, &scene, context)?)),
     };
+    if !matches!(kind, SceneKind::Custom(_))
+        && let Some(key) = crate::custom::SECTIONS
+            .iter()
+            .find(|key| table.contains_key(**key))
+    {
+        return Err(context.error(
+            key,
+            format!("`{key}` belongs to `kind = \"custom\"` scenes only"),
+        ));
+    }
     if table.contains_key("heart") && !matches!(kind, SceneKind::Heart(_)) {
         return Err(context.error(
             "heart",
@@ -929,6 +975,8 @@ fn check(file: &SceneFile) -> anyhow::Result<()> {
             within("heart.beats", s.beats as f64, 1.0, 100.0)?;
             within("heart.warmup_beats", s.warmup_beats as f64, 0.0, 100.0)?;
         }
+        // Checked element by element as it was read.
+        SceneKind::Custom(_) => {}
     }
     let fluid = &file.fluid;
     if let Some(dx) = fluid.dx {
@@ -1113,7 +1161,7 @@ mod tests {
             e.contains("`scene.container` (line 3): unknown variant `square`, expected `circle` or `polygon`"),
             "{e}"
         );
-        assert_eq!(kinds().len(), 9);
+        assert_eq!(kinds().len(), 10);
         assert_eq!(kinds()[0], "dam_break");
         let mut field = ColorBy::Speed;
         for name in variant_names::<ColorBy>() {

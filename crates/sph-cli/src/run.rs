@@ -70,11 +70,17 @@ pub trait Scenario {
     fn summary(&self) -> serde_json::Map<String, serde_json::Value> {
         serde_json::Map::new()
     }
+    /// Each wall's restitution, friction and no-slip, as the solver got them
+    /// (for `resolved.toml`; empty where the scene does not say).
+    fn wall_contacts(&self) -> Vec<[f32; 3]> {
+        Vec::new()
+    }
 }
 
 /// A plain solver scene.
 pub struct Plain {
     simulation: Box<dyn Simulation>,
+    contacts: Vec<[f32; 3]>,
     domain: Domain,
     expected_speed: f32,
     rest_density: f32,
@@ -87,10 +93,16 @@ impl Plain {
         let domain = scene.domain;
         let expected_speed = scene.expected_speed;
         let rest_density = scene.fluid.rest_density;
+        let contacts = scene
+            .walls
+            .iter()
+            .map(|w| [w.restitution, w.friction, w.no_slip])
+            .collect();
         let solver = Solver::new(scene)
             .map_err(|e| input_error(format!("invalid scene: {}", scenes::solver_message(&e))))?;
         Ok(Self {
             simulation: Box::new(solver),
+            contacts,
             domain,
             expected_speed,
             rest_density,
@@ -101,6 +113,9 @@ impl Plain {
 impl Scenario for Plain {
     fn simulation(&self) -> &dyn Simulation {
         self.simulation.as_ref()
+    }
+    fn wall_contacts(&self) -> Vec<[f32; 3]> {
+        self.contacts.clone()
     }
     fn step(&mut self) -> anyhow::Result<StepStats> {
         Ok(self.simulation.step()?)
@@ -206,6 +221,7 @@ pub fn prepare_directory(dir: &Path, scene_text: &str, force: bool) -> anyhow::R
 /// Files a run writes at the top of its directory (cleared before a new run).
 const OUTPUT_FILES: &[&str] = &[
     CHECKPOINT_FILE,
+    crate::resolved::FILE,
     "frames.csv",
     "diagnostics.csv",
     "diagnostics.png",
@@ -275,6 +291,10 @@ pub fn drive(
     if out.particles != ParticleData::None && out.fps > 0.0 {
         fs::create_dir_all(dir.join("particles"))?;
     }
+    output::atomic_write(
+        &dir.join(crate::resolved::FILE),
+        crate::resolved::text(file, sim)?.as_bytes(),
+    )?;
     let mut state = match resumed {
         Some(progress) => State {
             diagnostics: read_diagnostics(dir, progress.diagnostics_rows)?,
@@ -401,7 +421,7 @@ pub fn drive(
     let simulation = sim.simulation();
     let line = format!(
         "{}: {} particles, {} steps, {:.3} s simulated in {:.1} s wall, {:.3e} particle-steps/s, escaped {}",
-        file.kind.name(),
+        file.kind.title(),
         simulation.particles().len(),
         simulation.step_count(),
         simulation.time(),
@@ -768,7 +788,7 @@ fn summary(
         scene_state: sim.scene_state(),
     }));
     let mut map = serde_json::json!({
-        "scene": file.kind.name(),
+        "scene": file.kind.title(),
         "particles": {
             "initial": simulation.particles().len() as u64 + counters.removed - counters.created,
             "final": simulation.particles().len(),
@@ -786,6 +806,7 @@ fn summary(
             "mean": if p.dt_count > 0 { p.dt_sum / p.dt_count as f64 } else { 0.0 },
         },
         "escaped": escaped(sim),
+        "density_error": density_error_statistics(&state.diagnostics),
         // Relative to the initial mass plus what the openings added and removed.
         "mass_drift": if p.initial_mass > 0.0 {
             let exchanged = f64::from(simulation.particle_mass()) * (counters.created as f64 - counters.removed as f64);
@@ -801,6 +822,24 @@ fn summary(
         m.extend(sim.summary());
     }
     map
+}
+
+/// The largest density error |ρ/ρ0 − 1| of the diagnostics rows: its
+/// maximum, mean and 99th percentile (nearest rank) over the rows.
+fn density_error_statistics(rows: &[DiagnosticsRow]) -> serde_json::Value {
+    let mut errors: Vec<f64> = rows.iter().map(|r| r.max_density_error).collect();
+    if errors.is_empty() {
+        return serde_json::json!({ "max": 0.0, "mean": 0.0, "p99": 0.0, "rows": 0 });
+    }
+    errors.sort_by(f64::total_cmp);
+    let n = errors.len();
+    let rank = ((0.99 * n as f64).ceil() as usize).clamp(1, n);
+    serde_json::json!({
+        "max": errors[n - 1],
+        "mean": errors.iter().sum::<f64>() / n as f64,
+        "p99": errors[rank - 1],
+        "rows": n,
+    })
 }
 
 /// A progress bar on a terminal, a plain line every few seconds otherwise.
@@ -869,5 +908,33 @@ impl ProgressDisplay {
         if let Some(bar) = &self.bar {
             bar.finish_and_clear();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn density_error_statistics_are_max_mean_and_the_99th_percentile() {
+        let rows: Vec<DiagnosticsRow> = (1..=200)
+            .map(|k| DiagnosticsRow {
+                time: 0.0,
+                dt: 0.0,
+                limit: String::new(),
+                kinetic: 0.0,
+                potential: 0.0,
+                max_density_error: f64::from(k) / 1000.0,
+                particles: 0,
+                created: 0,
+                removed: 0,
+                escaped: 0,
+            })
+            .collect();
+        let s = density_error_statistics(&rows);
+        assert_eq!(s["max"], 0.2);
+        assert_eq!(s["p99"], 0.198);
+        assert!((s["mean"].as_f64().unwrap() - 0.1005).abs() < 1e-12);
+        assert_eq!(density_error_statistics(&[])["max"], 0.0);
     }
 }

@@ -85,6 +85,7 @@ pub fn default_spacing(kind: &SceneKind) -> f32 {
         SceneKind::Couette(c) => c.width / 20.0,
         SceneKind::TaylorGreen(_) => 1.0 / 50.0,
         SceneKind::Heart(_) => 1e-3,
+        SceneKind::Custom(_) => crate::custom::DEFAULT_SPACING,
     }
 }
 
@@ -105,6 +106,7 @@ pub fn estimated_particles(file: &SceneFile) -> f64 {
         SceneKind::TaylorGreen(_) => 1.0,
         // The ventricle: about 40 cm² of blood at end-diastole.
         SceneKind::Heart(_) => 40e-4,
+        SceneKind::Custom(c) => crate::custom::estimate(c).0,
     };
     area / (dx * dx)
 }
@@ -143,6 +145,17 @@ const BYTES_PER_WALL_PARTICLE: f64 = 80.0;
 /// solver will lay them out (the sheet at dx/2, the dummy layers at dx; one
 /// cell per support radius, over the container with a margin).
 pub fn estimated_walls_and_cells(file: &SceneFile) -> (f64, f64) {
+    if let SceneKind::Custom(custom) = &file.kind {
+        let dx = file.fluid.dx.unwrap_or(crate::custom::DEFAULT_SPACING);
+        let ratio = file.fluid.support_ratio.unwrap_or(2.0);
+        let h = f64::from(ratio * dx);
+        let (_, length) = crate::custom::estimate(custom);
+        let walls = sph_solver::boundary::estimated_wall_particles(length, f64::from(dx), ratio);
+        let domain = crate::custom::domain(custom, dx);
+        let extent = (domain.max - domain.min).as_dvec2();
+        let cells = ((extent.x + 4.0 * h) / h).ceil() * ((extent.y + 4.0 * h) / h).ceil();
+        return (walls, cells);
+    }
     let Some((width, height, _)) = container(&file.kind) else {
         return (0.0, 0.0);
     };
@@ -176,6 +189,24 @@ pub fn check_memory(file: &SceneFile) -> anyhow::Result<()> {
                 "{fields} = {width} m × {height} m give about {walls:.2e} wall particles and a \
                  neighbour grid of {cells:.2e} cells, which need about {:.1} GiB ({:.1} GiB \
                  available); choose a smaller container or a larger `fluid.dx`",
+                container_bytes / 1024f64.powi(3),
+                available / 1024f64.powi(3)
+            )));
+        }
+    }
+    if let SceneKind::Custom(custom) = &file.kind {
+        let available = available_memory().unwrap_or(f64::INFINITY);
+        if container_bytes > 0.5 * available || walls > 1e8 || cells > 4e9 {
+            let dx = file.fluid.dx.unwrap_or(crate::custom::DEFAULT_SPACING);
+            let domain = crate::custom::domain(custom, dx);
+            return Err(input_error(format!(
+                "the walls ({:.3e} m long) and the domain {}..{} give about {walls:.2e} wall \
+                 particles and a neighbour grid of {cells:.2e} cells at `fluid.dx` = {dx} m, which \
+                 need about {:.1} GiB ({:.1} GiB available); choose a smaller domain (`[domain]`, \
+                 the walls) or a larger `fluid.dx`",
+                crate::custom::estimate(custom).1,
+                domain.min,
+                domain.max,
                 container_bytes / 1024f64.powi(3),
                 available / 1024f64.powi(3)
             )));
@@ -245,8 +276,9 @@ pub fn build(file: &SceneFile) -> anyhow::Result<Scene> {
                 "the heart scene is run by its own driver, not as a plain solver scene",
             ));
         }
+        SceneKind::Custom(custom) => crate::custom::build(custom, file, dx)?,
     };
-    if scene.positions.is_empty() {
+    if scene.positions.is_empty() && scene.inflows.is_empty() {
         return Err(input_error(format!(
             "the scene has no fluid particles: its water region is smaller than `fluid.dx` = {dx} m"
         )));
@@ -266,9 +298,17 @@ pub fn build(file: &SceneFile) -> anyhow::Result<Scene> {
             fluid.max_density_ratio = chosen.max_density_ratio;
         }
     }
+    follow_gravity(&mut scene, file);
     apply_fluid(&mut scene.fluid, file);
     let b = &file.boundary;
-    for wall in &mut scene.walls {
+    // A custom scene's walls took `[boundary]` as the default of what each
+    // does not set itself.
+    let walls = if matches!(file.kind, SceneKind::Custom(_)) {
+        &mut [][..]
+    } else {
+        &mut scene.walls[..]
+    };
+    for wall in walls {
         if let Some(e) = b.restitution {
             wall.restitution = e;
         }
@@ -280,6 +320,45 @@ pub fn build(file: &SceneFile) -> anyhow::Result<Scene> {
         }
     }
     Ok(scene)
+}
+
+/// The height whose fall sets a built-in scene's expected speed
+/// `√(2 g head)` (plus what its moving walls add), as its builder takes it:
+/// the column, the water depth, the drop's height, the filled height of the
+/// sloshing tank, half the piston's water depth (its wave speed `√(g h)`).
+/// None for the scenes without a gravity head.
+fn gravity_head(kind: &SceneKind) -> Option<f32> {
+    match kind {
+        SceneKind::DamBreak(s) => Some(s.column_height),
+        SceneKind::HydrostaticTank(s) => Some(s.depth),
+        SceneKind::DropIntoPool(s) => Some(s.height.max(s.depth)),
+        SceneKind::Sloshing(s) => Some(2.0 * s.radius * s.fill),
+        SceneKind::Piston(s) => Some(0.5 * s.height),
+        _ => None,
+    }
+}
+
+/// With `fluid.gravity` given and `fluid.sound_speed` not, the built-in
+/// scene's expected speed and default c0 (10 ×) follow that gravity, not
+/// the standard gravity its builder assumed.
+fn follow_gravity(scene: &mut Scene, file: &SceneFile) {
+    let (Some(gravity), None, Some(head)) = (
+        file.fluid.gravity,
+        file.fluid.sound_speed,
+        gravity_head(&file.kind),
+    ) else {
+        return;
+    };
+    let g = Vec2::from(gravity).length();
+    if !(g.is_finite() && g > 0.0) {
+        return; // no head to fall: the builder's c0 stays
+    }
+    let standard = (2.0 * scene::STANDARD_GRAVITY * head).sqrt();
+    let expected = scene.expected_speed - standard + (2.0 * g * head).sqrt();
+    if expected > 0.0 {
+        scene.expected_speed = expected;
+        scene.fluid.sound_speed = 10.0 * expected;
+    }
 }
 
 /// Every given `[fluid]` field onto `fluid`.
@@ -610,6 +689,86 @@ mod tests {
             expected.sort_unstable();
             assert_eq!(quoted, expected, "{scene}: {line}");
         }
+    }
+
+    #[test]
+    fn the_default_sound_speed_follows_the_scenes_gravity() {
+        for name in [
+            "dam_break",
+            "hydrostatic_tank",
+            "drop_into_pool",
+            "sloshing",
+            "piston",
+        ] {
+            let toml = built_in(name).expect("built in").toml;
+            let standard = build(&load(toml, name, &["fluid.dx=0.05".into()]).expect("valid"))
+                .expect("builds");
+            // Standard gravity given explicitly: nothing changes.
+            let same = build(
+                &load(
+                    toml,
+                    name,
+                    &["fluid.dx=0.05".into(), "fluid.gravity=[0, -9.81]".into()],
+                )
+                .expect("valid"),
+            )
+            .expect("builds");
+            assert!(
+                (same.fluid.sound_speed - standard.fluid.sound_speed).abs()
+                    <= 1e-5 * standard.fluid.sound_speed,
+                "{name}"
+            );
+            // The Moon: the head's part of the expected speed scales by √(1.62/9.81).
+            let moon = build(
+                &load(
+                    toml,
+                    name,
+                    &["fluid.dx=0.05".into(), "fluid.gravity=[0, -1.62]".into()],
+                )
+                .expect("valid"),
+            )
+            .expect("builds");
+            let head = gravity_head(&load(toml, name, &[]).expect("valid").kind).expect("head");
+            let expected =
+                standard.expected_speed - (2.0 * 9.81 * head).sqrt() + (2.0 * 1.62 * head).sqrt();
+            assert!(
+                (moon.fluid.sound_speed - 10.0 * expected).abs() <= 1e-4 * expected,
+                "{name}: {} vs {}",
+                moon.fluid.sound_speed,
+                10.0 * expected
+            );
+            assert!(
+                moon.fluid.sound_speed < standard.fluid.sound_speed,
+                "{name}"
+            );
+            // A sound speed given stays as given.
+            let given = build(
+                &load(
+                    toml,
+                    name,
+                    &[
+                        "fluid.dx=0.05".into(),
+                        "fluid.gravity=[0, -1.62]".into(),
+                        "fluid.sound_speed=77".into(),
+                    ],
+                )
+                .expect("valid"),
+            )
+            .expect("builds");
+            assert_eq!(given.fluid.sound_speed, 77.0, "{name}");
+        }
+        // The dam break on the Moon: c0 = 10 √(2 g H).
+        let file = load(
+            built_in("dam_break").expect("built in").toml,
+            "dam_break",
+            &["fluid.gravity=[0, -1.62]".into()],
+        )
+        .expect("valid");
+        let c0 = build(&file).expect("builds").fluid.sound_speed;
+        assert!(
+            (c0 - 10.0 * (2.0f32 * 1.62 * 2.0).sqrt()).abs() < 1e-3,
+            "{c0}"
+        );
     }
 
     #[test]
