@@ -22,8 +22,9 @@
 //! Versions: 1–2 were hand-written field by field; 3 is postcard; 4 adds
 //! the scene's own state ([`SceneState`]: the heart's model, cable, valves,
 //! Windkessel, beat under way and running figures), so that a heart resumes
-//! without replaying from t = 0. A version-3 file is refused like any other
-//! version.
+//! without replaying from t = 0; 5 adds the FHN time unit to the heart's
+//! electrophysiology parameters (the heart rate of the scene). A file of an
+//! older version is refused like any other version.
 
 use serde::{Deserialize, Serialize};
 use sph_solver::SolverSnapshot;
@@ -32,7 +33,7 @@ use crate::config::input_error;
 
 const MAGIC: &[u8; 8] = b"SPH2DCKP";
 /// The format version; a file of another version is refused.
-pub const FORMAT_VERSION: u32 = 4;
+pub const FORMAT_VERSION: u32 = 5;
 const HEADER: usize = 8 + 4 + 8 + 4;
 
 /// The runner's progress at the checkpoint.

@@ -428,13 +428,27 @@ impl Default for TaylorGreenScene {
 struct NoFields {}
 
 /// `[heart]` (with `kind = "heart"`): the ventricle of docs/heart.md with SPH blood.
+///
+/// The physiology (rate, `[heart.circulation]`, `[heart.electro]`,
+/// `[heart.geometry]`) is [`sph_heart::Physiology`] in clinical units, with
+/// the ranges of docs/heart.md §11; `[heart.blood]` is the blood's viscosity.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct HeartScene {
-    /// Beats simulated with SPH blood (each about 0.8 s).
+    /// Beats simulated with SPH blood (each 60/rate s).
     pub beats: usize,
     /// Beats of the 0-D model run first to reach its periodic state.
     pub warmup_beats: usize,
+    /// Heart rate (bpm).
+    pub rate: f64,
+    /// `[heart.circulation]`: elastances, resistances, compliance, atrial pressure.
+    pub circulation: sph_heart::physiology::Circulation,
+    /// `[heart.electro]`: FHN a, b, ε, conduction velocity, tension time constants.
+    pub electro: sph_heart::physiology::Electro,
+    /// `[heart.geometry]`: the chamber's end-diastolic length and diameter.
+    pub geometry: sph_heart::physiology::Geometry,
+    /// `[heart.blood]`.
+    pub blood: HeartBlood,
 }
 
 impl Default for HeartScene {
@@ -442,6 +456,42 @@ impl Default for HeartScene {
         Self {
             beats: 1,
             warmup_beats: 5,
+            rate: sph_heart::physiology::DEFAULT_RATE,
+            circulation: Default::default(),
+            electro: Default::default(),
+            geometry: Default::default(),
+            blood: HeartBlood::default(),
+        }
+    }
+}
+
+impl HeartScene {
+    /// The physiology of the scene (unchecked; [`check`] checks it).
+    pub fn physiology(&self) -> sph_heart::Physiology {
+        sph_heart::Physiology {
+            rate: self.rate,
+            circulation: self.circulation,
+            electro: self.electro,
+            geometry: self.geometry,
+        }
+    }
+}
+
+/// `[heart.blood]`: the blood of the SPH run.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct HeartBlood {
+    /// Kinematic viscosity ν (m²/s); μ = ρ0 ν with ρ0 = 1060 kg/m³.
+    pub viscosity: f64,
+}
+
+/// The range of `heart.blood.viscosity` (m²/s).
+pub const HEART_VISCOSITY_RANGE: (f64, f64) = (1e-5, 4e-5);
+
+impl Default for HeartBlood {
+    fn default() -> Self {
+        Self {
+            viscosity: sph_heart::SphParameters::default().kinematic_viscosity,
         }
     }
 }
@@ -839,6 +889,11 @@ pub(crate) fn within(path: &str, value: f64, lo: f64, hi: f64) -> anyhow::Result
     }
 }
 
+/// [`within`] with the unit after the range.
+fn in_unit(path: &str, value: f64, lo: f64, hi: f64, unit: &str) -> anyhow::Result<()> {
+    within(path, value, lo, hi).map_err(|e| input_error(format!("{e} {unit}")))
+}
+
 /// A check that `value` is finite and > 0.
 pub(crate) fn positive(path: &str, value: f64) -> anyhow::Result<()> {
     if value.is_finite() && value > 0.0 {
@@ -913,6 +968,21 @@ fn check(file: &SceneFile) -> anyhow::Result<()> {
         SceneKind::Heart(s) => {
             within("heart.beats", s.beats as f64, 1.0, 100.0)?;
             within("heart.warmup_beats", s.warmup_beats as f64, 0.0, 100.0)?;
+            let physiology = s.physiology();
+            for bound in physiology.ranges() {
+                in_unit(
+                    &format!("heart.{}", bound.path),
+                    bound.value,
+                    bound.lo,
+                    bound.hi,
+                    bound.unit,
+                )?;
+            }
+            physiology
+                .validate()
+                .map_err(|e| input_error(format!("invalid heart scene: {e}")))?;
+            let (lo, hi) = HEART_VISCOSITY_RANGE;
+            in_unit("heart.blood.viscosity", s.blood.viscosity, lo, hi, "m²/s")?;
         }
     }
     let fluid = &file.fluid;
@@ -1015,6 +1085,44 @@ mod tests {
         assert!(e.contains("invalid TOML") && e.contains("line 1"), "{e}");
         let e = error("[scene]\nkind = \"dam_break\"\n", &["scene.nope=1"]);
         assert!(e.contains("`scene.nope` (set by --set)"), "{e}");
+    }
+
+    #[test]
+    fn the_heart_physiology_is_read_by_dotted_path_and_range_checked() {
+        let text = "[scene]\nkind = \"heart\"\n[heart.circulation]\nemax = 1.15\n";
+        let file = load(text, "t", &["heart.rate=120".into()]).expect("valid");
+        let SceneKind::Heart(heart) = &file.kind else {
+            panic!("heart")
+        };
+        assert_eq!(heart.rate, 120.0);
+        assert_eq!(heart.circulation.emax, 1.15);
+        assert_eq!(
+            heart.circulation.emin, 0.08,
+            "the others keep their defaults"
+        );
+        let defaults = load("[scene]\nkind = \"heart\"\n", "t", &[]).expect("valid");
+        let SceneKind::Heart(heart) = &defaults.kind else {
+            panic!("heart")
+        };
+        assert_eq!(heart.physiology(), sph_heart::Physiology::default());
+        let e = error(text, &["heart.circulation.emax=-1"]);
+        assert!(
+            e.contains("`heart.circulation.emax` = -1 is out of range: allowed 1 ≤ heart.circulation.emax ≤ 3.5 mmHg/mL"),
+            "{e}"
+        );
+        let e = error(
+            "[scene]\nkind = \"heart\"\n[heart.electro]\nepsilon = \"fast\"\n",
+            &[],
+        );
+        assert!(
+            e.contains("`heart.electro.epsilon` (line 4): invalid type"),
+            "{e}"
+        );
+        let e = error("[scene]\nkind = \"heart\"\n", &["heart.geometry.width=50"]);
+        assert!(
+            e.contains("`heart.geometry.width` (set by --set): unknown field"),
+            "{e}"
+        );
     }
 
     #[test]

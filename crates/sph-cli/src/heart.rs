@@ -25,6 +25,8 @@ use crate::run::Scenario;
 pub struct Heart {
     heart: HeartSimulation,
     beats: usize,
+    /// The heart rate (bpm), for the progress fraction.
+    rate: f64,
     /// The flow at the largest aortic outflow so far (peak ejection).
     peak: Option<FlowSnapshot>,
     /// The flow at the largest mitral inflow so far (peak filling).
@@ -52,9 +54,11 @@ impl Heart {
     /// Builds the coupled simulation (runs the 0-D warm-up beats first).
     pub fn new(scene: &HeartScene, file: &SceneFile) -> anyhow::Result<Self> {
         let sph = sph_parameters(scene, file)?;
-        let heart = HeartSimulation::new(HeartParameters::default(), sph).map_err(heart_error)?;
+        let parameters = heart_parameters(scene)?;
+        let heart = HeartSimulation::new(parameters, sph).map_err(heart_error)?;
         Ok(Self {
             beats: scene.beats,
+            rate: scene.rate,
             mitral_open: heart.model().valves_open().0,
             heart,
             peak: None,
@@ -72,10 +76,11 @@ impl Heart {
         checkpoint: &Checkpoint,
     ) -> anyhow::Result<Self> {
         let sph = sph_parameters(scene, file)?;
-        let (heart, flows) = resume_simulation(HeartParameters::default(), sph, checkpoint)?;
+        let (heart, flows) = resume_simulation(heart_parameters(scene)?, sph, checkpoint)?;
         Ok(Self {
             heart,
             beats: scene.beats,
+            rate: scene.rate,
             peak: flows.peak,
             filling: flows.filling,
             end_diastole: flows.end_diastole,
@@ -94,6 +99,19 @@ pub struct HeartCheckpoint {
     filling: Option<FlowSnapshot>,
     end_diastole: Option<FlowSnapshot>,
     mitral_open: bool,
+}
+
+/// The heart's [`HeartParameters`] from the scene's physiology (rate,
+/// `[heart.circulation]`, `[heart.electro]`, `[heart.geometry]`; the ranges
+/// were checked with the file), after the 0-D model check of
+/// [`sph_heart::Physiology::check_model`].
+fn heart_parameters(scene: &HeartScene) -> anyhow::Result<HeartParameters> {
+    let physiology = scene.physiology();
+    let parameters = physiology.parameters().map_err(heart_error)?;
+    physiology
+        .check_model()
+        .map_err(|e| input_error(format!("invalid heart scene: {e}")))?;
+    Ok(parameters)
 }
 
 /// The heart's [`SphParameters`] from the scene file (its `fluid.dx`,
@@ -117,6 +135,7 @@ fn sph_parameters(scene: &HeartScene, file: &SceneFile) -> anyhow::Result<SphPar
         // The time step's speed allowance keeps its ratio to c0 (1/10).
         expected_speed: defaults.expected_speed * sound_speed / defaults.sound_speed,
         warmup_beats: scene.warmup_beats,
+        kinematic_viscosity: scene.blood.viscosity,
         ..defaults
     })
 }
@@ -260,7 +279,7 @@ fn reject_unused_fluid_fields(fluid: &FluidSection) -> anyhow::Result<()> {
     };
     if unused != FluidSection::default() {
         return Err(input_error(
-            "the heart scene reads only `fluid.dx`, `fluid.support_ratio` and `fluid.sound_speed` from [fluid] (blood: ρ0 = 1060 kg/m³, ν = 2e-5 m²/s; defaults dx = 1e-3 m, h/dx = 3 (at most 3 mm, at least 2 dx), c0 = 15 m/s, see docs/validation.md); remove the other [fluid] fields",
+            "the heart scene reads only `fluid.dx`, `fluid.support_ratio` and `fluid.sound_speed` from [fluid] (blood: ρ0 = 1060 kg/m³, its viscosity is `heart.blood.viscosity`, default ν = 2e-5 m²/s; defaults dx = 1e-3 m, h/dx = 3 (at most 3 mm, at least 2 dx), c0 = 15 m/s, see docs/validation.md); remove the other [fluid] fields",
         ));
     }
     Ok(())
@@ -297,7 +316,7 @@ impl Scenario for Heart {
     }
 
     fn fraction(&self, _end_time: f64) -> f64 {
-        let period = 60.0 / 75.0;
+        let period = 60.0 / self.rate;
         let elapsed = self.heart.model().time() - self.heart.start_time();
         (elapsed / (period * self.beats as f64)).clamp(0.0, 0.999)
     }

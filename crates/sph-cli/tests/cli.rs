@@ -342,6 +342,56 @@ fn the_heart_interrupted_mid_beat_resumes_from_its_checkpoint_bit_identical() {
     }
 }
 
+/// Every scene under `scenes/examples/` passes `sph check` (parse, ranges,
+/// the 0-D model check, and a build with warm-up, fill and relaxation),
+/// coarse; the heart examples also run 50 ms of SPH blood, and their
+/// effective scene keeps the physiology they set.
+#[test]
+fn the_example_hearts_parse_build_and_run() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/examples");
+    let mut names: Vec<String> = Vec::new();
+    for entry in fs::read_dir(root).expect("scenes/examples/") {
+        let path = entry.unwrap().path();
+        let name = path.file_stem().unwrap().to_string_lossy().into_owned();
+        let coarse = ["--set", "fluid.dx=0.002", "--set", "heart.warmup_beats=1"];
+        let mut args = vec!["check", path.to_str().unwrap()];
+        args.extend_from_slice(&coarse);
+        let output = run(&args);
+        assert!(output.status.success(), "{name}: {}", stderr(&output));
+        let dir = tmp.path().join(&name);
+        let mut args = vec![
+            "run",
+            path.to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+            "--end-time",
+            "0.05",
+            "--fps",
+            "0",
+            "--renderer",
+            "cpu",
+            "--quiet",
+        ];
+        args.extend_from_slice(&coarse);
+        let output = run(&args);
+        assert!(output.status.success(), "{name}: {}", stderr(&output));
+        assert!(dir.join("timeseries.csv").is_file(), "{name}");
+        let scene = fs::read_to_string(dir.join("scene.toml")).unwrap();
+        match name.as_str() {
+            "heart_tachycardia" => assert!(scene.contains("rate = 120"), "{scene}"),
+            "heart_weak_ventricle" => assert!(scene.contains("emax = 1.15"), "{scene}"),
+            _ => {}
+        }
+        names.push(name);
+    }
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    assert!(
+        names.contains(&"heart_tachycardia") && names.contains(&"heart_weak_ventricle"),
+        "{names:?}"
+    );
+}
+
 #[test]
 fn a_directory_holding_another_run_is_not_overwritten_without_force() {
     let tmp = tempfile::tempdir().expect("temp dir");
@@ -400,6 +450,9 @@ fn the_commands_help_and_list() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
     for entry in fs::read_dir(root).expect("scenes/") {
         let path = entry.unwrap().path();
+        if path.is_dir() {
+            continue; // scenes/examples: `the_example_hearts_parse_build_and_run`
+        }
         let output = run(&["check", path.to_str().unwrap()]);
         assert!(
             output.status.success(),
@@ -700,6 +753,80 @@ fn bad_input_gets_exit_code_2_and_a_message_naming_the_problem() {
                 "scene.height=0.2".into(),
             ],
             "must lie above the pool",
+        ),
+        // The heart's physiology: each field by its dotted path, the value and
+        // the range with its unit (docs/heart.md §11).
+        (
+            vec![
+                "check".into(),
+                "heart".into(),
+                "--set".into(),
+                "heart.circulation.emax=-1".into(),
+            ],
+            "`heart.circulation.emax` = -1 is out of range: allowed 1 ≤ heart.circulation.emax ≤ 3.5 mmHg/mL",
+        ),
+        (
+            vec![
+                "check".into(),
+                "heart".into(),
+                "--set".into(),
+                "heart.rate=200".into(),
+            ],
+            "`heart.rate` = 200 is out of range: allowed 50 ≤ heart.rate ≤ 150 bpm",
+        ),
+        (
+            vec![
+                "check".into(),
+                "heart".into(),
+                "--set".into(),
+                "heart.electro.tau2=5".into(),
+            ],
+            "`heart.electro.tau2` = 5 is out of range: allowed 15 ≤ heart.electro.tau2 ≤ 60 ms",
+        ),
+        (
+            vec![
+                "check".into(),
+                "heart".into(),
+                "--set".into(),
+                "heart.geometry.diameter=70".into(),
+            ],
+            "`heart.geometry.diameter` = 70 is out of range: allowed 50 ≤ heart.geometry.diameter ≤ 60 mm",
+        ),
+        (
+            vec![
+                "check".into(),
+                "heart".into(),
+                "--set".into(),
+                "heart.blood.viscosity=3.3e-6".into(),
+            ],
+            "`heart.blood.viscosity` = 0.0000033 is out of range: allowed 0.00001 ≤ heart.blood.viscosity ≤ 0.00004 m²/s",
+        ),
+        (
+            vec![
+                "check".into(),
+                "heart".into(),
+                "--set".into(),
+                "heart.circulation.emaks=2".into(),
+            ],
+            "`heart.circulation.emaks` (set by --set): unknown field",
+        ),
+        (
+            vec![
+                "check".into(),
+                "heart".into(),
+                "--set".into(),
+                "heart.circulation.p_la=14".into(),
+            ],
+            "resting filled volume",
+        ),
+        (
+            vec![
+                "check".into(),
+                "heart".into(),
+                "--set".into(),
+                "heart.circulation.p_la=5".into(),
+            ],
+            "hinges come",
         ),
         (
             vec![

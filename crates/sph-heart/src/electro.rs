@@ -17,7 +17,7 @@
 
 use crate::error::{HeartError, invalid, positive};
 use crate::fhn::{Cable, FhnIntegrator, FhnParameters, Oscillator};
-use crate::units::FHN_TIME_UNIT;
+use crate::units::{FHN_TIME_UNIT, SA_PERIOD_FHN};
 
 /// How active tension follows the membrane variable.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -71,6 +71,10 @@ pub struct ElectroParameters {
     pub pacing_half_width: f64,
     /// FHN length unit (m): maps the wall's arc length to cable units. Default 12.483 mm.
     pub length_unit: f64,
+    /// FHN time unit (s): maps model seconds to FHN time for the SA node and
+    /// the cable. Default [`FHN_TIME_UNIT`] (20.2663 ms, 75 bpm at I = 0.5);
+    /// [`ElectroParameters::at_rate`] sets it from a heart rate.
+    pub time_unit: f64,
     /// Active tension law.
     pub tension: TensionLaw,
 }
@@ -86,12 +90,55 @@ impl Default for ElectroParameters {
             pacing_duration: 2.0,
             pacing_half_width: 1.0,
             length_unit: crate::units::FHN_LENGTH_UNIT,
+            time_unit: FHN_TIME_UNIT,
             tension: TensionLaw::default(),
         }
     }
 }
 
 impl ElectroParameters {
+    /// The SA node's period in FHN time units: [`SA_PERIOD_FHN`] for the
+    /// default cells and SA current, else measured (RK4, dt 0.01, after a
+    /// transient of 300 units, over 400 units). `None` if it does not oscillate.
+    pub fn sa_period(&self) -> Option<f64> {
+        let defaults = Self::default();
+        if self.fhn == defaults.fhn && self.sa_current == defaults.sa_current {
+            return Some(SA_PERIOD_FHN);
+        }
+        Oscillator::period(
+            self.fhn,
+            self.sa_current,
+            0.01,
+            FhnIntegrator::Rk4,
+            300.0,
+            400.0,
+        )
+    }
+
+    /// These parameters beating at `bpm`, with the wall's conduction velocity
+    /// kept (docs/heart.md §11): the FHN time unit becomes `(60/bpm)/T_SA`, so
+    /// the SA node fires every 60/bpm s and every FHN time scale (action
+    /// potential, refractory period, pacing window) scales with the cycle; the
+    /// length unit scales by the same factor, so the conduction velocity in
+    /// m/s (length unit / time unit × the FHN pulse speed) is unchanged. At
+    /// 75 bpm with the default cells both units are exactly the defaults.
+    pub fn at_rate(self, bpm: f64) -> Result<Self, HeartError> {
+        positive("electro.rate", bpm)?;
+        let period = self.sa_period().ok_or_else(|| {
+            invalid(
+                "electro.sa_current",
+                self.sa_current,
+                "a current at which the SA node oscillates",
+            )
+        })?;
+        let time_unit = (60.0 / bpm) / period;
+        Ok(Self {
+            length_unit: self.length_unit * (time_unit / self.time_unit),
+            time_unit,
+            ..self
+        })
+    }
+
     /// Checks every field.
     pub fn validate(&self) -> Result<(), HeartError> {
         self.fhn.validate()?;
@@ -117,6 +164,7 @@ impl ElectroParameters {
         positive("electro.pacing_duration", self.pacing_duration)?;
         positive("electro.pacing_half_width", self.pacing_half_width)?;
         positive("electro.length_unit", self.length_unit)?;
+        positive("electro.time_unit", self.time_unit)?;
         match self.tension {
             TensionLaw::LowPass { tau1, tau2 } => {
                 positive("electro.tension.tau1", tau1)?;
@@ -219,7 +267,7 @@ impl Electrophysiology {
                 break;
             }
         }
-        let lead_units = (lead / FHN_TIME_UNIT).rem_euclid(period);
+        let lead_units = (lead / parameters.time_unit).rem_euclid(period);
         let run = period - lead_units;
         let steps = (run / dt).round() as usize;
         for _ in 0..steps {
@@ -231,7 +279,7 @@ impl Electrophysiology {
     /// Advances by `dt` seconds. Returns the SA upstroke time (s) if a beat
     /// started in this step.
     pub fn step(&mut self, dt: f64) -> Option<f64> {
-        let units = dt / FHN_TIME_UNIT;
+        let units = dt / self.parameters.time_unit;
         let start = self.time;
         let end = start + dt;
         // SA node (RK4 at this step: dt ≪ its time scales).
@@ -241,7 +289,7 @@ impl Electrophysiology {
         if before < 0.0 && self.sa.v >= 0.0 {
             let t = start + dt * before / (before - self.sa.v);
             self.beats.push(t);
-            self.pacing_until = t + self.parameters.pacing_duration * FHN_TIME_UNIT;
+            self.pacing_until = t + self.parameters.pacing_duration * self.parameters.time_unit;
             beat = Some(t);
         }
         // Pacing current on the apex patch while the window covers the step's middle.

@@ -15,6 +15,8 @@
 //!   volume, the contraction factor β, apex-to-base weights, hinge guard.
 //! - [`model`]: [`HeartModel`], the 0-D + cable heart that runs many beats
 //!   fast, with a 1 ms time series and per-beat [`BeatMetrics`].
+//! - [`physiology`]: [`Physiology`], the heart in clinical units (rate,
+//!   circulation, excitation, chamber) with the ranges the model handles.
 //! - [`sph`]: [`HeartSimulation`], the coupled 0-D + cable + wall + SPH run.
 //! - [`validation`]: the checks of docs/heart.md §7 as data.
 //!
@@ -41,11 +43,13 @@ pub mod error;
 pub mod fhn;
 pub mod geometry;
 pub mod model;
+pub mod physiology;
 pub mod sph;
 pub mod units;
 pub mod validation;
 
 pub use error::HeartError;
 pub use model::{BeatMetrics, HeartModel, HeartParameters, Sample, Timing};
+pub use physiology::Physiology;
 pub use sph::{HeartSimulation, SphParameters, SphSample};
 pub use validation::{Check, validation_checks};
