@@ -408,7 +408,7 @@ mod tests {
         let normal = last_beat(Physiology::default());
         let fast = last_beat(Physiology::at_rate(120.0));
         let mut weak = Physiology::default();
-        weak.circulation.emax = 0.5 * weak.circulation.emax;
+        weak.circulation.emax *= 0.5;
         let weak = last_beat(weak);
         assert!((fast.hr_bpm - 120.0).abs() < 0.12, "{}", fast.hr_bpm);
         // Less filling time: smaller EDV, SV and EF; the output per minute
