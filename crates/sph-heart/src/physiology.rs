@@ -286,7 +286,7 @@ impl Physiology {
                 "circulation.p_la",
                 c.p_la,
                 format!(
-                    "a resting filled volume V0 + P_LA/Emin = {fill:.1} mL at most {MAX_FILL_RATIO} × the chamber's (2/3)π a b² = {chamber:.1} mL: lower p_la or v0, raise emin, or enlarge geometry.length or geometry.diameter"
+                    "a resting filled volume V0 + P_LA/Emin = {fill:.1} mL at most {MAX_FILL_RATIO} × the chamber's (2/3)π a b² = {chamber:.1} mL: lower `heart.circulation.p_la` or `.v0`, raise `.emin`, or enlarge `heart.geometry.length` or `.diameter`"
                 ),
             ));
         }
@@ -310,7 +310,7 @@ impl Physiology {
             .find(|b| b.activations.iter().any(|count| *count != 1))
         {
             return Err(format!(
-                "at {} bpm the wall does not follow the SA node 1:1 (beat {}): lower `rate` or change `electro`",
+                "at {} bpm the wall does not follow the SA node 1:1 (beat {}): lower `heart.rate` or change `heart.electro`",
                 self.rate, beat.index
             ));
         }
@@ -324,7 +324,7 @@ impl Physiology {
             .fold(f64::INFINITY, f64::min);
         if clearance < MIN_HINGE_CLEARANCE {
             return Err(format!(
-                "the chamber empties so far below its end-diastolic shape ({:.1} mL, `geometry`) that its hinges come {:.2} mm from the valve ports at end-systole (at least {} mm needed): the circulation fills it too little (raise `circulation.p_la`, lower `circulation.emin` or `circulation.r_mv`) or empties it too far (lower `circulation.emax`, raise `circulation.r_p`), or make `geometry.diameter` smaller",
+                "the chamber empties so far below its end-diastolic shape ({:.1} mL, `heart.geometry`) that its hinges come {:.2} mm from the valve ports at end-systole (at least {} mm needed): the circulation fills it too little (raise `heart.circulation.p_la`, lower `heart.circulation.emin` or `heart.circulation.r_mv`) or empties it too far (lower `heart.circulation.emax`, raise `heart.circulation.r_p`), or make `heart.geometry.diameter` smaller",
                 g.end_diastolic_volume() / ML,
                 clearance * 1e3,
                 MIN_HINGE_CLEARANCE * 1e3
@@ -333,7 +333,7 @@ impl Physiology {
         let ef = beats.last().map_or(0.0, |b| b.ef);
         if ef < MIN_EJECTION_FRACTION {
             return Err(format!(
-                "the ventricle barely ejects (EF {ef:.3} < {MIN_EJECTION_FRACTION}): at {} bpm the tension (`electro.tau1`, `electro.tau2`) or the conduction (`electro.conduction_velocity`) leaves no time to relax and fill",
+                "the ventricle barely ejects (EF {ef:.3} < {MIN_EJECTION_FRACTION}): at {} bpm the tension (`heart.electro.tau1`, `heart.electro.tau2`) or the conduction (`heart.electro.conduction_velocity`) leaves no time to relax and fill",
                 self.rate
             ));
         }
