@@ -466,7 +466,7 @@ impl Default for HeartScene {
 }
 
 impl HeartScene {
-    /// The physiology of the scene (unchecked; [`check`] checks it).
+    /// The physiology of the scene (unchecked here; [`load`] checks its ranges).
     pub fn physiology(&self) -> sph_heart::Physiology {
         sph_heart::Physiology {
             rate: self.rate,
