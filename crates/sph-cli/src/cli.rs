@@ -5,7 +5,7 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 use crate::config::{self, InputError, SceneFile, input_error};
 use crate::run::{Options, Outcome, Scenario};
@@ -49,8 +49,19 @@ enum Command {
         #[arg(long = "set", value_name = "PATH=VALUE")]
         set: Vec<String>,
     },
-    /// List the built-in scenes.
-    Scenes,
+    /// List the built-in scenes and examples, or print one as a commented template.
+    Scenes {
+        /// Print this scene's file (a built-in or an example name), e.g.
+        /// `sph scenes --show dam_break > my.toml && sph run my.toml`.
+        #[arg(long, value_name = "NAME")]
+        show: Option<String>,
+    },
+    /// Print every field of [fluid], [fluid.time_step], [boundary], [run] and [output]: unit, default, allowed range.
+    Fields {
+        /// As the Markdown table of README.md.
+        #[arg(long)]
+        markdown: bool,
+    },
     /// Check a scene file (and overrides) without running it.
     Check {
         /// A TOML file or a built-in scene name.
@@ -102,7 +113,11 @@ fn names<T: serde::de::DeserializeOwned>() -> clap::builder::PossibleValuesParse
 
 /// Parses the command line, runs the command and returns the exit code.
 pub fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let matches = Cli::command().after_help(after_help()).get_matches();
+    let cli = match Cli::from_arg_matches(&matches) {
+        Ok(cli) => cli,
+        Err(e) => e.exit(),
+    };
     match dispatch(cli.command) {
         Ok(code) => code,
         Err(error) => {
@@ -147,20 +162,55 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
             crate::view::view(file, move || scenario(&for_build))?;
             Ok(ExitCode::SUCCESS)
         }
-        Command::Scenes => {
+        Command::Scenes { show: Some(name) } => {
+            let text = template(&name).ok_or_else(|| {
+                input_error(format!(
+                    "no scene `{name}`; the names are: {}",
+                    template_names().join(", ")
+                ))
+            })?;
+            print!("{text}");
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Scenes { show: None } => {
             println!("Built-in scenes (`sph run NAME`; the files are in scenes/):");
             for b in scenes::BUILT_IN {
                 println!("  {:<18} {}", b.name, b.summary);
             }
             println!(
-                "Your own: a scene file with `kind = \"custom\"` (docs/custom_scenes.md; examples in scenes/examples/)."
+                "Your own: a scene file with `kind = \"custom\"` (docs/custom_scenes.md; examples in scenes/examples/):"
             );
+            for e in EXAMPLES {
+                println!("  {:<18} {}", e.name, e.summary);
+            }
+            println!(
+                "`sph scenes --show NAME > my.toml` prints any of them as a commented template (the examples' data files too: {})",
+                EXAMPLE_DATA
+                    .iter()
+                    .map(|(n, _)| *n)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Fields { markdown } => {
+            if markdown {
+                print!("{}", crate::fields::markdown());
+            } else {
+                print!("{}", crate::fields::text());
+                println!(
+                    "Not listed: [scene] (each kind's geometry: `sph scenes --show KIND`), [heart], and a custom scene's elements (docs/custom_scenes.md)."
+                );
+            }
             Ok(ExitCode::SUCCESS)
         }
         Command::Check { scene, set } => {
             let (text, source) = read_scene(&scene)?;
             let file = config::load(&text, &source, &set)?;
-            let (particles, fluid) = check_buildable(&file)?;
+            scenes::check_memory(&file)?;
+            let mut sim = scenario(&file)?;
+            let particles = sim.simulation().particles().len();
+            let fluid = *sim.simulation().parameters();
             // The heart runs for its beats (`run.end_time` only caps its SPH time).
             let until = match &file.kind {
                 config::SceneKind::Heart(h) => format!(
@@ -186,6 +236,9 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
                     scenes::estimated_bytes(&file) / 1048576.0
                 );
             }
+            for line in crate::probe::report(&file, sim.as_mut()) {
+                println!("{line}");
+            }
             Ok(ExitCode::SUCCESS)
         }
     }
@@ -210,15 +263,6 @@ fn read_scene(scene: &str) -> anyhow::Result<(String, String)> {
         ))
     })?;
     Ok((text, scene.to_string()))
-}
-
-/// Builds the scene once to check it (placement, solver validation); returns the particle count.
-/// Builds the scene: its particle count and the solver's fluid parameters.
-fn check_buildable(file: &SceneFile) -> anyhow::Result<(usize, sph_solver::FluidParameters)> {
-    scenes::check_memory(file)?;
-    let sim = scenario(file)?;
-    let simulation = sim.simulation();
-    Ok((simulation.particles().len(), *simulation.parameters()))
 }
 
 fn scenario(file: &SceneFile) -> anyhow::Result<Box<dyn Scenario>> {
@@ -377,39 +421,7 @@ fn finish(outcome: Outcome, out: &Path) -> anyhow::Result<ExitCode> {
     match outcome {
         Outcome::Completed(line) => {
             println!("Wrote {}:", out.display());
-            for (name, what) in [
-                ("frames/", "PNG frames"),
-                ("animation.gif", "animation"),
-                ("animation.mp4", "animation (ffmpeg)"),
-                ("particles.pvd", "ParaView collection of particles/*.vtp"),
-                ("particles/", "particle data per frame"),
-                ("frames.csv", "frame index"),
-                ("diagnostics.csv", "energies, dt, density error, counts"),
-                ("diagnostics.png", "diagnostics plot"),
-                ("timeseries.csv", "heart time series"),
-                ("beats.csv", "per-beat figures"),
-                ("activation.csv", "activation map along the wall"),
-                ("pv_loop.png", "pressure-volume loop"),
-                ("wiggers.png", "Wiggers diagram"),
-                ("activation.png", "activation map"),
-                ("snapshot_speed.png", "flow at peak ejection: speed"),
-                ("snapshot_vorticity.png", "flow at peak ejection: vorticity"),
-                (
-                    "snapshot_pressure.png",
-                    "flow at peak ejection: pressure (mmHg)",
-                ),
-                (
-                    "snapshot_filling_*.png",
-                    "the same at peak filling (largest mitral inflow)",
-                ),
-                (
-                    "snapshot_end_diastole_*.png",
-                    "the same at end-diastole (mitral closure)",
-                ),
-                ("resolved.toml", "every parameter as the solver got it"),
-                ("summary.json", "summary"),
-                ("checkpoint.bin", "checkpoint (`sph resume`)"),
-            ] {
+            for &(name, what) in OUTPUTS {
                 let probe = name.replace('*', "speed");
                 if out.join(probe).exists() {
                     println!("  {:<27} {what}", name);
@@ -423,4 +435,130 @@ fn finish(outcome: Outcome, out: &Path) -> anyhow::Result<ExitCode> {
             Ok(ExitCode::from(130))
         }
     }
+}
+
+/// The files a run directory can hold, and what each is (listed after a run
+/// and in `sph --help`).
+const OUTPUTS: &[(&str, &str)] = &[
+    ("frames/", "PNG frames"),
+    ("animation.gif", "animation"),
+    ("animation.mp4", "animation (ffmpeg)"),
+    ("particles.pvd", "ParaView collection of particles/*.vtp"),
+    ("particles/", "particle data per frame"),
+    ("frames.csv", "frame index"),
+    ("diagnostics.csv", "energies, dt, density error, counts"),
+    ("diagnostics.png", "diagnostics plot"),
+    ("timeseries.csv", "heart time series"),
+    ("beats.csv", "per-beat figures"),
+    ("activation.csv", "activation map along the wall"),
+    ("pv_loop.png", "pressure-volume loop"),
+    ("wiggers.png", "Wiggers diagram"),
+    ("activation.png", "activation map"),
+    ("snapshot_speed.png", "flow at peak ejection: speed"),
+    ("snapshot_vorticity.png", "flow at peak ejection: vorticity"),
+    (
+        "snapshot_pressure.png",
+        "flow at peak ejection: pressure (mmHg)",
+    ),
+    (
+        "snapshot_filling_*.png",
+        "the same at peak filling (largest mitral inflow)",
+    ),
+    (
+        "snapshot_end_diastole_*.png",
+        "the same at end-diastole (mitral closure)",
+    ),
+    ("resolved.toml", "every parameter as the solver got it"),
+    ("summary.json", "summary"),
+    ("checkpoint.bin", "checkpoint (`sph resume`)"),
+];
+
+/// An example scene of scenes/examples/, embedded for `sph scenes --show`.
+struct Example {
+    name: &'static str,
+    summary: &'static str,
+    toml: &'static str,
+}
+
+const EXAMPLES: &[Example] = &[
+    Example {
+        name: "colliding_columns",
+        summary: "two water columns thrown at each other",
+        toml: include_str!("../../../scenes/examples/colliding_columns.toml"),
+    },
+    Example {
+        name: "cylinder_flow",
+        summary: "flow past a cylinder, inflow to outflow",
+        toml: include_str!("../../../scenes/examples/cylinder_flow.toml"),
+    },
+    Example {
+        name: "sloshing_svg",
+        summary: "sloshing in an SVG-drawn tank (needs tank.svg beside it)",
+        toml: include_str!("../../../scenes/examples/sloshing_svg.toml"),
+    },
+    Example {
+        name: "wave_tank",
+        summary: "a paddle makes waves that run up a beach (needs beach.csv beside it)",
+        toml: include_str!("../../../scenes/examples/wave_tank.toml"),
+    },
+];
+
+/// The data files the examples read, by file name.
+const EXAMPLE_DATA: &[(&str, &str)] = &[
+    (
+        "beach.csv",
+        include_str!("../../../scenes/examples/beach.csv"),
+    ),
+    (
+        "tank.svg",
+        include_str!("../../../scenes/examples/tank.svg"),
+    ),
+];
+
+/// The text `sph scenes --show NAME` prints.
+fn template(name: &str) -> Option<&'static str> {
+    scenes::built_in(name)
+        .map(|b| b.toml)
+        .or_else(|| EXAMPLES.iter().find(|e| e.name == name).map(|e| e.toml))
+        .or_else(|| {
+            EXAMPLE_DATA
+                .iter()
+                .find(|(n, _)| *n == name)
+                .map(|(_, t)| *t)
+        })
+}
+
+/// Every name `sph scenes --show` takes.
+fn template_names() -> Vec<&'static str> {
+    scenes::BUILT_IN
+        .iter()
+        .map(|b| b.name)
+        .chain(EXAMPLES.iter().map(|e| e.name))
+        .chain(EXAMPLE_DATA.iter().map(|(n, _)| *n))
+        .collect()
+}
+
+/// `sph --help`'s closing text: scene kinds, where the format is documented,
+/// the outputs and the exit codes.
+fn after_help() -> String {
+    let mut text = String::from("Scene kinds (`[scene] kind`): ");
+    text.push_str(&config::kinds().join(", "));
+    text.push_str(
+        ".\n  Each built-in kind is a commented file in scenes/ (`sph scenes --show NAME`); `custom` builds a scene element by element.\n",
+    );
+    text.push_str(
+        "Scene format: README.md, section \"Scene format\" (and \"Your own scene\"); docs/custom_scenes.md for `kind = \"custom\"`; `sph fields` lists every [fluid], [boundary], [run] and [output] field with unit, default and range.\n",
+    );
+    text.push_str("\nA run writes into its directory (default out/<scene>/):\n");
+    text.push_str(&format!(
+        "  {:<27} the effective scene (file + --set), for `sph resume`\n",
+        run::SCENE_FILE
+    ));
+    for (name, what) in OUTPUTS {
+        text.push_str(&format!("  {name:<27} {what}\n"));
+    }
+    text.push_str(
+        "\nExit codes: 0 done; 1 the simulation or an output failed (e.g. a blow-up, naming the step); 2 bad input (command line, scene file, parameter, file, output directory or checkpoint: the message names it); 130 interrupted by Ctrl-C (a checkpoint was written: `sph resume DIR`).",
+    );
+    text
 }

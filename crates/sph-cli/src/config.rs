@@ -978,35 +978,9 @@ fn check(file: &SceneFile) -> anyhow::Result<()> {
         // Checked element by element as it was read.
         SceneKind::Custom(_) => {}
     }
-    let fluid = &file.fluid;
-    if let Some(dx) = fluid.dx {
-        positive("fluid.dx", dx.into())?;
-    }
-    if let Some(ratio) = fluid.support_ratio {
-        within("fluid.support_ratio", ratio.into(), 1.2, 5.0)?;
-    }
-    if let Some(p) = fluid.transport_pressure {
-        within("fluid.transport_pressure", p.into(), 0.0, 1e12)?;
-    }
-    let b = &file.boundary;
-    for (path, value) in [
-        ("boundary.restitution", b.restitution),
-        ("boundary.friction", b.friction),
-        ("boundary.no_slip", b.no_slip),
-    ] {
-        if let Some(value) = value {
-            within(path, value.into(), 0.0, 1.0)?;
-        }
-    }
-    let run = &file.run;
-    positive("run.end_time", run.end_time)?;
-    within("run.threads", run.threads as f64, 0.0, 1024.0)?;
-    within("run.checkpoint_interval", run.checkpoint_interval, 0.0, 1e9)?;
+    // [fluid], [fluid.time_step], [boundary], [run], [output]: one table.
+    crate::fields::check(file)?;
     let out = &file.output;
-    within("output.fps", out.fps, 0.0, 1000.0)?;
-    within("output.width", out.width.into(), 16.0, 8192.0)?;
-    within("output.height", out.height.into(), 16.0, 8192.0)?;
-    within("output.diagnostics_rate", out.diagnostics_rate, 0.0, 1e6)?;
     if let Some([lo, hi]) = out.color_range
         && !(lo.is_finite() && hi.is_finite() && lo < hi)
     {

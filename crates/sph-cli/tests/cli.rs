@@ -755,3 +755,184 @@ fn bad_input_gets_exit_code_2_and_a_message_naming_the_problem() {
         );
     }
 }
+
+#[test]
+fn help_names_the_scene_kinds_the_docs_the_outputs_and_the_exit_codes() {
+    let output = run(&["--help"]);
+    assert!(output.status.success());
+    let text = String::from_utf8_lossy(&output.stdout);
+    for kind in [
+        "dam_break",
+        "hydrostatic_tank",
+        "drop_into_pool",
+        "sloshing",
+        "piston",
+        "poiseuille",
+        "couette",
+        "taylor_green",
+        "heart",
+        "custom",
+    ] {
+        assert!(text.contains(kind), "{kind}: {text}");
+    }
+    for needle in [
+        "README.md, section \"Scene format\"",
+        "docs/custom_scenes.md",
+        "sph fields",
+        "scene.toml",
+        "frames/",
+        "diagnostics.csv",
+        "summary.json",
+        "resolved.toml",
+        "checkpoint.bin",
+        "particles.pvd",
+        "Exit codes: 0 done; 1",
+        "2 bad input",
+        "130 interrupted",
+    ] {
+        assert!(text.contains(needle), "{needle}: {text}");
+    }
+    // The documented codes are the real ones: 2 for a bad command line and a bad field.
+    assert_eq!(run(&["run", "--no-such-flag"]).status.code(), Some(2));
+    let output = run(&["check", "dam_break", "--set", "run.end_time=-1"]);
+    assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
+}
+
+#[test]
+fn scenes_show_prints_every_template_and_the_printed_dam_break_runs() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
+    let tmp = tempfile::tempdir().expect("temp dir");
+    for (name, file) in [
+        ("dam_break", "dam_break.toml"),
+        ("hydrostatic_tank", "hydrostatic_tank.toml"),
+        ("drop_into_pool", "drop_into_pool.toml"),
+        ("sloshing", "sloshing.toml"),
+        ("piston", "piston.toml"),
+        ("poiseuille", "poiseuille.toml"),
+        ("couette", "couette.toml"),
+        ("taylor_green", "taylor_green.toml"),
+        ("heart", "heart.toml"),
+        ("colliding_columns", "examples/colliding_columns.toml"),
+        ("cylinder_flow", "examples/cylinder_flow.toml"),
+        ("sloshing_svg", "examples/sloshing_svg.toml"),
+        ("wave_tank", "examples/wave_tank.toml"),
+        ("beach.csv", "examples/beach.csv"),
+        ("tank.svg", "examples/tank.svg"),
+    ] {
+        let output = run(&["scenes", "--show", name]);
+        assert!(output.status.success(), "{name}: {}", stderr(&output));
+        let expected = fs::read_to_string(root.join(file)).expect("scene file");
+        assert_eq!(String::from_utf8_lossy(&output.stdout), expected, "{name}");
+        // The printed examples parse and build where their data files lie beside them.
+        let printed = tmp.path().join(Path::new(file).file_name().unwrap());
+        fs::write(&printed, &output.stdout).unwrap();
+    }
+    for example in [
+        "wave_tank.toml",
+        "sloshing_svg.toml",
+        "colliding_columns.toml",
+    ] {
+        let path = tmp.path().join(example);
+        let output = run(&["check", path.to_str().unwrap(), "--set", "fluid.dx=0.05"]);
+        assert!(output.status.success(), "{example}: {}", stderr(&output));
+    }
+    // `sph scenes --show dam_break > my.toml && sph run my.toml`.
+    let output = run(&["scenes", "--show", "dam_break"]);
+    let my = scene_file(
+        tmp.path(),
+        "my.toml",
+        &String::from_utf8_lossy(&output.stdout),
+    );
+    let dir = tmp.path().join("out");
+    let mut args = vec![
+        "run",
+        my.to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+        "--end-time",
+        "0.05",
+    ];
+    args.extend_from_slice(TINY);
+    let output = run(&args);
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(dir.join("summary.json").is_file());
+    // An unknown name: exit 2 and the names.
+    let output = run(&["scenes", "--show", "dam_brake"]);
+    assert_eq!(output.status.code(), Some(2));
+    let message = stderr(&output);
+    for name in ["dam_break", "heart", "wave_tank", "beach.csv"] {
+        assert!(message.contains(name), "{message}");
+    }
+    // The listing names the examples and --show.
+    let text = String::from_utf8_lossy(&run(&["scenes"]).stdout).into_owned();
+    assert!(
+        text.contains("wave_tank") && text.contains("--show"),
+        "{text}"
+    );
+}
+
+#[test]
+fn fields_lists_every_checked_field_with_its_range() {
+    let output = run(&["fields"]);
+    assert!(output.status.success());
+    let text = String::from_utf8_lossy(&output.stdout);
+    for needle in [
+        "fluid.support_ratio",
+        "≥ 1.2, ≤ 5",
+        "fluid.time_step.courant",
+        "boundary.restitution",
+        "run.end_time",
+        "output.diagnostics_rate",
+        "Not listed: [scene]",
+    ] {
+        assert!(text.contains(needle), "{needle}: {text}");
+    }
+    // README's table is `sph fields --markdown`, byte for byte.
+    let output = run(&["fields", "--markdown"]);
+    let table = String::from_utf8_lossy(&output.stdout).into_owned();
+    let readme = fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../README.md"))
+        .expect("README.md");
+    let start = "<!-- sph fields --markdown: start -->\n";
+    let end = "<!-- sph fields --markdown: end -->";
+    let inner = &readme[readme.find(start).expect("start marker") + start.len()
+        ..readme.find(end).expect("end marker")];
+    assert_eq!(
+        inner, table,
+        "README.md's field table is stale: paste `sph fields --markdown`"
+    );
+}
+
+#[test]
+fn check_estimates_steps_wall_time_and_disk_and_warns() {
+    let output = run(&["check", "dam_break", "--set", "fluid.dx=0.1"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = String::from_utf8_lossy(&output.stdout);
+    // 1 × 2 m column at dx = 0.1: 10 × 20 particles; c0 = 62.64 m/s, h = 0.1 m:
+    // dt = 0.4 × 0.1 / 62.64 = 6.39e-4 s, 3 s / dt = 4699 steps.
+    assert!(text.contains("with 200 particles"), "{text}");
+    assert!(text.contains("steps: about 4699 "), "{text}");
+    assert!(text.contains("wall time: about "), "{text}");
+    assert!(text.contains("timed probe steps took"), "{text}");
+    assert!(text.contains("disk: about "), "{text}");
+    assert!(!text.contains("warning"), "{text}");
+    // A fixed step above the acoustic limit, and 5 particles across the column.
+    let output = run(&[
+        "check",
+        "dam_break",
+        "--set",
+        "fluid.dx=0.2",
+        "--set",
+        "fluid.time_step.fixed=1e-2",
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        text.contains("warning: `fluid.time_step.fixed` = 0.01 s is above the acoustic limit"),
+        "{text}"
+    );
+    assert!(
+        text.contains("warning: very low resolution: 5.0 particles across `scene.column_width`"),
+        "{text}"
+    );
+    assert!(text.contains("steps: about 300 "), "{text}");
+}
