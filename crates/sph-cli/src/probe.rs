@@ -201,7 +201,8 @@ pub fn report(file: &SceneFile, sim: &mut dyn Scenario) -> Vec<String> {
             "the acoustic limit λ_c·h/c0 at rest; the flow's speed and forces can shorten the adaptive step",
         ),
     };
-    let steps = (time / dt).ceil();
+    // Slack for f32 steps (0.01 is 0.0099999998).
+    let steps = (time / dt * (1.0 - 1e-6)).ceil();
     lines.push(format!(
         "  steps: about {steps:.0} ({time} s of simulated time / dt = {dt:.3e} s, {how})"
     ));
@@ -239,7 +240,8 @@ pub fn report(file: &SceneFile, sim: &mut dyn Scenario) -> Vec<String> {
     }
     let (extent, what) = smallest_fluid_dimension(file, sim);
     let across = extent / f64::from(p.particle_spacing);
-    if across < MIN_PARTICLES_ACROSS {
+    // 1 m / 0.1 m in f32 is 9.99999…: compare with a little slack.
+    if across < MIN_PARTICLES_ACROSS - 1e-3 {
         lines.push(format!(
             "warning: very low resolution: {across:.1} particles across {what} ({extent} m at dx = {} m); at least {MIN_PARTICLES_ACROSS} are needed for a meaningful flow",
             p.particle_spacing

@@ -654,7 +654,7 @@ fn bad_input_gets_exit_code_2_and_a_message_naming_the_problem() {
                 "--set".into(),
                 "fluid.gamma=20".into(),
             ],
-            "invalid parameter `fluid.gamma` = 20: allowed a number in [1, 10]",
+            "`fluid.gamma` = 20 is out of range: allowed 1 ≤ fluid.gamma ≤ 10",
         ),
         (
             vec![
