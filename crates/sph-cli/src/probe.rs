@@ -120,18 +120,25 @@ pub fn probe(sim: &mut dyn Scenario) -> anyhow::Result<Probe> {
     })
 }
 
-/// Bytes per particle of a VTK `.vtp` frame (ASCII: 11 numbers of ~12 characters, plus the vertex arrays).
-const VTP_BYTES_PER_PARTICLE: f64 = 150.0;
+// Measured on a dam break (800 particles, 16 frames of 960 × 540 px, sph
+// 0.1): 96 B per particle per .vtp frame, 0.17 B per PNG pixel, 0.1 B per
+// GIF pixel, 88 B per diagnostics row, 34 B per particle of checkpoint,
+// 420 kB of diagnostics.png.
+
+/// Bytes per particle of a VTK `.vtp` frame (ASCII).
+const VTP_BYTES_PER_PARTICLE: f64 = 100.0;
 /// Bytes per particle of a CSV frame (6 numbers).
 const CSV_BYTES_PER_PARTICLE: f64 = 70.0;
 /// Bytes per pixel of a PNG frame (mostly flat background).
-const PNG_BYTES_PER_PIXEL: f64 = 0.15;
+const PNG_BYTES_PER_PIXEL: f64 = 0.17;
 /// Bytes per pixel of a GIF frame (640 px wide).
-const GIF_BYTES_PER_PIXEL: f64 = 0.3;
+const GIF_BYTES_PER_PIXEL: f64 = 0.1;
 /// Bytes per diagnostics row.
-const DIAGNOSTICS_ROW_BYTES: f64 = 130.0;
+const DIAGNOSTICS_ROW_BYTES: f64 = 90.0;
 /// Bytes per particle of the checkpoint.
-const CHECKPOINT_BYTES_PER_PARTICLE: f64 = 64.0;
+const CHECKPOINT_BYTES_PER_PARTICLE: f64 = 40.0;
+/// The plots (diagnostics.png; the heart's a few more).
+const PLOT_BYTES: f64 = 500e3;
 
 /// Estimated disk use of a run's outputs (bytes), and the number of frames.
 pub fn disk_estimate(file: &SceneFile, particles: usize) -> (f64, u64) {
@@ -159,7 +166,7 @@ pub fn disk_estimate(file: &SceneFile, particles: usize) -> (f64, u64) {
         bytes += frames as f64 * gif_pixels * GIF_BYTES_PER_PIXEL;
     }
     bytes += time * out.diagnostics_rate * DIAGNOSTICS_ROW_BYTES;
-    bytes += n * CHECKPOINT_BYTES_PER_PARTICLE;
+    bytes += n * CHECKPOINT_BYTES_PER_PARTICLE + PLOT_BYTES;
     (bytes, frames)
 }
 
@@ -223,7 +230,7 @@ pub fn report(file: &SceneFile, sim: &mut dyn Scenario) -> Vec<String> {
     }
     let (bytes, frames) = disk_estimate(file, particles);
     lines.push(format!(
-        "  disk: about {} ({frames} frames of {} × {} px, particle data `{}`, diagnostics, checkpoint)",
+        "  disk: about {} ({frames} frames of {} × {} px, particle data `{}`, diagnostics, plots, checkpoint)",
         human_bytes(bytes),
         file.output.width,
         file.output.height,

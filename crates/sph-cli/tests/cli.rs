@@ -936,3 +936,65 @@ fn check_estimates_steps_wall_time_and_disk_and_warns() {
     );
     assert!(text.contains("steps: about 300 "), "{text}");
 }
+
+/// Bytes of every file under `dir`.
+fn disk_use(dir: &Path) -> u64 {
+    fs::read_dir(dir)
+        .expect("dir")
+        .map(|e| {
+            let path = e.unwrap().path();
+            if path.is_dir() {
+                disk_use(&path)
+            } else {
+                fs::metadata(&path).unwrap().len()
+            }
+        })
+        .sum()
+}
+
+#[test]
+fn checks_disk_estimate_is_within_a_factor_of_two_of_the_run() {
+    let set = [
+        "--set",
+        "fluid.dx=0.05",
+        "--set",
+        "run.end_time=0.5",
+        "--set",
+        "output.renderer=cpu",
+    ];
+    let mut args = vec!["check", "dam_break"];
+    args.extend_from_slice(&set);
+    let output = run(&args);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = String::from_utf8_lossy(&output.stdout).into_owned();
+    let line = text
+        .lines()
+        .find(|l| l.contains("disk: about "))
+        .expect("disk line");
+    let words: Vec<&str> = line.split_whitespace().collect();
+    let value: f64 = words[2].parse().expect("a number");
+    let estimate = value
+        * match words[3] {
+            "KiB" => 1024.0,
+            "MiB" => 1048576.0,
+            "GiB" => 1073741824.0,
+            other => panic!("{other}"),
+        };
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let dir = tmp.path().join("out");
+    let mut args = vec![
+        "run",
+        "dam_break",
+        "--quiet",
+        "--out",
+        dir.to_str().unwrap(),
+    ];
+    args.extend_from_slice(&set);
+    let output = run(&args);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let actual = disk_use(&dir) as f64;
+    assert!(
+        estimate > 0.5 * actual && estimate < 2.0 * actual,
+        "estimate {estimate} B, actual {actual} B"
+    );
+}
