@@ -3,7 +3,8 @@
 //! The `sph` runner as a library: scene files ([`config`]), custom scenes
 //! ([`custom`]), the built-in scenes ([`scenes`]), the run loop ([`run`]), output writers ([`output`]),
 //! checkpoints ([`checkpoint`]), frames ([`render`]), the heart scene
-//! ([`heart`]), the live viewer ([`view`]) and the command line ([`cli`]). The binary `sph` is
+//! ([`heart`]), the live viewer ([`view`]), the scene-file field table ([`fields`]), `sph check`'s
+//! estimates ([`probe`]) and the command line ([`cli`]). The binary `sph` is
 //! [`cli::main`].
 //!
 //! `sph` runs 2D SPH scenes from TOML files and writes PNG frames, an
