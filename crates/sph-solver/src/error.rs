@@ -161,6 +161,21 @@ pub enum SolverError {
         /// The limit (m).
         limit: f32,
     },
+    /// An iterative pressure solve (DFSPH) diverged: its error became
+    /// non-finite or grew for many iterations in a row.
+    #[error(
+        "step {step}: the DFSPH {solve} solve diverged at iteration {iteration} (mean error {error:.3e}); lower the time step (fluid.time_step.courant) or check the scene"
+    )]
+    SolveDiverged {
+        /// Step number.
+        step: u64,
+        /// `density` or `divergence`.
+        solve: &'static str,
+        /// The iteration at which it was detected.
+        iteration: u32,
+        /// The solve's mean error there.
+        error: f32,
+    },
     /// The neighbour grid rejected the input.
     #[error("neighbour grid: {0}")]
     Spatial(#[from] SpatialError),

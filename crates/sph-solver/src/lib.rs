@@ -42,6 +42,8 @@
 
 mod backend;
 pub mod boundary;
+mod dfsph;
+mod dfsph_passes;
 mod error;
 mod hold;
 mod lanes;
@@ -63,8 +65,8 @@ pub use hold::Hold;
 pub use names::{variant_name, variant_names};
 pub use openings::{Counters, Inflow, Outflow};
 pub use params::{
-    DensityKernel, EquationOfState, EquationOfStateKind, FluidParameters, Integrator, Preset,
-    PressureForce, PressureKernel, TimeStep, TimeStepLimit,
+    DensityKernel, DfsphParameters, EquationOfState, EquationOfStateKind, FluidParameters,
+    FluidScheme, Integrator, Preset, PressureForce, PressureKernel, TimeStep, TimeStepLimit,
 };
 pub use scene::{Domain, Scene};
 pub use solver::{InflowSnapshot, PhaseTimes, Solver, SolverSnapshot, WallSnapshot};

@@ -205,8 +205,8 @@ impl<'de> Deserializer<'de> for Introspect<'_> {
 mod tests {
     use super::{variant_name, variant_names};
     use crate::{
-        DensityKernel, EquationOfState, EquationOfStateKind, Integrator, Preset, PressureForce,
-        PressureKernel, TimeStep, TimeStepLimit, WallModel,
+        DensityKernel, EquationOfState, EquationOfStateKind, FluidScheme, Integrator, Preset,
+        PressureForce, PressureKernel, TimeStep, TimeStepLimit, WallModel,
     };
     use serde::Deserialize;
     use serde::de::IntoDeserializer;
@@ -229,10 +229,18 @@ mod tests {
         assert_eq!(variant_names::<EquationOfStateKind>(), ["linear", "tait"]);
         assert_eq!(variant_names::<EquationOfState>(), ["linear", "tait"]);
         assert_eq!(variant_names::<Preset>(), ["water", "paper"]);
+        assert_eq!(variant_names::<FluidScheme>(), ["wcsph", "dfsph"]);
         assert_eq!(variant_names::<TimeStep>(), ["adaptive", "fixed"]);
         assert_eq!(
             variant_names::<TimeStepLimit>(),
-            ["sound_speed", "force", "viscosity", "maximum", "fixed"]
+            [
+                "sound_speed",
+                "force",
+                "viscosity",
+                "maximum",
+                "fixed",
+                "particle_speed"
+            ]
         );
         assert!(variant_names::<f32>().is_empty());
     }
@@ -273,6 +281,7 @@ mod tests {
             TimeStepLimit::Viscosity,
             TimeStepLimit::Maximum,
             TimeStepLimit::Fixed,
+            TimeStepLimit::ParticleSpeed,
         ] {
             let d: StrDeserializer<'_, Error> = limit.name().into_deserializer();
             assert_eq!(TimeStepLimit::deserialize(d), Ok(limit));

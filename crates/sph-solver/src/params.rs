@@ -130,6 +130,48 @@ pub enum Integrator {
     VelocityVerlet,
 }
 
+/// The pressure scheme: how the fluid is kept near its rest density
+/// (docs/physics.md § Pressure solvers). A scene file's `fluid.scheme`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FluidScheme {
+    /// Weakly compressible SPH: pressure from the equation of state, explicit.
+    /// The default.
+    #[default]
+    Wcsph,
+    /// Divergence-free SPH (Bender & Koschier 2015, 2017): two iterative
+    /// solves per step, one on the velocity divergence, one on the density,
+    /// with a time step limited by the particle speed, not the sound speed.
+    Dfsph,
+}
+
+/// The stopping rules of the two DFSPH solves ([`FluidScheme::Dfsph`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DfsphParameters {
+    /// Mean compression `⟨max(ρ*/ρ0 − 1, 0)⟩` the density solve stops at (a
+    /// fraction: 1e-3 = 0.1 %).
+    pub density_tolerance: f32,
+    /// Mean compression rate `⟨max(Dρ/Dt, 0)⟩/ρ0` the divergence solve stops
+    /// at (1/s: 1e-3 = 0.1 % of ρ0 per second).
+    pub divergence_tolerance: f32,
+    /// Iterations each solve does at least.
+    pub min_iterations: u32,
+    /// Iterations each solve does at most; a solve that stops there is
+    /// counted and said once in the solver's warnings.
+    pub max_iterations: u32,
+}
+
+impl Default for DfsphParameters {
+    fn default() -> Self {
+        Self {
+            density_tolerance: 1e-3,
+            divergence_tolerance: 1e-3,
+            min_iterations: 2,
+            max_iterations: 100,
+        }
+    }
+}
+
 /// Which limit set a step's `dt` (reported in every [`StepStats`](crate::StepStats)).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -144,6 +186,8 @@ pub enum TimeStepLimit {
     Maximum,
     /// A fixed step given by the user.
     Fixed,
+    /// Particle-speed CFL `λ_c dx/|v|max` (DFSPH: no sound speed).
+    ParticleSpeed,
 }
 
 impl TimeStepLimit {
@@ -260,6 +304,10 @@ pub struct FluidParameters {
     /// without entering the momentum equation. For flows without a free
     /// surface (it pulls a free surface apart); ~ρ0 c0² is typical.
     pub transport_pressure: f32,
+    /// The pressure scheme ([`FluidScheme`]; WCSPH by default).
+    pub scheme: FluidScheme,
+    /// The DFSPH solves' stopping rules (read only by [`FluidScheme::Dfsph`]).
+    pub dfsph: DfsphParameters,
 }
 
 impl FluidParameters {
@@ -289,6 +337,8 @@ impl FluidParameters {
             wall_model: WallModel::Dummy,
             density_kernel: DensityKernel::WendlandC2,
             transport_pressure: 0.0,
+            scheme: FluidScheme::Wcsph,
+            dfsph: DfsphParameters::default(),
         }
     }
 
@@ -445,6 +495,7 @@ impl FluidParameters {
             }
             TimeStep::Fixed(dt) => positive("time_step.fixed", dt)?,
         }
+        self.validate_dfsph()?;
         let mut warnings = Vec::new();
         if expected_speed.is_finite() && expected_speed > 0.0 {
             // Mach 1/3 already means ~10 % density variation: reject; below
@@ -467,6 +518,68 @@ impl FluidParameters {
             }
         }
         Ok(warnings)
+    }
+
+    /// The DFSPH stopping rules (always: a scene names them whatever its
+    /// scheme), and, under DFSPH, the options it does not have.
+    fn validate_dfsph(&self) -> Result<(), SolverError> {
+        use crate::names::variant_name;
+        let d = &self.dfsph;
+        for (name, value) in [
+            ("dfsph.density_tolerance", d.density_tolerance),
+            ("dfsph.divergence_tolerance", d.divergence_tolerance),
+        ] {
+            if !(value.is_finite() && value > 0.0 && value < 0.1) {
+                return Err(invalid_field(
+                    Field::fluid(name),
+                    value,
+                    "a number > 0 and < 0.1 (10 %)",
+                ));
+            }
+        }
+        if d.max_iterations == 0 || d.max_iterations > 100_000 {
+            return Err(invalid_field(
+                Field::fluid("dfsph.max_iterations"),
+                d.max_iterations,
+                "an integer in [1, 100000]",
+            ));
+        }
+        if d.max_iterations < d.min_iterations {
+            return Err(invalid_field(
+                Field::fluid("dfsph.max_iterations"),
+                d.max_iterations,
+                format!("≥ dfsph.min_iterations = {}", d.min_iterations),
+            ));
+        }
+        if self.scheme != FluidScheme::Dfsph {
+            return Ok(());
+        }
+        let dfsph = variant_name(&FluidScheme::Dfsph).unwrap_or_default();
+        if self.integrator != Integrator::SymplecticEuler {
+            return Err(invalid_field(
+                Field::fluid("integrator"),
+                variant_name(&self.integrator).unwrap_or_default(),
+                format!(
+                    "only {} with `scheme` = {dfsph} (it orders its own step)",
+                    variant_name(&Integrator::SymplecticEuler).unwrap_or_default()
+                ),
+            ));
+        }
+        if self.xsph != 0.0 {
+            return Err(invalid_field(
+                Field::fluid("xsph"),
+                self.xsph,
+                format!("0 with `scheme` = {dfsph}"),
+            ));
+        }
+        if self.transport_pressure != 0.0 {
+            return Err(invalid_field(
+                Field::fluid("transport_pressure"),
+                self.transport_pressure,
+                format!("0 with `scheme` = {dfsph}"),
+            ));
+        }
+        Ok(())
     }
 
     /// Density from pressure, the inverse of the equation of state without

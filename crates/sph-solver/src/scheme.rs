@@ -2,11 +2,14 @@
 //! positions and velocities into densities, pressures and accelerations.
 //!
 //! The solver holds one `Box<dyn Scheme>`, chosen from the parameters when it
-//! is built, and calls it once per phase of a step; inside, the scheme runs
-//! the passes its settings selected ([`crate::passes`]), so no pair loop
-//! tests a setting of the run. [`Wcsph`] is the weakly compressible scheme
-//! (Tait or linear equation of state, explicit pressure); a pressure solver
-//! that iterates (DFSPH) is another implementation of the same trait.
+//! is built, and hands it the world once per step: the scheme orders the
+//! step's phases and runs the passes its settings selected
+//! ([`crate::passes`]), so no pair loop tests a setting of the run. [`Wcsph`]
+//! is the weakly compressible scheme (Tait or linear equation of state,
+//! explicit pressure); [`crate::dfsph::Dfsph`], the divergence-free pressure
+//! solver that iterates, is the other implementation of the same trait.
+
+use std::time::Instant;
 
 use glam::Vec2;
 use rayon::prelude::*;
@@ -16,26 +19,33 @@ use sph_spatial::SLOT_PADDING;
 use crate::boundary::WallModel;
 use crate::error::SolverError;
 use crate::pairs::PairConstants;
-use crate::params::{DensityKernel, FluidParameters};
+use crate::params::{DensityKernel, FluidParameters, FluidScheme, Integrator};
 use crate::passes::{
     FluidCoefficients, FluidDensityPass, FluidForcePass, FluidInputs, FluidOutputs, WallForcePass,
     WallInputs, pressure_term, select_density_pass, select_force_pass, select_wall_pass,
 };
-use crate::solver::World;
+use crate::solver::{Held, World};
+use crate::state::StepStats;
 
 /// Particles per parallel task of the pair passes.
 const PASS_CHUNK: usize = 2048;
 
-/// A method: what it computes at the current positions, and the state it
-/// keeps between steps.
+/// A method: the order of a step's phases, what it computes at the current
+/// positions, and the state it keeps between steps.
+///
+/// The phases every scheme shares (grid and sort, time-step limits, wall
+/// motion, integration with collision, openings, checks, the step's stats)
+/// are methods of [`World`]; a scheme calls them in its own order.
 pub(crate) trait Scheme: std::fmt::Debug + Send + Sync {
     /// The method's name, as scene files spell it.
     fn name(&self) -> &'static str;
-    /// Densities and pressures of the fluid (and the walls' extrapolated
-    /// state) at the current positions; the grid is up to date.
-    fn density(&mut self, world: &mut World) -> Result<(), SolverError>;
-    /// Accelerations of the fluid from the densities and pressures.
-    fn forces(&mut self, world: &mut World);
+    /// Advances `world` by one time step.
+    fn step(&mut self, world: &mut World) -> Result<StepStats, SolverError>;
+    /// Sorts the particles into the grid and fills what the scheme computes
+    /// at the current positions (densities, pressures, accelerations) without
+    /// advancing; the parity tests compare it with a scalar reference.
+    #[cfg_attr(not(test), allow(dead_code))]
+    fn evaluate(&mut self, world: &mut World) -> Result<(), SolverError>;
     /// The advection corrections of the last evaluation: the XSPH drift
     /// velocity and the transport-velocity shift acceleration, one per
     /// particle, or empty when off.
@@ -44,9 +54,12 @@ pub(crate) trait Scheme: std::fmt::Debug + Send + Sync {
     fn set_advection(&mut self, drift: Vec<Vec2>, shift: Vec<Vec2>);
 }
 
-/// The scheme for `parameters` (today always [`Wcsph`]).
+/// The scheme for `parameters` ([`FluidParameters::scheme`]).
 pub(crate) fn for_parameters(parameters: &FluidParameters) -> Box<dyn Scheme> {
-    Box::new(Wcsph::new(parameters))
+    match parameters.scheme {
+        FluidScheme::Wcsph => Box::new(Wcsph::new(parameters)),
+        FluidScheme::Dfsph => Box::new(crate::dfsph::Dfsph::new(parameters)),
+    }
 }
 
 /// The structure-of-arrays inputs of the force passes, in slot order.
@@ -106,12 +119,67 @@ impl Scheme for Wcsph {
         "wcsph"
     }
 
-    fn density(&mut self, world: &mut World) -> Result<(), SolverError> {
-        self.evaluate_density(world)
+    /// Evaluate (grid, density, forces) unless Verlet's accelerations are
+    /// still valid, time step, walls, kick–drift–collide, openings, checks;
+    /// Verlet's second kick at the new positions.
+    fn step(&mut self, world: &mut World) -> Result<StepStats, SolverError> {
+        if !world.accelerations_valid || world.parameters.integrator == Integrator::SymplecticEuler
+        {
+            self.evaluate_all(world)?;
+        }
+        let (dt, limit, fixed_step_exceeds) = world.time_step();
+        world.warn_fixed_step(dt, fixed_step_exceeds);
+
+        let start = Instant::now();
+        let end_time = world.time + f64::from(dt);
+        world.boundaries.advance(end_time as f32, dt)?;
+        world.phase_times.boundaries += start.elapsed();
+
+        let start = Instant::now();
+        let kick = if world.parameters.integrator == Integrator::VelocityVerlet {
+            0.5 * dt
+        } else {
+            dt
+        };
+        let contacts = world.integrate(dt, kick, &self.drift, &self.shift)?;
+        world.phase_times.integrate += start.elapsed();
+
+        let start = Instant::now();
+        let count_changed = world.apply_openings(dt);
+        world.check_domain()?;
+        world.phase_times.boundaries += start.elapsed();
+
+        world.time = end_time;
+        world.steps += 1;
+        if world.parameters.integrator == Integrator::VelocityVerlet {
+            // Second kick with the forces at the new positions.
+            self.evaluate_all(world)?;
+            let half = 0.5 * dt;
+            let held = Held {
+                holds: &world.holds,
+                inflows: &world.inflows,
+                depth: world.parameters.support_radius(),
+            };
+            let particles = &mut world.particles;
+            particles
+                .velocities
+                .par_iter_mut()
+                .zip(&particles.accelerations)
+                .zip(&particles.positions)
+                .for_each(|((v, a), x)| match held.velocity(*x) {
+                    Some(u) => *v = u,
+                    None => *v += half * *a,
+                });
+            world.accelerations_valid = true;
+        }
+        if count_changed {
+            world.accelerations_valid = false;
+        }
+        Ok(world.stats(dt, limit, fixed_step_exceeds, contacts))
     }
 
-    fn forces(&mut self, world: &mut World) {
-        self.evaluate_forces(world);
+    fn evaluate(&mut self, world: &mut World) -> Result<(), SolverError> {
+        self.evaluate_all(world)
     }
 
     fn advection(&self) -> (&[Vec2], &[Vec2]) {
@@ -125,6 +193,23 @@ impl Scheme for Wcsph {
 }
 
 impl Wcsph {
+    /// Grid, density and pressure, forces: fills densities, pressures,
+    /// accelerations (and the XSPH drift correction).
+    fn evaluate_all(&mut self, world: &mut World) -> Result<(), SolverError> {
+        let start = Instant::now();
+        world.rebuild_grid()?;
+        world.phase_times.grid += start.elapsed();
+
+        let start = Instant::now();
+        self.evaluate_density(world)?;
+        world.phase_times.density += start.elapsed();
+
+        let start = Instant::now();
+        self.evaluate_forces(world);
+        world.phase_times.forces += start.elapsed();
+        Ok(())
+    }
+
     fn evaluate_density(&mut self, world: &mut World) -> Result<(), SolverError> {
         let p = &world.parameters;
         let (grid, boundaries, mass, constants) = (

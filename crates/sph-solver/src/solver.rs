@@ -4,7 +4,7 @@
 //! step, integration, walls, openings and checks, each a parallel
 //! per-particle gather.
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use glam::Vec2;
 use rayon::prelude::*;
@@ -14,7 +14,7 @@ use crate::boundary::{Boundaries, FluidSide};
 use crate::error::SolverError;
 use crate::hold::Hold;
 use crate::openings::{Counters, Inflow, Outflow};
-use crate::params::{FluidParameters, Integrator, TimeStep, TimeStepLimit};
+use crate::params::{FluidParameters, TimeStep, TimeStepLimit};
 use crate::scene::Scene;
 use crate::scheme::{self, Scheme};
 use crate::state::{Particles, PermuteScratch, StepStats, first_index};
@@ -46,18 +46,18 @@ pub struct PhaseTimes {
 
 /// Where particles are held ([`Hold`]s and inflow buffers) this step.
 #[derive(Clone, Copy)]
-struct Held<'a> {
-    holds: &'a [Hold],
-    inflows: &'a [Inflow],
+pub(crate) struct Held<'a> {
+    pub(crate) holds: &'a [Hold],
+    pub(crate) inflows: &'a [Inflow],
     /// Depth of an inflow's buffer strip (the support radius).
-    depth: f32,
+    pub(crate) depth: f32,
 }
 
 impl Held<'_> {
     /// Stops a free particle that moved from `previous` into an impermeable
     /// hold (see [`Hold::impermeable`]).
     #[inline]
-    fn keep_out(&self, x: &mut Vec2, v: &mut Vec2, previous: Vec2) {
+    pub(crate) fn keep_out(&self, x: &mut Vec2, v: &mut Vec2, previous: Vec2) {
         for hold in self.holds {
             if hold.keep_out(x, v, previous) {
                 return;
@@ -68,7 +68,7 @@ impl Held<'_> {
     /// The prescribed velocity of a particle at `x`, if it is held: the first
     /// active hold containing it, else the first open inflow whose buffer does.
     #[inline]
-    fn velocity(&self, x: Vec2) -> Option<Vec2> {
+    pub(crate) fn velocity(&self, x: Vec2) -> Option<Vec2> {
         if let Some(hold) = self.holds.iter().find(|h| h.contains(x)) {
             return Some(hold.velocity);
         }
@@ -105,6 +105,18 @@ pub(crate) struct World {
     /// Per particle: some wall particle within h (set by the density pass).
     pub(crate) near_wall: Vec<bool>,
     permute_scratch: PermuteScratch,
+    /// Whether the stored accelerations belong to the stored positions (Verlet).
+    pub(crate) accelerations_valid: bool,
+    /// Warnings, each said once (see [`Solver::warnings`]).
+    pub(crate) warnings: Vec<String>,
+    pub(crate) warned_fixed_step: bool,
+    pub(crate) phase_times: PhaseTimes,
+    // Scratch buffers reused every step (no allocation once warm).
+    contact: Vec<bool>,
+    keep: Vec<bool>,
+    emitted: Vec<(Vec2, Vec2)>,
+    /// Scratch for the inflows' lanes (nearest particle per lane).
+    lanes: Vec<f32>,
 }
 
 impl World {
@@ -128,16 +140,6 @@ pub struct Solver {
     world: World,
     /// The method, chosen once from the parameters ([`crate::scheme`]).
     scheme: Box<dyn Scheme>,
-    accelerations_valid: bool,
-    warnings: Vec<String>,
-    warned_fixed_step: bool,
-    phase_times: PhaseTimes,
-    // Scratch buffers reused every step (no allocation once warm).
-    contact: Vec<bool>,
-    keep: Vec<bool>,
-    emitted: Vec<(Vec2, Vec2)>,
-    /// Scratch for the inflows' lanes (nearest particle per lane).
-    lanes: Vec<f32>,
 }
 
 impl Solver {
@@ -215,6 +217,8 @@ impl Solver {
             densities: vec![p.rest_density; n],
             pressures: vec![0.0; n],
             ids: (0..n as u32).collect(),
+            kappas: vec![0.0; n],
+            divergence_kappas: vec![0.0; n],
         };
         if let TimeStep::Fixed(dt) = p.time_step {
             let limit = 0.5 * h / dt;
@@ -246,10 +250,6 @@ impl Solver {
             max_density_error: 0.0,
             near_wall: Vec::new(),
             permute_scratch: PermuteScratch::default(),
-        };
-        Ok(Self {
-            scheme: scheme::for_parameters(p),
-            world,
             accelerations_valid: false,
             warnings,
             warned_fixed_step: false,
@@ -258,10 +258,14 @@ impl Solver {
             keep: Vec::new(),
             emitted: Vec::new(),
             lanes: Vec::new(),
+        };
+        Ok(Self {
+            scheme: scheme::for_parameters(p),
+            world,
         })
     }
 
-    /// The name of the method advancing the fluid (`wcsph`).
+    /// The name of the method advancing the fluid (`wcsph`, `dfsph`).
     pub fn scheme_name(&self) -> &'static str {
         self.scheme.name()
     }
@@ -309,12 +313,12 @@ impl Solver {
     /// Warnings: those found at construction (e.g. a sound speed below 10 ×
     /// the expected speed) and, once, a fixed time step above the adaptive limits.
     pub fn warnings(&self) -> &[String] {
-        &self.warnings
+        &self.world.warnings
     }
 
     /// Wall-clock time per phase so far.
     pub fn phase_times(&self) -> PhaseTimes {
-        self.phase_times
+        self.world.phase_times
     }
 
     /// The outflows, to open or close them between steps (valves).
@@ -361,109 +365,68 @@ impl Solver {
         Ok(last)
     }
 
-    /// Advances the simulation by one time step.
+    /// Advances the simulation by one time step, in the order of the
+    /// scheme ([`Scheme::step`](crate::scheme::Scheme::step)).
     ///
     /// Fails (and leaves the state as it was at the failure) on non-finite
     /// state, a density ratio above `max_density_ratio`, a particle that left
-    /// the domain with no opening to account for it, or a particle that moved
+    /// the domain with no opening to account for it, a particle that moved
     /// more than h/2 in the step (the wall collision could miss it; normally
-    /// only a too-large fixed step does that).
+    /// only a too-large fixed step does that), or a diverging pressure solve.
     pub fn step(&mut self) -> Result<StepStats, SolverError> {
-        if !self.accelerations_valid
-            || self.world.parameters.integrator == Integrator::SymplecticEuler
-        {
-            self.evaluate()?;
-        }
-        let (dt, limit, fixed_step_exceeds) = self.time_step();
-        if let Some(exceeded) = fixed_step_exceeds
-            && !self.warned_fixed_step
-        {
-            // Reported every step in StepStats; said once here in words.
-            self.warned_fixed_step = true;
-            self.warnings.push(format!(
-                "step {}: fluid.time_step.fixed = {dt} s is above the adaptive {} limit; the run may blow up",
-                self.world.steps,
-                exceeded.name()
-            ));
-        }
-
-        let start = Instant::now();
-        let end_time = self.world.time + f64::from(dt);
-        self.world.boundaries.advance(end_time as f32, dt)?;
-        self.phase_times.boundaries += start.elapsed();
-
-        let start = Instant::now();
-        let contacts = self.integrate(dt)?;
-        self.phase_times.integrate += start.elapsed();
-
-        let start = Instant::now();
-        let count_changed = self.apply_openings(dt);
-        self.check_domain()?;
-        self.phase_times.boundaries += start.elapsed();
-
-        self.world.time = end_time;
-        self.world.steps += 1;
-        if self.world.parameters.integrator == Integrator::VelocityVerlet {
-            // Second kick with the forces at the new positions.
-            self.evaluate()?;
-            let half = 0.5 * dt;
-            let held = Held {
-                holds: &self.world.holds,
-                inflows: &self.world.inflows,
-                depth: self.world.parameters.support_radius(),
-            };
-            let particles = &mut self.world.particles;
-            particles
-                .velocities
-                .par_iter_mut()
-                .zip(&particles.accelerations)
-                .zip(&particles.positions)
-                .for_each(|((v, a), x)| match held.velocity(*x) {
-                    Some(u) => *v = u,
-                    None => *v += half * *a,
-                });
-            self.accelerations_valid = true;
-        }
-        if count_changed {
-            self.accelerations_valid = false;
-        }
-        Ok(self.stats(dt, limit, fixed_step_exceeds, contacts))
+        self.scheme.step(&mut self.world)
     }
 
-    fn held(&self) -> Held<'_> {
-        Held {
-            holds: &self.world.holds,
-            inflows: &self.world.inflows,
-            depth: self.world.parameters.support_radius(),
-        }
-    }
-
-    /// Grid, density and pressure, forces: fills densities, pressures,
-    /// accelerations (and the XSPH drift correction).
+    /// Grid, densities, pressures and accelerations at the current
+    /// positions, without advancing ([`Scheme::evaluate`]).
+    #[cfg(test)]
     fn evaluate(&mut self) -> Result<(), SolverError> {
-        let start = Instant::now();
-        self.world.rebuild_grid()?;
-        self.phase_times.grid += start.elapsed();
+        self.scheme.evaluate(&mut self.world)
+    }
 
-        let start = Instant::now();
-        self.scheme.density(&mut self.world)?;
-        self.phase_times.density += start.elapsed();
+    /// Kinetic `Σ ½ m v²` and potential `−Σ m g·x` energy (J per metre of
+    /// depth), summed in fixed chunks so the result does not depend on the
+    /// thread count.
+    pub fn energies(&self) -> (f64, f64) {
+        self.world.energies()
+    }
 
-        let start = Instant::now();
-        self.scheme.forces(&mut self.world);
-        self.phase_times.forces += start.elapsed();
-        Ok(())
+    /// Total momentum `Σ m v` (kg·m/s per metre of depth), deterministic.
+    pub fn momentum(&self) -> glam::DVec2 {
+        self.world.momentum()
     }
 }
 
-impl Solver {
+impl World {
+    pub(crate) fn held(&self) -> Held<'_> {
+        Held {
+            holds: &self.holds,
+            inflows: &self.inflows,
+            depth: self.parameters.support_radius(),
+        }
+    }
+
+    /// Says once, in the warnings, that a fixed step exceeds an adaptive
+    /// limit (it is reported every step in the stats).
+    pub(crate) fn warn_fixed_step(&mut self, dt: f32, exceeds: Option<TimeStepLimit>) {
+        if let Some(exceeded) = exceeds
+            && !self.warned_fixed_step
+        {
+            self.warned_fixed_step = true;
+            self.warnings.push(format!(
+                "step {}: fluid.time_step.fixed = {dt} s is above the adaptive {} limit; the run may blow up",
+                self.steps,
+                exceeded.name()
+            ));
+        }
+    }
+
     /// The step size and the limit that set it; with a fixed step, also the
     /// adaptive limit it exceeds (if any).
-    fn time_step(&self) -> (f32, TimeStepLimit, Option<TimeStepLimit>) {
-        let p = &self.world.parameters;
+    pub(crate) fn time_step(&self) -> (f32, TimeStepLimit, Option<TimeStepLimit>) {
+        let p = &self.parameters;
         let smoothing = 0.5 * p.support_radius();
         let max_speed = self
-            .world
             .particles
             .velocities
             .par_iter()
@@ -472,11 +435,10 @@ impl Solver {
         // Held particles move as told: their acceleration limits nothing.
         let held = self.held();
         let max_acceleration = self
-            .world
             .particles
             .accelerations
             .par_iter()
-            .zip(&self.world.particles.positions)
+            .zip(&self.particles.positions)
             .map(|(a, x)| {
                 if held.velocity(*x).is_some() {
                     0.0
@@ -521,29 +483,31 @@ impl Solver {
         }
     }
 
-    /// Kick, drift, collide; checks finiteness and the displacement bound.
-    /// Returns the number of wall contacts.
-    fn integrate(&mut self, dt: f32) -> Result<usize, SolverError> {
-        let p = &self.world.parameters;
-        let kick = if p.integrator == Integrator::VelocityVerlet {
-            0.5 * dt
-        } else {
-            dt
-        };
+    /// Kick (`v += kick a`), drift (with the advection corrections `drift`
+    /// and `shift` when XSPH or the transport velocity is on), collide;
+    /// checks finiteness and the displacement bound. Returns the number of
+    /// wall contacts.
+    pub(crate) fn integrate(
+        &mut self,
+        dt: f32,
+        kick: f32,
+        drift: &[Vec2],
+        shift: &[Vec2],
+    ) -> Result<usize, SolverError> {
+        let p = &self.parameters;
         let xsph = p.xsph > 0.0 || p.transport_pressure > 0.0;
         let held = Held {
-            holds: &self.world.holds,
-            inflows: &self.world.inflows,
+            holds: &self.holds,
+            inflows: &self.inflows,
             depth: p.support_radius(),
         };
-        let (drift, shift) = self.scheme.advection();
-        let boundaries = &self.world.boundaries;
-        let particles = &mut self.world.particles;
+        let boundaries = &self.boundaries;
+        let particles = &mut self.particles;
         let n = particles.positions.len();
         self.contact.resize(n, false);
         // Filled by the force pass for every particle when XSPH is on, empty otherwise.
-        self.world.near_wall.resize(n, true);
-        let near_wall = &self.world.near_wall;
+        self.near_wall.resize(n, true);
+        let near_wall = &self.near_wall;
         let limit = 0.5 * p.support_radius();
         // Per particle: the distance moved, so a too-large fixed step is caught.
         let moved_too_far = particles
@@ -591,7 +555,7 @@ impl Solver {
                 },
             );
         let contacts = self.contact.par_iter().filter(|c| **c).count();
-        let particles = &self.world.particles;
+        let particles = &self.particles;
         if let Some(i) = first_index(&particles.positions, &particles.velocities, |x, v| {
             !(x.is_finite() && v.is_finite())
         }) {
@@ -601,7 +565,7 @@ impl Solver {
                 "position"
             };
             return Err(SolverError::NonFinite {
-                step: self.world.steps,
+                step: self.steps,
                 particle: particles.ids[i],
                 quantity,
                 position: particles.positions[i],
@@ -609,7 +573,7 @@ impl Solver {
         }
         if let Some((i, distance)) = moved_too_far {
             return Err(SolverError::StepTooLarge {
-                step: self.world.steps,
+                step: self.steps,
                 particle: particles.ids[i],
                 distance,
                 limit,
@@ -620,16 +584,12 @@ impl Solver {
     }
 
     fn wrap_periodic(&mut self) {
-        let (min, max, periodic) = (
-            self.world.domain_min,
-            self.world.domain_max,
-            self.world.periodic,
-        );
+        let (min, max, periodic) = (self.domain_min, self.domain_max, self.periodic);
         if !(periodic.x || periodic.y) {
             return;
         }
         let size = max - min;
-        self.world.particles.positions.par_iter_mut().for_each(|x| {
+        self.particles.positions.par_iter_mut().for_each(|x| {
             if periodic.x {
                 x.x = min.x + (x.x - min.x).rem_euclid(size.x);
                 if x.x >= max.x {
@@ -647,72 +607,67 @@ impl Solver {
 
     /// Removes particles inside open outflows and emits from open inflows.
     /// Returns whether the particle count changed.
-    fn apply_openings(&mut self, dt: f32) -> bool {
+    pub(crate) fn apply_openings(&mut self, dt: f32) -> bool {
         let mut changed = false;
-        if self.world.outflows.iter().any(|o| o.open) {
-            let outflows = &self.world.outflows;
+        if self.outflows.iter().any(|o| o.open) {
+            let outflows = &self.outflows;
             self.keep.clear();
             self.keep.par_extend(
-                self.world
-                    .particles
+                self.particles
                     .positions
                     .par_iter()
                     .map(|x| !outflows.iter().any(|o| o.contains(*x))),
             );
             let removed = self.keep.iter().filter(|k| !**k).count();
             if removed > 0 {
-                self.world.particles.retain(&self.keep);
-                self.world.counters.removed += removed as u64;
+                self.particles.retain(&self.keep);
+                self.counters.removed += removed as u64;
                 changed = true;
             }
         }
         self.emitted.clear();
         let (spacing, depth) = (
-            self.world.parameters.particle_spacing,
-            self.world.parameters.support_radius(),
+            self.parameters.particle_spacing,
+            self.parameters.support_radius(),
         );
-        for inflow in &mut self.world.inflows {
+        for inflow in &mut self.inflows {
             inflow.emit(
                 dt,
                 spacing,
                 depth,
-                &self.world.particles.positions,
+                &self.particles.positions,
                 &mut self.lanes,
                 &mut self.emitted,
             );
         }
         for &(x, v) in &self.emitted {
-            self.world.particles.push(
+            self.particles.push(
                 x,
                 v,
-                self.world.next_id,
-                self.world.parameters.gravity,
-                self.world.parameters.rest_density,
+                self.next_id,
+                self.parameters.gravity,
+                self.parameters.rest_density,
             );
-            self.world.next_id += 1;
-            self.world.counters.created += 1;
+            self.next_id += 1;
+            self.counters.created += 1;
             changed = true;
         }
         changed
     }
 
     /// Fails if a particle is outside the domain on a non-periodic axis.
-    fn check_domain(&self) -> Result<(), SolverError> {
-        let (min, max, periodic) = (
-            self.world.domain_min,
-            self.world.domain_max,
-            self.world.periodic,
-        );
+    pub(crate) fn check_domain(&self) -> Result<(), SolverError> {
+        let (min, max, periodic) = (self.domain_min, self.domain_max, self.periodic);
         let outside = |x: &Vec2| {
             (!periodic.x && (x.x < min.x || x.x > max.x))
                 || (!periodic.y && (x.y < min.y || x.y > max.y))
         };
-        let positions = &self.world.particles.positions;
+        let positions = &self.particles.positions;
         match first_index(positions, positions, |x, _| outside(x)) {
             Some(i) => Err(SolverError::Escaped {
-                step: self.world.steps,
-                particle: self.world.particles.ids[i],
-                position: self.world.particles.positions[i],
+                step: self.steps,
+                particle: self.particles.ids[i],
+                position: self.particles.positions[i],
                 min,
                 max,
             }),
@@ -720,7 +675,7 @@ impl Solver {
         }
     }
 
-    fn stats(
+    pub(crate) fn stats(
         &self,
         dt: f32,
         limit: TimeStepLimit,
@@ -729,40 +684,42 @@ impl Solver {
     ) -> StepStats {
         let (kinetic, potential) = self.energies();
         StepStats {
-            step: self.world.steps,
-            time: self.world.time,
+            step: self.steps,
+            time: self.time,
             dt,
             limit,
             fixed_step_exceeds,
             max_speed: self
-                .world
                 .particles
                 .velocities
                 .par_iter()
                 .map(|v| v.length())
                 .reduce(|| 0.0, f32::max),
-            max_density_error: self.world.max_density_error,
+            max_density_error: self.max_density_error,
             kinetic_energy: kinetic,
             potential_energy: potential,
-            particle_count: self.world.particles.len(),
-            created: self.world.counters.created,
-            removed: self.world.counters.removed,
+            particle_count: self.particles.len(),
+            created: self.counters.created,
+            removed: self.counters.removed,
             contacts,
+            divergence_iterations: 0,
+            divergence_error: 0.0,
+            density_iterations: 0,
+            density_error: 0.0,
         }
     }
 
     /// Kinetic `Σ ½ m v²` and potential `−Σ m g·x` energy (J per metre of
     /// depth), summed in fixed chunks so the result does not depend on the
     /// thread count.
-    pub fn energies(&self) -> (f64, f64) {
-        let m = f64::from(self.world.mass);
-        let g = self.world.parameters.gravity.as_dvec2();
+    pub(crate) fn energies(&self) -> (f64, f64) {
+        let m = f64::from(self.mass);
+        let g = self.parameters.gravity.as_dvec2();
         let chunks: Vec<(f64, f64)> = self
-            .world
             .particles
             .velocities
             .par_chunks(REDUCTION_CHUNK)
-            .zip(self.world.particles.positions.par_chunks(REDUCTION_CHUNK))
+            .zip(self.particles.positions.par_chunks(REDUCTION_CHUNK))
             .map(|(v, x)| {
                 let kinetic: f64 = v.iter().map(|v| v.as_dvec2().length_squared()).sum();
                 let potential: f64 = x.iter().map(|x| -g.dot(x.as_dvec2())).sum();
@@ -776,10 +733,9 @@ impl Solver {
     }
 
     /// Total momentum `Σ m v` (kg·m/s per metre of depth), deterministic.
-    pub fn momentum(&self) -> glam::DVec2 {
-        let m = f64::from(self.world.mass);
+    pub(crate) fn momentum(&self) -> glam::DVec2 {
+        let m = f64::from(self.mass);
         let chunks: Vec<glam::DVec2> = self
-            .world
             .particles
             .velocities
             .par_chunks(REDUCTION_CHUNK)

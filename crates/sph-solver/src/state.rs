@@ -71,6 +71,12 @@ particle_fields! {
     pressures / pressure: f32,
     /// Stable id.
     ids / id: u32,
+    /// DFSPH: the density solve's stiffness κ of the last step (m²/s², the
+    /// warm start of the next; 0 under WCSPH).
+    kappas / kappa: f32,
+    /// DFSPH: the divergence solve's κ times its step of the last step
+    /// (m²/s, the warm start of the next; 0 under WCSPH).
+    divergence_kappas / divergence_kappa: f32,
 }
 
 /// Particles per task of [`first_index`].
@@ -147,6 +153,17 @@ impl Particles {
         &self.pressures
     }
 
+    /// The DFSPH density solve's κ of the last step (m²/s²; zero under WCSPH).
+    pub fn kappas(&self) -> &[f32] {
+        &self.kappas
+    }
+
+    /// The DFSPH divergence solve's κ times its step, of the last step (m²/s;
+    /// zero under WCSPH).
+    pub fn divergence_kappas(&self) -> &[f32] {
+        &self.divergence_kappas
+    }
+
     /// Stable particle ids (unique; kept through reordering).
     pub fn ids(&self) -> &[u32] {
         &self.ids
@@ -169,6 +186,8 @@ impl Particles {
             density: rest_density,
             pressure: 0.0,
             id,
+            kappa: 0.0,
+            divergence_kappa: 0.0,
         });
     }
 }
@@ -232,4 +251,14 @@ pub struct StepStats {
     pub removed: u64,
     /// Fluid particles that touched a wall (collision layer) in this step.
     pub contacts: usize,
+    /// DFSPH: iterations of the step's divergence solve (0 under WCSPH).
+    pub divergence_iterations: u32,
+    /// DFSPH: the mean compression rate `⟨max(Dρ/Dt, 0)⟩/ρ0` the divergence
+    /// solve reached (1/s; 0 under WCSPH).
+    pub divergence_error: f32,
+    /// DFSPH: iterations of the step's density solve (0 under WCSPH).
+    pub density_iterations: u32,
+    /// DFSPH: the mean predicted compression `⟨max(ρ*/ρ0 − 1, 0)⟩` the
+    /// density solve reached (0 under WCSPH).
+    pub density_error: f32,
 }

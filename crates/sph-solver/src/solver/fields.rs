@@ -90,7 +90,7 @@ impl Solver {
             .velocities
             .par_iter_mut()
             .for_each(|v| *v *= factor);
-        self.accelerations_valid = false;
+        self.world.accelerations_valid = false;
         Ok(())
     }
 }

@@ -90,9 +90,9 @@ impl Solver {
             steps: self.world.steps,
             next_id: self.world.next_id,
             counters: self.world.counters,
-            accelerations_valid: self.accelerations_valid,
+            accelerations_valid: self.world.accelerations_valid,
             max_density_error: self.world.max_density_error,
-            warned_fixed_step: self.warned_fixed_step,
+            warned_fixed_step: self.world.warned_fixed_step,
             particles: p.clone(),
             drift: self.scheme.advection().0.to_vec(),
             shift: self.scheme.advection().1.to_vec(),
@@ -197,9 +197,9 @@ impl Solver {
         self.world.steps = s.steps;
         self.world.next_id = s.next_id;
         self.world.counters = s.counters;
-        self.accelerations_valid = s.accelerations_valid;
+        self.world.accelerations_valid = s.accelerations_valid;
         self.world.max_density_error = s.max_density_error;
-        self.warned_fixed_step = s.warned_fixed_step;
+        self.world.warned_fixed_step = s.warned_fixed_step;
         for (outflow, &open) in self.world.outflows.iter_mut().zip(&s.outflows_open) {
             outflow.open = open;
         }

@@ -1,0 +1,812 @@
+//! Divergence-free SPH (Bender & Koschier 2015, 2017): the second pressure
+//! scheme ([`FluidScheme::Dfsph`](crate::FluidScheme::Dfsph); model in
+//! `docs/physics.md` § Pressure solvers).
+//!
+//! A step, in order:
+//! 1. the grid and the sort into slot order (the warm-start stiffnesses of
+//!    the last step travel with the particles, [`Particles`](crate::Particles));
+//! 2. densities `ρ_i = Σ_j m W_ij + ρ0 Σ_b V_b W_ib` (fluid and walls) and the
+//!    factors `α_i = 1 / (|Σ_j V ∇W_ij + Σ_b V_b ∇W_ib|² + Σ_j |V ∇W_ij|²)`
+//!    with `V = m/ρ0`;
+//! 3. the divergence solve on the velocity: drive `max(Dρ/Dt, 0)` to zero;
+//! 4. the non-pressure forces (body force, viscosity, artificial viscosity)
+//!    through the WCSPH force passes with zero pressure, and the time step
+//!    (particle-speed CFL);
+//! 5. the predicted velocity `v* = v + dt a` and the density solve on it:
+//!    drive the predicted compression `max(ρ/ρ0 + dt Dρ/Dt/ρ0 − 1, 0)` to zero;
+//! 6. wall motion, `x += dt v*` with the collision layer, openings, checks.
+//!
+//! Both solves are Jacobi iterations on a stiffness κ per particle: an
+//! iteration computes each particle's source from its neighbours' velocities
+//! (one gather), turns it into `Δκ_i = b_i α_i / s²`, and moves every free
+//! particle by `Δv_i = −s (V Σ_j (Δκ_i + Δκ_j) ∇W_ij + Δκ_i Σ_b V_b ∇W_ib)`
+//! (a second gather; s = dt for the density solve, 1 for the divergence
+//! solve, whose κ is stored times its step). A wall particle carries the
+//! fluid particle's own κ (mirrored, once, as SPlisHSPlasH does for its
+//! boundary particles); dummy layers and the Akinci sheet both enter by their
+//! volumes `V_b`. No pass scatters, so the result is the same for any thread
+//! count. Held particles ([`Hold`](crate::Hold), inflow buffers) keep their
+//! prescribed velocity and have no κ of their own: the fluid next to them
+//! sees them as it sees a wall.
+
+use std::time::Instant;
+
+use glam::Vec2;
+use rayon::prelude::*;
+use sph_kernels::{Kernel, Poly6, WendlandC2};
+use sph_spatial::SLOT_PADDING;
+
+use crate::boundary::WallModel;
+use crate::dfsph_passes::{self, DfsphPasses};
+use crate::error::SolverError;
+use crate::pairs::PairConstants;
+use crate::params::{DensityKernel, DfsphParameters, FluidParameters, TimeStep, TimeStepLimit};
+use crate::passes::{
+    FluidCoefficients, FluidDensityPass, FluidForcePass, FluidInputs, FluidOutputs, WallForcePass,
+    WallInputs, select_density_pass, select_force_pass, select_wall_pass,
+};
+use crate::scheme::Scheme;
+use crate::solver::World;
+use crate::state::StepStats;
+
+/// Particles per parallel task (and per partial sum of the mean errors).
+const CHUNK: usize = 2048;
+
+/// A wall particle carries the fluid particle's own κ, in the symmetric pair
+/// form `(κ_i + κ_b) V_b ∇W_ib` with `κ_b = κ_i`: twice its κ.
+const MIRROR: f32 = 2.0;
+
+/// Iterations in a row whose error grows before a solve counts as diverged.
+const GROWING_ITERATIONS: u32 = 10;
+
+/// Which of the two solves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Solve {
+    /// The velocity divergence, at the start of the step.
+    Divergence,
+    /// The predicted density, after the non-pressure forces.
+    Density,
+}
+
+impl Solve {
+    fn name(self) -> &'static str {
+        match self {
+            Self::Divergence => "divergence",
+            Self::Density => "density",
+        }
+    }
+
+    fn index(self) -> usize {
+        match self {
+            Self::Divergence => 0,
+            Self::Density => 1,
+        }
+    }
+}
+
+/// The scheme's per-step arrays, in slot order (`vx`, `vy`, `k`, `density`,
+/// `inv_density`, `zeros` padded by [`SLOT_PADDING`] finite entries).
+#[derive(Debug, Default)]
+struct Scratch {
+    vx: Vec<f32>,
+    vy: Vec<f32>,
+    /// The κ (or Δκ) the velocity pass reads.
+    k: Vec<f32>,
+    density: Vec<f32>,
+    inv_density: Vec<f32>,
+    /// Zero pressure terms (the force pass) and pressures (the wall extrapolation).
+    zeros: Vec<f32>,
+    alpha: Vec<f32>,
+    /// `Σ_b V_b ∇W_ib`.
+    wall_gradient: Vec<Vec2>,
+    /// `Σ_b V_b v_b·∇W_ib`.
+    wall_flux: Vec<f32>,
+    /// The density ratio `ρ_i/ρ0`.
+    ratio: Vec<f32>,
+    /// The solve's source `b_i` (clamped at ≥ 0).
+    source: Vec<f32>,
+    /// Pair sums of the passes.
+    sums: Vec<Vec2>,
+    /// Pair sums of the factor pass.
+    squares: Vec<f32>,
+    /// Whether a particle moves freely (not held).
+    free: Vec<bool>,
+}
+
+/// How often each solve stopped at its iteration cap, and where its warning is.
+#[derive(Debug, Default)]
+struct Caps {
+    count: [u64; 2],
+    first_step: [u64; 2],
+    warning: [Option<usize>; 2],
+}
+
+/// The DFSPH scheme: its selected passes, kernels and scratch.
+#[derive(Debug)]
+pub(crate) struct Dfsph {
+    wendland: Kernel<WendlandC2, f32, 2>,
+    poly6: Kernel<Poly6, f32, 2>,
+    use_wendland: bool,
+    pair_constants: PairConstants,
+    density_pass: FluidDensityPass,
+    force_pass: FluidForcePass,
+    wall_pass: WallForcePass,
+    passes: DfsphPasses,
+    settings: DfsphParameters,
+    scratch: Scratch,
+    caps: Caps,
+}
+
+/// What one solve did.
+#[derive(Clone, Copy, Debug, Default)]
+struct Outcome {
+    iterations: u32,
+    error: f32,
+}
+
+impl Dfsph {
+    /// The scheme for `p`, with its passes selected.
+    pub(crate) fn new(p: &FluidParameters) -> Self {
+        let h = p.support_radius();
+        Self {
+            wendland: Kernel::new(h),
+            poly6: Kernel::new(h),
+            use_wendland: p.density_kernel == DensityKernel::WendlandC2,
+            pair_constants: PairConstants::new(h),
+            density_pass: select_density_pass(p),
+            force_pass: select_force_pass(p),
+            wall_pass: select_wall_pass(p),
+            passes: dfsph_passes::select(p),
+            settings: p.dfsph,
+            scratch: Scratch::default(),
+            caps: Caps::default(),
+        }
+    }
+}
+
+impl Scheme for Dfsph {
+    fn name(&self) -> &'static str {
+        "dfsph"
+    }
+
+    fn step(&mut self, world: &mut World) -> Result<StepStats, SolverError> {
+        self.evaluate_all(world)?;
+
+        let start = Instant::now();
+        let divergence = self.solve(world, Solve::Divergence, 1.0)?;
+        self.store_velocities(world);
+        world.phase_times.density += start.elapsed();
+
+        let start = Instant::now();
+        self.non_pressure_forces(world);
+        world.phase_times.forces += start.elapsed();
+
+        let start = Instant::now();
+        let (dt, limit, fixed_step_exceeds) = time_step(world);
+        world.warn_fixed_step(dt, fixed_step_exceeds);
+        self.predict(world, dt);
+        world.phase_times.integrate += start.elapsed();
+
+        let start = Instant::now();
+        let density = self.solve(world, Solve::Density, dt)?;
+        self.store_velocities(world);
+        self.store_pressures(world);
+        world.phase_times.density += start.elapsed();
+
+        let start = Instant::now();
+        let end_time = world.time + f64::from(dt);
+        world.boundaries.advance(end_time as f32, dt)?;
+        world.phase_times.boundaries += start.elapsed();
+
+        let start = Instant::now();
+        // The velocity is final: no kick, no advection correction.
+        let contacts = world.integrate(dt, 0.0, &[], &[])?;
+        world.phase_times.integrate += start.elapsed();
+
+        let start = Instant::now();
+        world.apply_openings(dt);
+        world.check_domain()?;
+        world.phase_times.boundaries += start.elapsed();
+
+        world.time = end_time;
+        world.steps += 1;
+        let mut stats = world.stats(dt, limit, fixed_step_exceeds, contacts);
+        stats.divergence_iterations = divergence.iterations;
+        stats.divergence_error = divergence.error;
+        stats.density_iterations = density.iterations;
+        stats.density_error = density.error;
+        Ok(stats)
+    }
+
+    fn evaluate(&mut self, world: &mut World) -> Result<(), SolverError> {
+        self.evaluate_all(world)?;
+        self.non_pressure_forces(world);
+        Ok(())
+    }
+
+    fn advection(&self) -> (&[Vec2], &[Vec2]) {
+        (&[], &[])
+    }
+
+    fn set_advection(&mut self, _drift: Vec<Vec2>, _shift: Vec<Vec2>) {}
+}
+
+impl Dfsph {
+    /// Grid, densities, factors and the held particles' velocities: what both
+    /// solves and the forces read at the step's positions.
+    fn evaluate_all(&mut self, world: &mut World) -> Result<(), SolverError> {
+        let start = Instant::now();
+        world.rebuild_grid()?;
+        world.phase_times.grid += start.elapsed();
+        let start = Instant::now();
+        self.density(world)?;
+        self.prepare(world);
+        world.phase_times.density += start.elapsed();
+        Ok(())
+    }
+
+    /// Densities of fluid and walls (as [`crate::scheme::Wcsph`] sums them),
+    /// the near-wall flags and the largest density; fails on a non-finite or
+    /// too-large density. Pressures are set after the density solve.
+    fn density(&mut self, world: &mut World) -> Result<(), SolverError> {
+        let p = &world.parameters;
+        let (grid, boundaries, mass, constants) = (
+            &world.grid,
+            &world.boundaries,
+            world.mass,
+            self.pair_constants,
+        );
+        let density_pass = self.density_pass;
+        let (wendland, poly6, use_wendland) = (self.wendland, self.poly6, self.use_wendland);
+        let positions = &world.particles.positions;
+        let rest_density = p.rest_density;
+        let n = positions.len();
+        world.near_wall.resize(n, false);
+        let worst = world
+            .particles
+            .densities
+            .par_chunks_mut(CHUNK)
+            .zip(world.near_wall.par_chunks_mut(CHUNK))
+            .enumerate()
+            .map(|(chunk, (densities, near_wall))| {
+                let first = chunk * CHUNK;
+                density_pass(grid, &constants, first, densities);
+                let mut worst = f32::NEG_INFINITY;
+                let mut cached = ((u32::MAX, u32::MAX), false);
+                for (k, (density, near_wall)) in
+                    densities.iter_mut().zip(near_wall.iter_mut()).enumerate()
+                {
+                    let xi = positions[first + k];
+                    let mut wall = 0.0;
+                    let mut near = false;
+                    let cell = grid.slot_cell(first + k);
+                    if cell != cached.0 {
+                        cached = (cell, boundaries.block_may_be_near(cell.0, cell.1));
+                    }
+                    if cached.1 {
+                        if use_wendland {
+                            boundaries.for_each_near(xi, |_, _, r, volume, _, _| {
+                                near = true;
+                                wall += volume * wendland.value(r);
+                            });
+                        } else {
+                            boundaries.for_each_near(xi, |_, _, r, volume, _, _| {
+                                near = true;
+                                wall += volume * poly6.value(r);
+                            });
+                        }
+                    }
+                    *near_wall = near;
+                    *density = mass * *density + rest_density * wall;
+                    worst = worst.max(*density);
+                }
+                worst
+            })
+            .reduce(|| f32::NEG_INFINITY, f32::max);
+        world.max_density_error = (worst / rest_density - 1.0).max(0.0);
+        let densities = &world.particles.densities;
+        let max_ratio = p.max_density_ratio;
+        let bad = crate::state::first_index(densities, densities, |d, _| {
+            !d.is_finite() || *d > max_ratio * rest_density
+        });
+        if let Some(i) = bad {
+            let d = densities[i];
+            let (particle, position) = (world.particles.ids[i], positions[i]);
+            return Err(if d.is_finite() {
+                SolverError::DensityOutOfBounds {
+                    step: world.steps,
+                    particle,
+                    position,
+                    ratio: d / rest_density,
+                    max: max_ratio,
+                }
+            } else {
+                SolverError::NonFinite {
+                    step: world.steps,
+                    particle,
+                    quantity: "density",
+                    position,
+                }
+            });
+        }
+        Ok(())
+    }
+
+    /// The held particles' prescribed velocities, the slot-ordered velocity
+    /// and density arrays, and per particle the factor α, the walls' gradient
+    /// sum `Σ_b V_b ∇W_ib` and flux `Σ_b V_b v_b·∇W_ib`.
+    fn prepare(&mut self, world: &mut World) {
+        let n = world.particles.len();
+        let len = n + SLOT_PADDING;
+        let sc = &mut self.scratch;
+        for v in [&mut sc.vx, &mut sc.vy, &mut sc.k, &mut sc.zeros] {
+            v.clear();
+            v.resize(len, 0.0);
+        }
+        for v in [&mut sc.density, &mut sc.inv_density] {
+            v.clear();
+            v.resize(len, 1.0);
+        }
+        for v in [
+            &mut sc.alpha,
+            &mut sc.wall_flux,
+            &mut sc.ratio,
+            &mut sc.source,
+            &mut sc.squares,
+        ] {
+            v.resize(n, 0.0);
+        }
+        sc.wall_gradient.resize(n, Vec2::ZERO);
+        sc.sums.resize(n, Vec2::ZERO);
+        sc.free.resize(n, true);
+
+        // Held particles move as told: their velocity is set here, once.
+        let held = crate::solver::Held {
+            holds: &world.holds,
+            inflows: &world.inflows,
+            depth: world.parameters.support_radius(),
+        };
+        let particles = &mut world.particles;
+        let rest_density = world.parameters.rest_density;
+        particles
+            .velocities
+            .par_iter_mut()
+            .zip(&particles.positions)
+            .zip(sc.free.par_iter_mut())
+            .for_each(|((v, x), free)| match held.velocity(*x) {
+                Some(u) => {
+                    *v = u;
+                    *free = false;
+                }
+                None => *free = true,
+            });
+        let particles = &world.particles;
+        sc.vx[..n]
+            .par_iter_mut()
+            .zip(sc.vy[..n].par_iter_mut())
+            .zip(sc.density[..n].par_iter_mut())
+            .zip(sc.inv_density[..n].par_iter_mut())
+            .zip(sc.ratio.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, ((((vx, vy), rho), inv), ratio))| {
+                let v = particles.velocities[i];
+                let d = particles.densities[i];
+                (*vx, *vy) = (v.x, v.y);
+                *rho = d;
+                *inv = 1.0 / d;
+                *ratio = d / rest_density;
+            });
+
+        let (grid, c, factor) = (&world.grid, &self.pair_constants, self.passes.factor);
+        let wall_gradient = self.passes.wall_gradient;
+        let volume = world.mass / rest_density;
+        let boundaries = &world.boundaries;
+        let (positions, near_wall) = (&particles.positions, &world.near_wall);
+        // α's floor: an isolated particle (no neighbour in reach) gets α = 0.
+        let floor = 1e-6 * c.inv_h * c.inv_h;
+        sc.sums
+            .par_chunks_mut(CHUNK)
+            .zip(sc.squares.par_chunks_mut(CHUNK))
+            .zip(sc.alpha.par_chunks_mut(CHUNK))
+            .zip(sc.wall_gradient.par_chunks_mut(CHUNK))
+            .zip(sc.wall_flux.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(chunk, ((((g, s2), alpha), wg), wf))| {
+                let first = chunk * CHUNK;
+                factor(grid, c, first, g, s2);
+                for k in 0..g.len() {
+                    let i = first + k;
+                    let (mut gw, mut flux) = (Vec2::ZERO, 0.0f32);
+                    if near_wall[i] {
+                        boundaries.for_each_near(positions[i], |_, r, d, v_b, velocity, _| {
+                            if d <= 0.0 {
+                                return;
+                            }
+                            let grad = (v_b * wall_gradient(d, c)) * r;
+                            gw += grad;
+                            flux += velocity.dot(grad);
+                        });
+                    }
+                    wg[k] = gw;
+                    wf[k] = flux;
+                    // Δv_i of its own κ: −s κ_i (V Σ_j ∇W_ij + 2 Σ_b V_b ∇W_ib)
+                    // (the wall mirrors κ_i); its density rate moves along
+                    // V Σ_j ∇W_ij + Σ_b V_b ∇W_ib; its neighbours, by V² Σ|∇W|².
+                    let own = volume * g[k] + MIRROR * gw;
+                    let rate = volume * g[k] + gw;
+                    let denominator = own.dot(rate).max(0.0) + volume * volume * s2[k];
+                    alpha[k] = if denominator > floor {
+                        1.0 / denominator
+                    } else {
+                        0.0
+                    };
+                }
+            });
+    }
+
+    /// One solve (see the module docs): warm start, then Jacobi iterations
+    /// until the mean source is within the tolerance (after at least the
+    /// minimum iterations) or the cap is reached. `dt` is the step of the
+    /// density solve (1 for the divergence solve). Updates the scratch
+    /// velocities and the particles' κ.
+    fn solve(&mut self, world: &mut World, solve: Solve, dt: f32) -> Result<Outcome, SolverError> {
+        let settings = self.settings;
+        let (tolerance, scale, warm_factor) = match solve {
+            Solve::Divergence => (settings.divergence_tolerance, 1.0, 0.5),
+            Solve::Density => (settings.density_tolerance, dt, 1.0),
+        };
+        let free_count = self.scratch.free.iter().filter(|f| **f).count();
+        let mut error = self.sources(world, solve, dt, free_count);
+
+        // Warm start: last step's κ where the source is positive.
+        let sc = &mut self.scratch;
+        let kappas = match solve {
+            Solve::Divergence => &mut world.particles.divergence_kappas,
+            Solve::Density => &mut world.particles.kappas,
+        };
+        let any = sc.k[..kappas.len()]
+            .par_iter_mut()
+            .zip(kappas.par_iter_mut())
+            .zip(sc.source.par_iter())
+            .zip(sc.free.par_iter())
+            .map(|(((k, kappa), b), free)| {
+                *kappa = if *free && *b > 0.0 {
+                    warm_factor * kappa.max(0.0)
+                } else {
+                    0.0
+                };
+                *k = *kappa;
+                *kappa > 0.0
+            })
+            .reduce(|| false, |a, b| a || b);
+        if any {
+            self.apply(world, scale);
+            error = self.sources(world, solve, dt, free_count);
+        }
+
+        let mut iterations = 0u32;
+        let mut growing = 0u32;
+        loop {
+            if !error.is_finite() {
+                return Err(diverged(world, solve, iterations, error));
+            }
+            if iterations >= settings.min_iterations && error <= tolerance {
+                break;
+            }
+            if iterations >= settings.max_iterations {
+                self.note_cap(world, solve, error, tolerance);
+                break;
+            }
+            // Δκ_i = b_i α_i / s².
+            let inv_s2 = 1.0 / (scale * scale);
+            let sc = &mut self.scratch;
+            let kappas = match solve {
+                Solve::Divergence => &mut world.particles.divergence_kappas,
+                Solve::Density => &mut world.particles.kappas,
+            };
+            sc.k[..kappas.len()]
+                .par_iter_mut()
+                .zip(kappas.par_iter_mut())
+                .zip(sc.source.par_iter())
+                .zip(sc.alpha.par_iter())
+                .for_each(|(((k, kappa), b), alpha)| {
+                    *k = b * alpha * inv_s2;
+                    *kappa += *k;
+                });
+            self.apply(world, scale);
+            iterations += 1;
+            let next = self.sources(world, solve, dt, free_count);
+            growing = if next > error { growing + 1 } else { 0 };
+            error = next;
+            if growing >= GROWING_ITERATIONS {
+                return Err(diverged(world, solve, iterations, error));
+            }
+        }
+        Ok(Outcome { iterations, error })
+    }
+
+    /// The sources `b_i` of `solve` from the scratch velocities, and their
+    /// mean over the free particles (summed in fixed chunks: deterministic).
+    fn sources(&mut self, world: &World, solve: Solve, dt: f32, free_count: usize) -> f32 {
+        let sc = &mut self.scratch;
+        let (grid, c, divergence) = (&world.grid, &self.pair_constants, self.passes.divergence);
+        let volume = world.mass / world.parameters.rest_density;
+        let (vx, vy) = (&sc.vx, &sc.vy);
+        let (wall_gradient, wall_flux, ratio, free) =
+            (&sc.wall_gradient, &sc.wall_flux, &sc.ratio, &sc.free);
+        let sums: Vec<f64> = sc
+            .source
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .map(|(chunk, out)| {
+                let first = chunk * CHUNK;
+                divergence(grid, c, vx, vy, first, out);
+                let mut sum = 0.0f64;
+                for (k, b) in out.iter_mut().enumerate() {
+                    let i = first + k;
+                    if !free[i] {
+                        *b = 0.0;
+                        continue;
+                    }
+                    // Dρ̂/Dt = V Σ_j (v_i − v_j)·∇W_ij + Σ_b V_b (v_i − v_b)·∇W_ib.
+                    let vi = Vec2::new(vx[i], vy[i]);
+                    let rate = volume * *b + vi.dot(wall_gradient[i]) - wall_flux[i];
+                    *b = match solve {
+                        Solve::Divergence => rate.max(0.0),
+                        Solve::Density => (ratio[i] + dt * rate - 1.0).max(0.0),
+                    };
+                    sum += f64::from(*b);
+                }
+                sum
+            })
+            .collect();
+        let total: f64 = sums.iter().sum();
+        (total / free_count.max(1) as f64) as f32
+    }
+
+    /// `v_i −= s (V Σ_j (k_i + k_j) ∇W_ij + k_i Σ_b V_b ∇W_ib)` for every free
+    /// particle, with the scratch `k`.
+    fn apply(&mut self, world: &World, scale: f32) {
+        let sc = &mut self.scratch;
+        let (grid, c, kappa) = (&world.grid, &self.pair_constants, self.passes.kappa);
+        let volume = world.mass / world.parameters.rest_density;
+        let n = world.particles.len();
+        let (k, wall_gradient, free) = (&sc.k, &sc.wall_gradient, &sc.free);
+        sc.vx[..n]
+            .par_chunks_mut(CHUNK)
+            .zip(sc.vy[..n].par_chunks_mut(CHUNK))
+            .zip(sc.sums.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(chunk, ((vx, vy), sums))| {
+                let first = chunk * CHUNK;
+                kappa(grid, c, k, first, sums);
+                for (s, sum) in sums.iter().enumerate() {
+                    let i = first + s;
+                    if free[i] {
+                        let dv = scale * (volume * *sum + (MIRROR * k[i]) * wall_gradient[i]);
+                        vx[s] -= dv.x;
+                        vy[s] -= dv.y;
+                    }
+                }
+            });
+    }
+
+    /// Copies the scratch velocities back to the particles.
+    fn store_velocities(&self, world: &mut World) {
+        let sc = &self.scratch;
+        world
+            .particles
+            .velocities
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, v)| *v = Vec2::new(sc.vx[i], sc.vy[i]));
+    }
+
+    /// `p_i = κ_i ρ_i²/ρ0`: the pressure whose symmetric force is the density
+    /// solve's velocity change (for output; clamped at ≥ 0 as κ is).
+    fn store_pressures(&self, world: &mut World) {
+        let inv_rest = 1.0 / world.parameters.rest_density;
+        let particles = &mut world.particles;
+        particles
+            .pressures
+            .par_iter_mut()
+            .zip(&particles.kappas)
+            .zip(&particles.densities)
+            .for_each(|((p, kappa), rho)| *p = kappa * rho * rho * inv_rest);
+    }
+
+    /// Body force, viscosity and artificial viscosity: the WCSPH force passes
+    /// with every pressure zero (for dummy walls the ghost velocities are
+    /// extrapolated from the fluid's velocities after the divergence solve).
+    fn non_pressure_forces(&mut self, world: &mut World) {
+        let p = world.parameters;
+        let sc = &self.scratch;
+        let n = world.particles.len();
+        if world.boundaries.model() == WallModel::Dummy {
+            let (grid, particles) = (&world.grid, &world.particles);
+            let h = p.support_radius();
+            world.boundaries.extrapolate(
+                |x, f| grid.for_each_neighbor_of_point(&particles.positions, x, h, f),
+                &particles.velocities,
+                &particles.densities,
+                &sc.zeros[..n],
+                p.gravity + world.body_force,
+                p.clamp_negative_pressure,
+                |pressure| p.density_from_pressure(pressure),
+                p.rest_density,
+            );
+        }
+        let inputs = FluidInputs {
+            grid: &world.grid,
+            velocity_x: &sc.vx,
+            velocity_y: &sc.vy,
+            pressure_term: &sc.zeros,
+            inv_density: &sc.inv_density,
+            density: &sc.density,
+            constants: self.pair_constants,
+            smoothing: 0.5 * p.support_radius(),
+        };
+        let coefficients = FluidCoefficients {
+            body: p.gravity + world.body_force,
+            mass: world.mass,
+            viscosity: p.dynamic_viscosity * world.viscosity_calibration,
+            artificial: p.artificial_viscosity * p.sound_speed,
+            xsph: 0.0,
+            background: 0.0,
+        };
+        let walls = WallInputs {
+            boundaries: &world.boundaries,
+            positions: &world.particles.positions,
+            velocities: &world.particles.velocities,
+            near_wall: &world.near_wall,
+            rest_density: p.rest_density,
+            viscous_scale: world.boundaries.viscous_scale(),
+        };
+        let (force_pass, wall_pass) = (self.force_pass, self.wall_pass);
+        world
+            .particles
+            .accelerations
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(chunk, a)| {
+                let first = chunk * CHUNK;
+                force_pass(
+                    &inputs,
+                    &coefficients,
+                    first,
+                    FluidOutputs {
+                        acceleration: &mut *a,
+                        drift: &mut [],
+                        shift: &mut [],
+                    },
+                );
+                wall_pass(
+                    &inputs,
+                    &walls,
+                    &coefficients,
+                    first,
+                    FluidOutputs {
+                        acceleration: a,
+                        drift: &mut [],
+                        shift: &mut [],
+                    },
+                );
+            });
+    }
+
+    /// `v* = v + dt a` for the free particles (scratch and particles).
+    fn predict(&mut self, world: &mut World, dt: f32) {
+        let sc = &mut self.scratch;
+        let n = world.particles.len();
+        let particles = &mut world.particles;
+        particles
+            .velocities
+            .par_iter_mut()
+            .zip(&particles.accelerations)
+            .zip(sc.vx[..n].par_iter_mut().zip(sc.vy[..n].par_iter_mut()))
+            .zip(sc.free.par_iter())
+            .for_each(|(((v, a), (vx, vy)), free)| {
+                if *free {
+                    *v += dt * *a;
+                    (*vx, *vy) = (v.x, v.y);
+                }
+            });
+    }
+
+    /// Counts a solve that stopped at its cap and says so once in the
+    /// warnings, the count kept up to date there.
+    fn note_cap(&mut self, world: &mut World, solve: Solve, error: f32, tolerance: f32) {
+        let k = solve.index();
+        let caps = &mut self.caps;
+        if caps.count[k] == 0 {
+            caps.first_step[k] = world.steps;
+        }
+        caps.count[k] += 1;
+        let text = format!(
+            "step {}: the DFSPH {} solve stopped at fluid.dfsph.max_iterations = {} with mean error {error:.3e} (tolerance {tolerance:.1e}); {} step(s) so far",
+            caps.first_step[k],
+            solve.name(),
+            self.settings.max_iterations,
+            caps.count[k]
+        );
+        match caps.warning[k] {
+            Some(index) if index < world.warnings.len() => world.warnings[index] = text,
+            _ => {
+                caps.warning[k] = Some(world.warnings.len());
+                world.warnings.push(text);
+            }
+        }
+    }
+}
+
+fn diverged(world: &World, solve: Solve, iteration: u32, error: f32) -> SolverError {
+    SolverError::SolveDiverged {
+        step: world.steps,
+        solve: solve.name(),
+        iteration,
+        error,
+    }
+}
+
+/// The step: `λ_c dx/|v|max` (the particle-speed CFL), the force limit
+/// `λ_f √(ℓ/|a|max)` of the non-pressure accelerations, the viscous limit
+/// `λ_ν ℓ²/ν` and the maximum, as [`World::time_step`] reports them; with a
+/// fixed step, also the adaptive limit it exceeds.
+fn time_step(world: &World) -> (f32, TimeStepLimit, Option<TimeStepLimit>) {
+    let p = &world.parameters;
+    let smoothing = 0.5 * p.support_radius();
+    let max_speed = world
+        .particles
+        .velocities
+        .par_iter()
+        .map(|v| v.length())
+        .reduce(|| 0.0, f32::max);
+    let held = world.held();
+    let max_acceleration = world
+        .particles
+        .accelerations
+        .par_iter()
+        .zip(&world.particles.positions)
+        .map(|(a, x)| {
+            if held.velocity(*x).is_some() {
+                0.0
+            } else {
+                a.length()
+            }
+        })
+        .reduce(|| 0.0, f32::max);
+    let (courant, force, viscous, max) = match p.time_step {
+        TimeStep::Adaptive {
+            courant,
+            force,
+            viscous,
+            max,
+        } => (courant, force, viscous, max),
+        TimeStep::Fixed(_) => (0.4, 0.25, 0.125, f32::INFINITY),
+    };
+    let mut limits = [
+        (f32::INFINITY, TimeStepLimit::ParticleSpeed),
+        (f32::INFINITY, TimeStepLimit::Force),
+        (f32::INFINITY, TimeStepLimit::Viscosity),
+        (max, TimeStepLimit::Maximum),
+    ];
+    if max_speed > 0.0 {
+        limits[0].0 = courant * p.particle_spacing / max_speed;
+    }
+    if max_acceleration > 0.0 {
+        limits[1].0 = force * (smoothing / max_acceleration).sqrt();
+    }
+    if p.dynamic_viscosity > 0.0 {
+        limits[2].0 = viscous * smoothing * smoothing / p.kinematic_viscosity();
+    }
+    let (adaptive, binding) =
+        limits
+            .into_iter()
+            .fold((f32::INFINITY, TimeStepLimit::Maximum), |best, l| {
+                if l.0 < best.0 { l } else { best }
+            });
+    match p.time_step {
+        TimeStep::Adaptive { .. } => (adaptive, binding, None),
+        TimeStep::Fixed(dt) => (dt, TimeStepLimit::Fixed, (dt > adaptive).then_some(binding)),
+    }
+}

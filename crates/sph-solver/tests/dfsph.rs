@@ -1,0 +1,374 @@
+//! The DFSPH scheme (`fluid.scheme = "dfsph"`): walls that never leak (dam
+//! break, sloshing circle and heptagon, piston), determinism across thread
+//! counts, bit-identical resume, the density it holds, its stats and its
+//! parameter checks. Each physics check has its reference and tolerance side
+//! by side.
+
+use sph_solver::scene::{self, Container, DamBreak};
+use sph_solver::{
+    DensityKernel, FluidScheme, Hold, Integrator, Scene, Solver, SolverError, TimeStepLimit, Vec2,
+    WallModel,
+};
+
+fn dfsph(mut scene: Scene) -> Scene {
+    scene.fluid.scheme = FluidScheme::Dfsph;
+    scene
+}
+
+fn small_dam_break() -> Scene {
+    dfsph(
+        DamBreak {
+            particle_spacing: 0.05,
+            ..DamBreak::default()
+        }
+        .build(),
+    )
+}
+
+fn run(solver: &mut Solver, end_time: f64) {
+    solver.run_until(end_time).unwrap_or_else(|e| panic!("{e}"));
+}
+
+/// Particles not strictly inside the (first) container wall.
+fn outside_container(solver: &Solver) -> usize {
+    let wall = &solver.boundaries().walls()[0];
+    solver
+        .particles()
+        .positions()
+        .iter()
+        .filter(|x| !wall.contains(**x))
+        .count()
+}
+
+#[test]
+fn the_scheme_is_chosen_by_the_parameters_and_wcsph_stays_the_default() {
+    let wcsph = Solver::new(
+        DamBreak {
+            particle_spacing: 0.1,
+            ..DamBreak::default()
+        }
+        .build(),
+    )
+    .unwrap();
+    assert_eq!(wcsph.scheme_name(), "wcsph");
+    assert_eq!(
+        sph_solver::FluidParameters::paper(0.1).scheme,
+        FluidScheme::Wcsph
+    );
+    let solver = Solver::new(small_dam_break()).unwrap();
+    assert_eq!(solver.scheme_name(), "dfsph");
+}
+
+#[test]
+fn dam_break_keeps_every_particle_and_its_mass_for_3_seconds() {
+    let mut solver = Solver::new(small_dam_break()).unwrap();
+    let (count, mass) = (solver.particles().len(), solver.total_mass());
+    let mut worst = 0.0f32;
+    let mut iterations = 0u64;
+    let mut steps = 0u64;
+    while solver.time() < 3.0 {
+        let stats = solver.step().unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(outside_container(&solver), 0, "a particle left the tank");
+        worst = worst.max(stats.max_density_error);
+        iterations += u64::from(stats.density_iterations);
+        steps += 1;
+        assert!(stats.density_iterations >= 2, "at least min_iterations");
+        assert!(matches!(
+            stats.limit,
+            TimeStepLimit::ParticleSpeed | TimeStepLimit::Force | TimeStepLimit::Maximum
+        ));
+    }
+    assert_eq!(solver.particles().len(), count);
+    assert_eq!(solver.total_mass(), mass, "mass must be exactly constant");
+    let front = solver
+        .particles()
+        .positions()
+        .iter()
+        .map(|p| p.x)
+        .fold(0.0f32, f32::max);
+    assert!(front > 3.9, "front at {front} m after 3 s");
+    // Reference: the density solve's 0.1 % mean; the largest single particle
+    // stays within 5 % (WCSPH with c0 = 10 √(2gH) allows about 1 %–3 %).
+    assert!(worst < 0.05, "largest density error {worst}");
+    assert!(iterations >= 2 * steps);
+}
+
+#[test]
+fn sloshing_round_container_loses_no_particle_in_3_seconds() {
+    let scene = dfsph(scene::sloshing(
+        Container::Circle { radius: 0.5 },
+        0.5,
+        0.05,
+        1.0,
+        0.025,
+    ));
+    let mut solver = Solver::new(scene).unwrap();
+    let count = solver.particles().len();
+    run(&mut solver, 3.0);
+    assert_eq!(solver.particles().len(), count);
+    assert_eq!(
+        outside_container(&solver),
+        0,
+        "particles escaped the moving circle"
+    );
+}
+
+#[test]
+fn sloshing_polygon_container_loses_no_particle() {
+    let scene = dfsph(scene::sloshing(
+        Container::Polygon {
+            sides: 7,
+            radius: 0.5,
+        },
+        0.4,
+        0.05,
+        1.2,
+        0.03,
+    ));
+    let mut solver = Solver::new(scene).unwrap();
+    run(&mut solver, 1.5);
+    assert_eq!(
+        outside_container(&solver),
+        0,
+        "particles escaped the moving heptagon"
+    );
+}
+
+/// The piston pushes the column 0.3 m along the channel; no particle gets
+/// past it at any step.
+#[test]
+fn piston_compresses_without_any_particle_crossing() {
+    let scene = dfsph(scene::piston(2.0, 0.3, 1.0, 0.5, 0.3, 0.03));
+    let mut solver = Solver::new(scene).unwrap();
+    let count = solver.particles().len();
+    while solver.time() < 1.0 {
+        solver.step().unwrap_or_else(|e| panic!("{e}"));
+        let plate = solver.boundaries().walls()[1].vertices()[0].x;
+        let behind = solver
+            .particles()
+            .positions()
+            .iter()
+            .filter(|x| x.x <= plate)
+            .count();
+        assert_eq!(
+            behind,
+            0,
+            "particles behind the piston at t = {}",
+            solver.time()
+        );
+    }
+    assert_eq!(solver.particles().len(), count);
+}
+
+/// The Akinci sheet takes part too (as volume in α and the density).
+#[test]
+fn the_akinci_sheet_keeps_a_dam_break_in() {
+    let mut scene = small_dam_break();
+    scene.fluid.wall_model = WallModel::Akinci;
+    scene.fluid.density_kernel = DensityKernel::Poly6;
+    let mut solver = Solver::new(scene).unwrap();
+    let count = solver.particles().len();
+    run(&mut solver, 1.5);
+    assert_eq!(solver.particles().len(), count);
+    assert_eq!(outside_container(&solver), 0, "particles escaped the tank");
+}
+
+fn state_bits(solver: &Solver) -> Vec<u32> {
+    let p = solver.particles();
+    p.ids()
+        .iter()
+        .copied()
+        .chain(
+            p.positions()
+                .iter()
+                .flat_map(|x| [x.x.to_bits(), x.y.to_bits()]),
+        )
+        .chain(
+            p.velocities()
+                .iter()
+                .flat_map(|v| [v.x.to_bits(), v.y.to_bits()]),
+        )
+        .chain(p.pressures().iter().map(|p| p.to_bits()))
+        .collect()
+}
+
+/// Both solves are gathers: 1 and 2 threads give the same bits, iteration
+/// counts included.
+#[test]
+fn results_are_bit_identical_for_1_and_2_threads() {
+    let run_with = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            // 0.03 m: more than one parallel chunk of particles.
+            let mut solver = Solver::new(dfsph(
+                DamBreak {
+                    particle_spacing: 0.02,
+                    ..DamBreak::default()
+                }
+                .build(),
+            ))
+            .unwrap();
+            let mut iterations = Vec::new();
+            for _ in 0..60 {
+                let s = solver.step().unwrap();
+                iterations.push((
+                    s.divergence_iterations,
+                    s.density_iterations,
+                    s.density_error.to_bits(),
+                    s.dt.to_bits(),
+                ));
+            }
+            (state_bits(&solver), iterations, solver.energies())
+        })
+    };
+    let (one, two) = (run_with(1), run_with(2));
+    assert!(one == two, "1 and 2 threads differ");
+}
+
+/// The warm starts travel in the snapshot: a restored solver continues bit
+/// for bit, with holds switched by the caller.
+#[test]
+fn a_restored_dfsph_run_continues_bit_identically() {
+    let mut scene = small_dam_break();
+    scene
+        .holds
+        .push(Hold::still(Vec2::ZERO, Vec2::new(0.3, 0.3)));
+    let mut a = Solver::new(scene.clone()).unwrap();
+    for _ in 0..30 {
+        a.step().unwrap();
+    }
+    a.holds_mut()[0].active = false;
+    let snapshot = a.snapshot();
+    assert!(snapshot.particles.kappas().iter().any(|k| *k > 0.0));
+    let mut b = Solver::new(scene).unwrap();
+    b.restore(&snapshot).unwrap();
+    for _ in 0..30 {
+        assert_eq!(a.step().unwrap(), b.step().unwrap());
+    }
+    assert_eq!(a.snapshot(), b.snapshot());
+}
+
+/// A held block stays where it is told and the fluid next to it stays out.
+#[test]
+fn held_particles_move_as_told() {
+    let mut scene = small_dam_break();
+    scene
+        .holds
+        .push(Hold::still(Vec2::ZERO, Vec2::new(0.3, 0.3)));
+    let mut solver = Solver::new(scene).unwrap();
+    let held: Vec<(u32, Vec2)> = solver
+        .particles()
+        .ids()
+        .iter()
+        .zip(solver.particles().positions())
+        .filter(|(_, x)| solver.holds()[0].contains(**x))
+        .map(|(id, x)| (*id, *x))
+        .collect();
+    assert!(!held.is_empty());
+    run(&mut solver, 0.5);
+    let p = solver.particles();
+    for (id, x) in held {
+        let k = p.ids().iter().position(|i| *i == id).unwrap();
+        assert_eq!(p.positions()[k], x, "held particle {id} moved");
+    }
+}
+
+/// A tank at rest: the density solve holds the mean compression within its
+/// tolerance and the κ pressure is hydrostatic at the floor within 10 %.
+#[test]
+fn a_settling_tank_holds_its_density() {
+    let mut scene = dfsph(scene::hydrostatic_tank(0.5, 0.5, 0.025));
+    scene.fluid.time_step = sph_solver::TimeStep::adaptive(2e-3);
+    let mut solver = Solver::new(scene).unwrap();
+    let mut last = None;
+    while solver.time() < 2.0 {
+        last = Some(solver.step().unwrap());
+    }
+    let stats = last.unwrap();
+    assert!(stats.density_error <= 1e-3, "{}", stats.density_error);
+    let p = solver.particles();
+    let mean_error: f64 = p
+        .densities()
+        .iter()
+        .map(|d| f64::from((d / 1000.0 - 1.0).max(0.0)))
+        .sum::<f64>()
+        / p.len() as f64;
+    assert!(mean_error < 2e-3, "mean density error {mean_error}");
+    // The bottom rows (below h above the floor, off the side walls).
+    let (mut sum, mut n) = (0.0f64, 0usize);
+    for (x, pressure) in p.positions().iter().zip(p.pressures()) {
+        if x.y > 0.05 && x.y < 0.1 && x.x > 0.1 && x.x < 0.4 {
+            sum += f64::from(*pressure) / (1000.0 * 9.81 * (0.5 - f64::from(x.y)));
+            n += 1;
+        }
+    }
+    let ratio = sum / n as f64;
+    assert!(
+        (ratio - 1.0).abs() < 0.1,
+        "p/ρ0g(H−y) near the floor: {ratio}"
+    );
+}
+
+/// Bad settings name their field.
+#[test]
+fn invalid_dfsph_parameters_are_rejected_naming_the_field() {
+    let cases: [(fn(&mut Scene), &str); 7] = [
+        (
+            |s| s.fluid.dfsph.density_tolerance = 0.0,
+            "dfsph.density_tolerance",
+        ),
+        (
+            |s| s.fluid.dfsph.density_tolerance = 0.1,
+            "dfsph.density_tolerance",
+        ),
+        (
+            |s| s.fluid.dfsph.divergence_tolerance = -1e-3,
+            "dfsph.divergence_tolerance",
+        ),
+        (
+            |s| {
+                s.fluid.dfsph.min_iterations = 5;
+                s.fluid.dfsph.max_iterations = 4;
+            },
+            "dfsph.max_iterations",
+        ),
+        (
+            |s| s.fluid.integrator = Integrator::VelocityVerlet,
+            "integrator",
+        ),
+        (|s| s.fluid.xsph = 0.1, "xsph"),
+        (|s| s.fluid.transport_pressure = 1e3, "transport_pressure"),
+    ];
+    for (edit, field) in cases {
+        let mut scene = small_dam_break();
+        edit(&mut scene);
+        match Solver::new(scene) {
+            Err(SolverError::InvalidParameter { field: f, .. }) => {
+                assert_eq!(f.name, field);
+            }
+            other => panic!("{field}: expected InvalidParameter, got {other:?}"),
+        }
+    }
+}
+
+/// A cap of one iteration is reached, counted and said once.
+#[test]
+fn a_solve_at_its_cap_warns_once_with_a_count() {
+    let mut scene = small_dam_break();
+    scene.fluid.dfsph.min_iterations = 0;
+    scene.fluid.dfsph.max_iterations = 1;
+    let mut solver = Solver::new(scene).unwrap();
+    for _ in 0..20 {
+        solver.step().unwrap();
+    }
+    let warnings: Vec<&String> = solver
+        .warnings()
+        .iter()
+        .filter(|w| w.contains("max_iterations"))
+        .collect();
+    assert!(!warnings.is_empty() && warnings.len() <= 2, "{warnings:?}");
+    assert!(warnings.iter().all(|w| w.contains("step(s) so far")));
+}
