@@ -111,6 +111,8 @@ struct Scratch {
     squares: Vec<f32>,
     /// Whether a particle moves freely (not held).
     free: Vec<bool>,
+    /// The velocity at the start of the step.
+    start: Vec<Vec2>,
 }
 
 /// How often each solve stopped at its iteration cap, and where its warning is.
@@ -177,12 +179,15 @@ impl Scheme for Dfsph {
         self.store_velocities(world);
         world.phase_times.density += start.elapsed();
 
+        // The last step's total acceleration (pressure included) limits this
+        // step as the non-pressure one does.
+        let previous = max_free_acceleration(world, &self.scratch.free);
         let start = Instant::now();
         self.non_pressure_forces(world);
         world.phase_times.forces += start.elapsed();
 
         let start = Instant::now();
-        let (dt, limit, fixed_step_exceeds) = time_step(world);
+        let (dt, limit, fixed_step_exceeds) = time_step(world, &self.scratch.free, previous);
         world.warn_fixed_step(dt, fixed_step_exceeds);
         self.predict(world, dt);
         world.phase_times.integrate += start.elapsed();
@@ -190,7 +195,7 @@ impl Scheme for Dfsph {
         let start = Instant::now();
         let density = self.solve(world, Solve::Density, dt)?;
         self.store_velocities(world);
-        self.store_pressures(world);
+        self.store_pressures(world, dt);
         world.phase_times.density += start.elapsed();
 
         let start = Instant::now();
@@ -201,6 +206,7 @@ impl Scheme for Dfsph {
         let start = Instant::now();
         // The velocity is final: no kick, no advection correction.
         let contacts = world.integrate(dt, 0.0, &[], &[])?;
+        self.store_accelerations(world, dt);
         world.phase_times.integrate += start.elapsed();
 
         let start = Instant::now();
@@ -359,6 +365,7 @@ impl Dfsph {
         sc.wall_gradient.resize(n, Vec2::ZERO);
         sc.sums.resize(n, Vec2::ZERO);
         sc.free.resize(n, true);
+        sc.start.resize(n, Vec2::ZERO);
 
         // Held particles move as told: their velocity is set here, once.
         let held = crate::solver::Held {
@@ -386,10 +393,11 @@ impl Dfsph {
             .zip(sc.vy[..n].par_iter_mut())
             .zip(sc.density[..n].par_iter_mut())
             .zip(sc.inv_density[..n].par_iter_mut())
-            .zip(sc.ratio.par_iter_mut())
+            .zip(sc.ratio.par_iter_mut().zip(sc.start.par_iter_mut()))
             .enumerate()
-            .for_each(|(i, ((((vx, vy), rho), inv), ratio))| {
+            .for_each(|(i, ((((vx, vy), rho), inv), (ratio, start)))| {
                 let v = particles.velocities[i];
+                *start = v;
                 let d = particles.densities[i];
                 (*vx, *vy) = (v.x, v.y);
                 *rho = d;
@@ -591,6 +599,27 @@ impl Dfsph {
             });
     }
 
+    /// The step's total acceleration `(v − v_start)/dt` of every free particle
+    /// (pressure and collision included), kept as the particles'
+    /// acceleration: the next step's force limit reads it.
+    fn store_accelerations(&self, world: &mut World, dt: f32) {
+        let sc = &self.scratch;
+        let inv_dt = 1.0 / dt;
+        let particles = &mut world.particles;
+        particles
+            .accelerations
+            .par_iter_mut()
+            .zip(&particles.velocities)
+            .zip(sc.start.par_iter().zip(sc.free.par_iter()))
+            .for_each(|((a, v), (start, free))| {
+                *a = if *free {
+                    (*v - *start) * inv_dt
+                } else {
+                    Vec2::ZERO
+                };
+            });
+    }
+
     /// Copies the scratch velocities back to the particles.
     fn store_velocities(&self, world: &mut World) {
         let sc = &self.scratch;
@@ -602,17 +631,26 @@ impl Dfsph {
             .for_each(|(i, v)| *v = Vec2::new(sc.vx[i], sc.vy[i]));
     }
 
-    /// `p_i = κ_i ρ_i²/ρ0`: the pressure whose symmetric force is the density
-    /// solve's velocity change (for output; clamped at ≥ 0 as κ is).
-    fn store_pressures(&self, world: &mut World) {
+    /// `p_i = (κ_i + κᵥ_i/dt) ρ_i²/ρ0`: the pressure whose symmetric force
+    /// over the step `dt` is the velocity change of both solves (for output;
+    /// ≥ 0 as the κ are).
+    fn store_pressures(&self, world: &mut World, dt: f32) {
         let inv_rest = 1.0 / world.parameters.rest_density;
+        let inv_dt = 1.0 / dt;
         let particles = &mut world.particles;
         particles
             .pressures
             .par_iter_mut()
             .zip(&particles.kappas)
-            .zip(&particles.densities)
-            .for_each(|((p, kappa), rho)| *p = kappa * rho * rho * inv_rest);
+            .zip(
+                particles
+                    .divergence_kappas
+                    .par_iter()
+                    .zip(&particles.densities),
+            )
+            .for_each(|((p, kappa), (divergence, rho))| {
+                *p = (kappa + divergence * inv_dt) * rho * rho * inv_rest;
+            });
     }
 
     /// Body force, viscosity and artificial viscosity: the WCSPH force passes
@@ -748,11 +786,27 @@ fn diverged(world: &World, solve: Solve, iteration: u32, error: f32) -> SolverEr
     }
 }
 
+/// The largest acceleration of a free particle.
+fn max_free_acceleration(world: &World, free: &[bool]) -> f32 {
+    world
+        .particles
+        .accelerations
+        .par_iter()
+        .zip(free)
+        .map(|(a, free)| if *free { a.length() } else { 0.0 })
+        .reduce(|| 0.0, f32::max)
+}
+
 /// The step: `λ_c dx/|v|max` (the particle-speed CFL), the force limit
-/// `λ_f √(ℓ/|a|max)` of the non-pressure accelerations, the viscous limit
-/// `λ_ν ℓ²/ν` and the maximum, as [`World::time_step`] reports them; with a
-/// fixed step, also the adaptive limit it exceeds.
-fn time_step(world: &World) -> (f32, TimeStepLimit, Option<TimeStepLimit>) {
+/// `λ_f √(ℓ/|a|max)` of the non-pressure accelerations and of the last
+/// step's total ones (`previous`), the viscous limit `λ_ν ℓ²/ν` and the
+/// maximum, as [`World::time_step`] reports them; with a fixed step, also the
+/// adaptive limit it exceeds.
+fn time_step(
+    world: &World,
+    free: &[bool],
+    previous: f32,
+) -> (f32, TimeStepLimit, Option<TimeStepLimit>) {
     let p = &world.parameters;
     let smoothing = 0.5 * p.support_radius();
     let max_speed = world
@@ -761,20 +815,7 @@ fn time_step(world: &World) -> (f32, TimeStepLimit, Option<TimeStepLimit>) {
         .par_iter()
         .map(|v| v.length())
         .reduce(|| 0.0, f32::max);
-    let held = world.held();
-    let max_acceleration = world
-        .particles
-        .accelerations
-        .par_iter()
-        .zip(&world.particles.positions)
-        .map(|(a, x)| {
-            if held.velocity(*x).is_some() {
-                0.0
-            } else {
-                a.length()
-            }
-        })
-        .reduce(|| 0.0, f32::max);
+    let max_acceleration = max_free_acceleration(world, free).max(previous);
     let (courant, force, viscous, max) = match p.time_step {
         TimeStep::Adaptive {
             courant,

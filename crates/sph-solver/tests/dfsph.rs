@@ -202,7 +202,7 @@ fn results_are_bit_identical_for_1_and_2_threads() {
             .build()
             .unwrap();
         pool.install(|| {
-            // 0.03 m: more than one parallel chunk of particles.
+            // 0.02 m: 5000 particles, more than one parallel chunk.
             let mut solver = Solver::new(dfsph(
                 DamBreak {
                     particle_spacing: 0.02,
@@ -277,15 +277,39 @@ fn held_particles_move_as_told() {
 }
 
 /// A tank at rest: the density solve holds the mean compression within its
-/// tolerance and the κ pressure is hydrostatic at the floor within 10 %.
+/// tolerance, the mean density error stays below 0.2 %, and the κ pressure,
+/// averaged over the last 0.5 s, follows ρ0 g (H − y) within 10 % of ρ0 g H
+/// in bands 2h above the floor to 2h below the surface.
 #[test]
 fn a_settling_tank_holds_its_density() {
     let mut scene = dfsph(scene::hydrostatic_tank(0.5, 0.5, 0.025));
     scene.fluid.time_step = sph_solver::TimeStep::adaptive(2e-3);
     let mut solver = Solver::new(scene).unwrap();
+    let h = solver.parameters().support_radius();
     let mut last = None;
+    while solver.time() < 1.5 {
+        last = Some(solver.step().unwrap());
+    }
+    let bands = 4;
+    let (mut sums, mut references) = (vec![0.0f64; bands], vec![0.0f64; bands]);
+    let mut counts = vec![0usize; bands];
+    let mut next = 1.5;
     while solver.time() < 2.0 {
         last = Some(solver.step().unwrap());
+        if solver.time() < next {
+            continue;
+        }
+        next += 0.02;
+        let p = solver.particles();
+        for (x, pressure) in p.positions().iter().zip(p.pressures()) {
+            let band = ((x.y - 2.0 * h) / 0.05).floor();
+            if band >= 0.0 && (band as usize) < bands && x.x > 2.0 * h && x.x < 0.5 - 2.0 * h {
+                let b = band as usize;
+                sums[b] += f64::from(*pressure);
+                references[b] += 1000.0 * 9.81 * (0.5 - f64::from(x.y));
+                counts[b] += 1;
+            }
+        }
     }
     let stats = last.unwrap();
     assert!(stats.density_error <= 1e-3, "{}", stats.density_error);
@@ -297,19 +321,12 @@ fn a_settling_tank_holds_its_density() {
         .sum::<f64>()
         / p.len() as f64;
     assert!(mean_error < 2e-3, "mean density error {mean_error}");
-    // The bottom rows (below h above the floor, off the side walls).
-    let (mut sum, mut n) = (0.0f64, 0usize);
-    for (x, pressure) in p.positions().iter().zip(p.pressures()) {
-        if x.y > 0.05 && x.y < 0.1 && x.x > 0.1 && x.x < 0.4 {
-            sum += f64::from(*pressure) / (1000.0 * 9.81 * (0.5 - f64::from(x.y)));
-            n += 1;
-        }
+    for b in 0..bands {
+        assert!(counts[b] > 0);
+        let error = (sums[b] - references[b]) / (1000.0 * 9.81 * 0.5 * counts[b] as f64);
+        eprintln!("band {b}: p/p_ref = {:.4}", sums[b] / references[b]);
+        assert!(error.abs() < 0.1, "band {b}: |p − ρ0g(H−y)|/ρ0gH = {error}");
     }
-    let ratio = sum / n as f64;
-    assert!(
-        (ratio - 1.0).abs() < 0.1,
-        "p/ρ0g(H−y) near the floor: {ratio}"
-    );
 }
 
 /// Bad settings name their field.
