@@ -166,6 +166,16 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
                 fluid.sound_speed,
                 file.run.end_time
             );
+            let scheme = sph_solver::variant_name(&fluid.scheme).unwrap_or_default();
+            if fluid.scheme == sph_solver::FluidScheme::Dfsph {
+                let d = fluid.dfsph;
+                println!(
+                    "  scheme: {scheme} (density tolerance {}, divergence tolerance {} 1/s, {}–{} iterations)",
+                    d.density_tolerance, d.divergence_tolerance, d.min_iterations, d.max_iterations
+                );
+            } else {
+                println!("  scheme: {scheme}");
+            }
             let (walls, cells) = scenes::estimated_walls_and_cells(&file);
             if walls > 0.0 {
                 println!(

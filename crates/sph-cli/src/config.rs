@@ -494,6 +494,25 @@ pub struct FluidSection {
     pub max_density_ratio: Option<f32>,
     /// `[fluid.time_step]`.
     pub time_step: TimeStepSection,
+    /// The pressure scheme ([`sph_solver::FluidScheme`]: `wcsph`, `dfsph`).
+    pub scheme: Option<sph_solver::FluidScheme>,
+    /// `[fluid.dfsph]`.
+    pub dfsph: DfsphSection,
+}
+
+/// `[fluid.dfsph]`: the DFSPH solves' stopping rules
+/// ([`sph_solver::DfsphParameters`]); read with `scheme = "dfsph"`.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct DfsphSection {
+    /// Mean predicted compression the density solve stops at (fraction).
+    pub density_tolerance: Option<f32>,
+    /// Mean compression rate the divergence solve stops at (1/s, of ρ0).
+    pub divergence_tolerance: Option<f32>,
+    /// Iterations each solve does at least.
+    pub min_iterations: Option<u32>,
+    /// Iterations each solve does at most.
+    pub max_iterations: Option<u32>,
 }
 
 /// `[fluid.time_step]`: adaptive unless `fixed` is given.

@@ -194,16 +194,24 @@ pub struct DiagnosticsRow {
     pub removed: u64,
     /// Particles outside the domain with no opening to account for them.
     pub escaped: u64,
+    /// DFSPH: iterations of the step's divergence solve (0 under WCSPH).
+    pub divergence_iterations: u32,
+    /// DFSPH: mean compression rate the divergence solve reached (1/s).
+    pub divergence_error: f64,
+    /// DFSPH: iterations of the step's density solve (0 under WCSPH).
+    pub density_iterations: u32,
+    /// DFSPH: mean predicted compression the density solve reached.
+    pub density_error: f64,
 }
 
 /// The header of `diagnostics.csv`.
-pub const DIAGNOSTICS_HEADER: &str = "time_s,dt_s,dt_limit,kinetic_energy_j_per_m,potential_energy_j_per_m,max_density_error,particles,created,removed,escaped";
+pub const DIAGNOSTICS_HEADER: &str = "time_s,dt_s,dt_limit,kinetic_energy_j_per_m,potential_energy_j_per_m,max_density_error,particles,created,removed,escaped,divergence_iterations,divergence_error,density_iterations,density_error";
 
 impl DiagnosticsRow {
     /// The CSV line (no newline).
     pub fn csv(&self) -> String {
         format!(
-            "{:.9},{:.6e},{},{:.9e},{:.9e},{:.6e},{},{},{},{}",
+            "{:.9},{:.6e},{},{:.9e},{:.9e},{:.6e},{},{},{},{},{},{:.6e},{},{:.6e}",
             self.time,
             self.dt,
             self.limit,
@@ -213,14 +221,18 @@ impl DiagnosticsRow {
             self.particles,
             self.created,
             self.removed,
-            self.escaped
+            self.escaped,
+            self.divergence_iterations,
+            self.divergence_error,
+            self.density_iterations,
+            self.density_error
         )
     }
 
     /// Parses a line written by [`DiagnosticsRow::csv`].
     pub fn parse(line: &str) -> Option<Self> {
         let f: Vec<&str> = line.split(',').collect();
-        if f.len() != 10 {
+        if f.len() != 14 {
             return None;
         }
         Some(Self {
@@ -234,6 +246,10 @@ impl DiagnosticsRow {
             created: f[7].parse().ok()?,
             removed: f[8].parse().ok()?,
             escaped: f[9].parse().ok()?,
+            divergence_iterations: f[10].parse().ok()?,
+            divergence_error: f[11].parse().ok()?,
+            density_iterations: f[12].parse().ok()?,
+            density_error: f[13].parse().ok()?,
         })
     }
 }
@@ -391,8 +407,14 @@ mod tests {
             created: 3,
             removed: 1,
             escaped: 0,
+            divergence_iterations: 7,
+            divergence_error: 8.5e-4,
+            density_iterations: 3,
+            density_error: 4.25e-4,
         };
         let parsed = DiagnosticsRow::parse(&row.csv()).expect("parses");
+        assert_eq!(parsed.density_iterations, 3);
+        assert!((parsed.density_error - 4.25e-4).abs() < 1e-12);
         assert_eq!(parsed.limit, row.limit);
         assert_eq!(parsed.particles, 500);
         assert!((parsed.kinetic - 12.5).abs() < 1e-9);

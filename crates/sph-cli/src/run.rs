@@ -440,6 +440,10 @@ fn diagnostics_row(sim: &dyn Scenario, stats: &StepStats) -> DiagnosticsRow {
         created: stats.created,
         removed: stats.removed,
         escaped: escaped(sim),
+        divergence_iterations: stats.divergence_iterations,
+        divergence_error: f64::from(stats.divergence_error),
+        density_iterations: stats.density_iterations,
+        density_error: f64::from(stats.density_error),
     }
 }
 

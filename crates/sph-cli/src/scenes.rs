@@ -321,6 +321,21 @@ fn apply_fluid(fluid: &mut FluidParameters, file: &SceneFile) {
     if let Some(integrator) = f.integrator {
         fluid.integrator = integrator;
     }
+    if let Some(scheme) = f.scheme {
+        fluid.scheme = scheme;
+    }
+    let d = &f.dfsph;
+    set(&mut fluid.dfsph.density_tolerance, d.density_tolerance);
+    set(
+        &mut fluid.dfsph.divergence_tolerance,
+        d.divergence_tolerance,
+    );
+    if let Some(n) = d.min_iterations {
+        fluid.dfsph.min_iterations = n;
+    }
+    if let Some(n) = d.max_iterations {
+        fluid.dfsph.max_iterations = n;
+    }
     let t = &f.time_step;
     if let Some(dt) = t.fixed {
         fluid.time_step = TimeStep::Fixed(dt);
@@ -362,6 +377,19 @@ const FILE_PATHS: &[(Field, &str)] = &[
     ),
     (Field::fluid("max_density_ratio"), "fluid.max_density_ratio"),
     (Field::fluid("wall_model"), "fluid.wall_model"),
+    (Field::fluid("integrator"), "fluid.integrator"),
+    (
+        Field::fluid("dfsph.density_tolerance"),
+        "fluid.dfsph.density_tolerance",
+    ),
+    (
+        Field::fluid("dfsph.divergence_tolerance"),
+        "fluid.dfsph.divergence_tolerance",
+    ),
+    (
+        Field::fluid("dfsph.max_iterations"),
+        "fluid.dfsph.max_iterations",
+    ),
     (Field::fluid("time_step.courant"), "fluid.time_step.courant"),
     (Field::fluid("time_step.force"), "fluid.time_step.force"),
     (Field::fluid("time_step.viscous"), "fluid.time_step.viscous"),

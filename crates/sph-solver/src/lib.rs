@@ -17,6 +17,9 @@
 //!   changes; [`Hold`]s move the particles in a box kinematically (a closed
 //!   valve as a plug of liquid); periodic axes for channel flows.
 //! - An adaptive time step that reports which limit bound it.
+//! - A second pressure scheme ([`FluidScheme::Dfsph`]): divergence-free SPH
+//!   (Bender & Koschier 2015, 2017), iterative solves on the velocity
+//!   divergence and the density, a step bound by the particle speed.
 //! - Parallel (rayon) per-particle gathers: bit-identical results for any
 //!   thread count.
 //! - What a front end needs of a simulation as the object-safe trait
