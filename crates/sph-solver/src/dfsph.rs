@@ -56,8 +56,15 @@ const CHUNK: usize = 2048;
 /// form `(κ_i + κ_b) V_b ∇W_ib` with `κ_b = κ_i`: twice its κ.
 const MIRROR: f32 = 2.0;
 
-/// Iterations in a row whose error grows before a solve counts as diverged.
+/// Iterations in a row whose error grows, ending above [`DIVERGED_GROWTH`]
+/// times the solve's first error, before a solve counts as diverged. A
+/// Jacobi sweep may raise the mean of the clamped sources for a while as it
+/// moves compression around (measured: a dam break at dx = 0.01 m rises
+/// from 3.0e-2 to a plateau at 3.6e-2 in its second divergence solve).
 const GROWING_ITERATIONS: u32 = 10;
+
+/// See [`GROWING_ITERATIONS`].
+const DIVERGED_GROWTH: f32 = 2.0;
 
 /// Which of the two solves.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -135,6 +142,9 @@ pub(crate) struct Dfsph {
     wall_pass: WallForcePass,
     passes: DfsphPasses,
     settings: DfsphParameters,
+    /// The scene's expected flow speed (m/s; 0 if it gives none): the
+    /// particle-speed limit uses at least this speed.
+    reference_speed: f32,
     scratch: Scratch,
     caps: Caps,
 }
@@ -147,8 +157,9 @@ struct Outcome {
 }
 
 impl Dfsph {
-    /// The scheme for `p`, with its passes selected.
-    pub(crate) fn new(p: &FluidParameters) -> Self {
+    /// The scheme for `p` in a scene expecting flow speeds up to
+    /// `expected_speed`, with its passes selected.
+    pub(crate) fn new(p: &FluidParameters, expected_speed: f32) -> Self {
         let h = p.support_radius();
         Self {
             wendland: Kernel::new(h),
@@ -160,6 +171,11 @@ impl Dfsph {
             wall_pass: select_wall_pass(p),
             passes: dfsph_passes::select(p),
             settings: p.dfsph,
+            reference_speed: if expected_speed.is_finite() {
+                expected_speed.max(0.0)
+            } else {
+                0.0
+            },
             scratch: Scratch::default(),
             caps: Caps::default(),
         }
@@ -187,7 +203,8 @@ impl Scheme for Dfsph {
         world.phase_times.forces += start.elapsed();
 
         let start = Instant::now();
-        let (dt, limit, fixed_step_exceeds) = time_step(world, &self.scratch.free, previous);
+        let (dt, limit, fixed_step_exceeds) =
+            time_step(world, &self.scratch.free, previous, self.reference_speed);
         world.warn_fixed_step(dt, fixed_step_exceeds);
         self.predict(world, dt);
         world.phase_times.integrate += start.elapsed();
@@ -494,6 +511,7 @@ impl Dfsph {
 
         let mut iterations = 0u32;
         let mut growing = 0u32;
+        let first = error;
         loop {
             if !error.is_finite() {
                 return Err(diverged(world, solve, iterations, error));
@@ -526,7 +544,7 @@ impl Dfsph {
             let next = self.sources(world, solve, dt, free_count);
             growing = if next > error { growing + 1 } else { 0 };
             error = next;
-            if growing >= GROWING_ITERATIONS {
+            if growing >= GROWING_ITERATIONS && error > DIVERGED_GROWTH * first {
                 return Err(diverged(world, solve, iterations, error));
             }
         }
@@ -797,7 +815,9 @@ fn max_free_acceleration(world: &World, free: &[bool]) -> f32 {
         .reduce(|| 0.0, f32::max)
 }
 
-/// The step: `λ_c dx/|v|max` (the particle-speed CFL), the force limit
+/// The step: `λ_c dx/max(|v|max, v_ref)` (the particle-speed CFL; `v_ref` the
+/// scene's expected speed, so that a column at rest does not start with a
+/// step its pressure cannot build up in), the force limit
 /// `λ_f √(ℓ/|a|max)` of the non-pressure accelerations and of the last
 /// step's total ones (`previous`), the viscous limit `λ_ν ℓ²/ν` and the
 /// maximum, as [`World::time_step`] reports them; with a fixed step, also the
@@ -806,6 +826,7 @@ fn time_step(
     world: &World,
     free: &[bool],
     previous: f32,
+    reference_speed: f32,
 ) -> (f32, TimeStepLimit, Option<TimeStepLimit>) {
     let p = &world.parameters;
     let smoothing = 0.5 * p.support_radius();
@@ -814,7 +835,8 @@ fn time_step(
         .velocities
         .par_iter()
         .map(|v| v.length())
-        .reduce(|| 0.0, f32::max);
+        .reduce(|| 0.0, f32::max)
+        .max(reference_speed);
     let max_acceleration = max_free_acceleration(world, free).max(previous);
     let (courant, force, viscous, max) = match p.time_step {
         TimeStep::Adaptive {

@@ -260,7 +260,7 @@ impl Solver {
             lanes: Vec::new(),
         };
         Ok(Self {
-            scheme: scheme::for_parameters(p),
+            scheme: scheme::for_parameters(p, scene.expected_speed),
             world,
         })
     }
