@@ -27,7 +27,7 @@ fn main() -> ExitCode {
                 Some(name) => only = Some(name),
                 None => {
                     eprintln!(
-                        "validate: --case needs a name (hydrostatic, dam_break, poiseuille, couette, taylor_green, heart, heart_sph)"
+                        "validate: --case needs a name (hydrostatic, dam_break, poiseuille, couette, taylor_green, dfsph, heart, heart_sph)"
                     );
                     return ExitCode::from(2);
                 }

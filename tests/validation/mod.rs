@@ -7,6 +7,7 @@
 
 mod channel;
 mod dam_break;
+mod dfsph;
 mod heart;
 mod hydrostatic;
 pub mod plot;
@@ -171,12 +172,13 @@ type CaseFn = fn(&Settings) -> Result<Vec<Row>, SolverError>;
 
 /// Runs every case (or the one named in `settings.only`).
 pub fn run_all(settings: &Settings) -> Vec<Row> {
-    let cases: [(&str, CaseFn); 7] = [
+    let cases: [(&str, CaseFn); 8] = [
         ("hydrostatic", hydrostatic::run),
         ("dam_break", dam_break::run),
         ("poiseuille", channel::run_poiseuille),
         ("couette", channel::run_couette),
         ("taylor_green", taylor_green::run),
+        ("dfsph", dfsph::run),
         ("heart", heart::run),
         ("heart_sph", heart::run_sph),
     ];
