@@ -329,10 +329,13 @@ fn a_settling_tank_holds_its_density() {
     }
 }
 
+/// A change to a scene.
+type Edit = fn(&mut Scene);
+
 /// Bad settings name their field.
 #[test]
 fn invalid_dfsph_parameters_are_rejected_naming_the_field() {
-    let cases: [(fn(&mut Scene), &str); 7] = [
+    let cases: [(Edit, &str); 7] = [
         (
             |s| s.fluid.dfsph.density_tolerance = 0.0,
             "dfsph.density_tolerance",
