@@ -366,7 +366,7 @@ impl Solver {
     }
 
     /// Advances the simulation by one time step, in the order of the
-    /// scheme ([`Scheme::step`](crate::scheme::Scheme::step)).
+    /// scheme (`fluid.scheme`: WCSPH or DFSPH).
     ///
     /// Fails (and leaves the state as it was at the failure) on non-finite
     /// state, a density ratio above `max_density_ratio`, a particle that left
