@@ -19,7 +19,8 @@
 //! their elements, fields in declaration order. Any change to those types
 //! changes the format: bump [`FORMAT_VERSION`] with it.
 //!
-//! Versions: 1–2 were hand-written field by field; 3 is postcard.
+//! Versions: 1–2 were hand-written field by field; 3 is postcard; 4 adds the
+//! DFSPH warm-start stiffnesses to the particles.
 
 use serde::{Deserialize, Serialize};
 use sph_solver::SolverSnapshot;
@@ -28,7 +29,7 @@ use crate::config::input_error;
 
 const MAGIC: &[u8; 8] = b"SPH2DCKP";
 /// The format version; a file of another version is refused.
-pub const FORMAT_VERSION: u32 = 3;
+pub const FORMAT_VERSION: u32 = 4;
 const HEADER: usize = 8 + 4 + 8 + 4;
 
 /// The runner's progress at the checkpoint.
