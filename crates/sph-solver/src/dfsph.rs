@@ -19,11 +19,11 @@
 //! Both solves are Jacobi iterations on a stiffness κ per particle: an
 //! iteration computes each particle's source from its neighbours' velocities
 //! (one gather), turns it into `Δκ_i = b_i α_i / s²`, and moves every free
-//! particle by `Δv_i = −s (V Σ_j (Δκ_i + Δκ_j) ∇W_ij + Δκ_i Σ_b V_b ∇W_ib)`
+//! particle by `Δv_i = −s (V Σ_j (Δκ_i + Δκ_j) ∇W_ij + 2 Δκ_i Σ_b V_b ∇W_ib)`
 //! (a second gather; s = dt for the density solve, 1 for the divergence
 //! solve, whose κ is stored times its step). A wall particle carries the
-//! fluid particle's own κ (mirrored, once, as SPlisHSPlasH does for its
-//! boundary particles); dummy layers and the Akinci sheet both enter by their
+//! fluid particle's own κ (mirrored, `κ_b = κ_i`, in the symmetric pair form,
+//! hence the 2); dummy layers and the Akinci sheet both enter by their
 //! volumes `V_b`. No pass scatters, so the result is the same for any thread
 //! count. Held particles ([`Hold`](crate::Hold), inflow buffers) keep their
 //! prescribed velocity and have no κ of their own: the fluid next to them
