@@ -464,6 +464,10 @@ fn diagnostics_row(sim: &dyn Scenario, stats: &StepStats) -> DiagnosticsRow {
         created: stats.created,
         removed: stats.removed,
         escaped: escaped(sim),
+        divergence_iterations: stats.divergence_iterations,
+        divergence_error: f64::from(stats.divergence_error),
+        density_iterations: stats.density_iterations,
+        density_error: f64::from(stats.density_error),
     }
 }
 
@@ -929,6 +933,10 @@ mod tests {
                 created: 0,
                 removed: 0,
                 escaped: 0,
+                divergence_iterations: 0,
+                divergence_error: 0.0,
+                density_iterations: 0,
+                density_error: 0.0,
             })
             .collect();
         let s = density_error_statistics(&rows);

@@ -17,6 +17,9 @@
 //!   changes; [`Hold`]s move the particles in a box kinematically (a closed
 //!   valve as a plug of liquid); periodic axes for channel flows.
 //! - An adaptive time step that reports which limit bound it.
+//! - A second pressure scheme ([`FluidScheme::Dfsph`]): divergence-free SPH
+//!   (Bender & Koschier 2015, 2017), iterative solves on the velocity
+//!   divergence and the density, a step bound by the particle speed.
 //! - Parallel (rayon) per-particle gathers: bit-identical results for any
 //!   thread count.
 //! - What a front end needs of a simulation as the object-safe trait
@@ -42,6 +45,8 @@
 
 mod backend;
 pub mod boundary;
+mod dfsph;
+mod dfsph_passes;
 mod error;
 mod hold;
 mod lanes;
@@ -63,8 +68,8 @@ pub use hold::Hold;
 pub use names::{variant_name, variant_names};
 pub use openings::{Counters, Inflow, Outflow};
 pub use params::{
-    DensityKernel, EquationOfState, EquationOfStateKind, FluidParameters, Integrator, Preset,
-    PressureForce, PressureKernel, TimeStep, TimeStepLimit,
+    DensityKernel, DfsphParameters, EquationOfState, EquationOfStateKind, FluidParameters,
+    FluidScheme, Integrator, Preset, PressureForce, PressureKernel, TimeStep, TimeStepLimit,
 };
 pub use scene::{Domain, Scene};
 pub use solver::{InflowSnapshot, PhaseTimes, Solver, SolverSnapshot, WallSnapshot};
