@@ -12,8 +12,8 @@
 //! 3 × the scene's expected speed, which only the built scene knows.
 
 use sph_solver::{
-    DensityKernel, EquationOfStateKind, FluidParameters, Integrator, Preset, PressureForce,
-    PressureKernel, WallModel, variant_names,
+    DensityKernel, DfsphParameters, EquationOfStateKind, FluidParameters, FluidScheme, Integrator,
+    Preset, PressureForce, PressureKernel, WallModel, variant_names,
 };
 
 use crate::config::{
@@ -87,6 +87,13 @@ const POSITIVE: Allowed = Allowed::Range {
 };
 
 const NON_NEGATIVE: Allowed = range(0.0, f64::INFINITY);
+
+/// A DFSPH tolerance: above 0 and below 10 %.
+const TOLERANCE: Allowed = Allowed::Range {
+    lo: 0.0,
+    open_lo: true,
+    hi: 0.099,
+};
 
 fn none(_: &SceneFile) -> Option<f64> {
     None
@@ -271,6 +278,43 @@ pub static FIELDS: &[Field] = &[
         || water("max_density_ratio"),
         |f| f.fluid.max_density_ratio
     ),
+    other!(
+        "fluid.scheme",
+        "",
+        Ty::Name,
+        Allowed::Names(variant_names::<FluidScheme>),
+        || "wcsph".into()
+    ),
+    f32_field!(
+        "fluid.dfsph.density_tolerance",
+        "",
+        TOLERANCE,
+        || DfsphParameters::default().density_tolerance.to_string(),
+        |f| f.fluid.dfsph.density_tolerance
+    ),
+    f32_field!(
+        "fluid.dfsph.divergence_tolerance",
+        "",
+        TOLERANCE,
+        || DfsphParameters::default().divergence_tolerance.to_string(),
+        |f| f.fluid.dfsph.divergence_tolerance
+    ),
+    Field {
+        path: "fluid.dfsph.min_iterations",
+        unit: "",
+        ty: Ty::Int,
+        allowed: range(0.0, 10000.0),
+        default: || DfsphParameters::default().min_iterations.to_string(),
+        value: |f| f.fluid.dfsph.min_iterations.map(f64::from),
+    },
+    Field {
+        path: "fluid.dfsph.max_iterations",
+        unit: "",
+        ty: Ty::Int,
+        allowed: range(1.0, 10000.0),
+        default: || DfsphParameters::default().max_iterations.to_string(),
+        value: |f| f.fluid.dfsph.max_iterations.map(f64::from),
+    },
     f32_field!(
         "fluid.time_step.fixed",
         "s",
