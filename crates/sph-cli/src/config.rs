@@ -594,6 +594,8 @@ pub struct OutputSection {
     pub animation: bool,
     /// Per-frame particle data.
     pub particles: ParticleData,
+    /// How `.vtp` arrays are stored (with `particles = "vtk"`).
+    pub vtk_encoding: crate::vtk::VtkEncoding,
     /// The frame renderer.
     pub renderer: RendererChoice,
     /// Diagnostics rows per simulated second.
@@ -615,6 +617,7 @@ impl Default for OutputSection {
             frames: true,
             animation: true,
             particles: ParticleData::Vtk,
+            vtk_encoding: crate::vtk::VtkEncoding::Binary,
             renderer: RendererChoice::Auto,
             diagnostics_rate: 200.0,
             color_range: None,

@@ -1,7 +1,7 @@
 //! # sph-cli
 //!
 //! The `sph` runner as a library: scene files ([`config`]), custom scenes
-//! ([`custom`]), the built-in scenes ([`scenes`]), the run loop ([`run`]), output writers ([`output`]),
+//! ([`custom`]), the built-in scenes ([`scenes`]), the run loop ([`run`]), output writers ([`output`], [`vtk`]),
 //! checkpoints ([`checkpoint`]), frames ([`render`]), the heart scene
 //! ([`heart`]), the live viewer ([`view`]) and the command line ([`cli`]). The binary `sph` is
 //! [`cli::main`].
@@ -20,6 +20,7 @@ pub mod cli;
 pub mod config;
 pub mod custom;
 pub mod expr;
+pub mod forces;
 pub mod heart;
 pub mod output;
 pub mod render;
@@ -27,3 +28,4 @@ pub mod resolved;
 pub mod run;
 pub mod scenes;
 pub mod view;
+pub mod vtk;

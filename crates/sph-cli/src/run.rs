@@ -225,6 +225,7 @@ const OUTPUT_FILES: &[&str] = &[
     "frames.csv",
     "diagnostics.csv",
     "diagnostics.png",
+    crate::forces::FILE,
     "summary.json",
     "animation.gif",
     "animation.mp4",
@@ -253,6 +254,8 @@ struct State {
     progress: Progress,
     diagnostics: Vec<DiagnosticsRow>,
     frames: Vec<FrameEntry>,
+    /// `forces.csv`, sampled with the diagnostics.
+    forces: Vec<crate::forces::Row>,
 }
 
 struct FrameEntry {
@@ -296,11 +299,16 @@ pub fn drive(
         crate::resolved::text(file, sim)?.as_bytes(),
     )?;
     let mut state = match resumed {
-        Some(progress) => State {
-            diagnostics: read_diagnostics(dir, progress.diagnostics_rows)?,
-            frames: read_frames(dir, progress.frames)?,
-            progress,
-        },
+        Some(progress) => {
+            let diagnostics = read_diagnostics(dir, progress.diagnostics_rows)?;
+            let until = diagnostics.last().map_or(f64::NEG_INFINITY, |r| r.time);
+            State {
+                forces: crate::forces::read(dir, until),
+                diagnostics,
+                frames: read_frames(dir, progress.frames)?,
+                progress,
+            }
+        }
         None => State {
             progress: Progress {
                 dt_min: f64::INFINITY,
@@ -309,6 +317,7 @@ pub fn drive(
             },
             diagnostics: Vec::new(),
             frames: Vec::new(),
+            forces: Vec::new(),
         },
     };
     let frame_interval = if out.fps > 0.0 {
@@ -370,6 +379,7 @@ pub fn drive(
         if time >= p.next_diagnostics {
             let row = diagnostics_row(sim, &stats);
             state.diagnostics.push(row);
+            sample_forces(sim, &mut state);
             while state.progress.next_diagnostics <= time {
                 state.progress.next_diagnostics += diagnostics_interval;
             }
@@ -405,6 +415,7 @@ pub fn drive(
             .is_none_or(|row| row.time < sim.simulation().time())
     {
         state.diagnostics.push(diagnostics_row(sim, stats));
+        sample_forces(sim, &mut state);
     }
     write_tables(dir, &state)?;
     sim.finish(dir)?;
@@ -450,6 +461,13 @@ fn escaped(sim: &dyn Scenario) -> u64 {
         .iter()
         .filter(|x| x.cmplt(min).any() || x.cmpgt(max).any() || !x.is_finite())
         .count() as u64
+}
+
+/// Appends the walls' loads now to `forces.csv`'s rows.
+fn sample_forces(sim: &dyn Scenario, state: &mut State) {
+    let simulation = sim.simulation();
+    let rows = crate::forces::rows(simulation.time(), &simulation.wall_loads());
+    state.forces.extend(rows);
 }
 
 fn diagnostics_row(sim: &dyn Scenario, stats: &StepStats) -> DiagnosticsRow {
@@ -523,9 +541,18 @@ fn write_frame(
             let name = format!("particles/particles_{index:05}.vtp");
             output::atomic_write(
                 &dir.join(&name),
-                output::vtp(&data, simulation.time()).as_bytes(),
+                &crate::vtk::particles(&data, simulation.time(), out.vtk_encoding),
             )?;
             files.push(name);
+            let outlines = wall_outlines(simulation);
+            if !outlines.is_empty() {
+                let name = format!("particles/walls_{index:05}.vtp");
+                output::atomic_write(
+                    &dir.join(&name),
+                    &crate::vtk::walls(&outlines, simulation.time(), out.vtk_encoding),
+                )?;
+                files.push(name);
+            }
         }
         ParticleData::Csv => {
             let name = format!("particles/particles_{index:05}.csv");
@@ -572,6 +599,12 @@ fn write_tables(dir: &Path, state: &State) -> anyhow::Result<()> {
         diagnostics.push('\n');
     }
     output::atomic_write(&dir.join("diagnostics.csv"), diagnostics.as_bytes())?;
+    if !state.forces.is_empty() {
+        output::atomic_write(
+            &dir.join(crate::forces::FILE),
+            crate::forces::text(&state.forces).as_bytes(),
+        )?;
+    }
     let mut frames = String::from("frame,time_s,files\n");
     let mut pvd = Vec::new();
     for f in &state.frames {
@@ -581,13 +614,14 @@ fn write_tables(dir: &Path, state: &State) -> anyhow::Result<()> {
             f.time,
             f.files.join(" ")
         ));
-        if let Some(vtp) = f.files.iter().find(|n| n.ends_with(".vtp")) {
-            pvd.push((f.time, vtp.clone()));
+        for vtp in f.files.iter().filter(|n| n.ends_with(".vtp")) {
+            let part = u32::from(vtp.starts_with("particles/walls_"));
+            pvd.push((f.time, part, vtp.clone()));
         }
     }
     output::atomic_write(&dir.join("frames.csv"), frames.as_bytes())?;
     if !pvd.is_empty() {
-        output::atomic_write(&dir.join("particles.pvd"), output::pvd(&pvd).as_bytes())?;
+        output::atomic_write(&dir.join("particles.pvd"), crate::vtk::pvd(&pvd).as_bytes())?;
     }
     Ok(())
 }

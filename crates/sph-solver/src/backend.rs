@@ -105,6 +105,11 @@ pub trait Simulation {
     /// Adds `delta_v` to the velocity of every particle within `radius` of
     /// `center` (the viewer's drag); returns how many it pushed.
     fn push_particles(&mut self, center: Vec2, radius: f32, delta_v: Vec2) -> usize;
+    /// The force and torque the fluid exerts on each wall now, in
+    /// [`Simulation::walls`] order (empty where the backend cannot say).
+    fn wall_loads(&self) -> Vec<crate::WallLoad> {
+        Vec::new()
+    }
 }
 
 impl Simulation for Solver {
@@ -156,6 +161,9 @@ impl Simulation for Solver {
     }
     fn restore(&mut self, snapshot: &SolverSnapshot) -> Result<(), SolverError> {
         Solver::restore(self, snapshot)
+    }
+    fn wall_loads(&self) -> Vec<crate::WallLoad> {
+        Solver::wall_loads(self)
     }
     fn push_particles(&mut self, center: Vec2, radius: f32, delta_v: Vec2) -> usize {
         Solver::push_particles(self, center, radius, delta_v)

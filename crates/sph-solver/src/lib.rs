@@ -45,6 +45,7 @@ pub mod boundary;
 mod error;
 mod hold;
 mod lanes;
+mod loads;
 mod names;
 mod openings;
 pub mod pairs;
@@ -60,6 +61,7 @@ pub use boundary::WallModel;
 pub use error::{Field, Owner, SolverError};
 pub use glam::Vec2;
 pub use hold::Hold;
+pub use loads::WallLoad;
 pub use names::{variant_name, variant_names};
 pub use openings::{Counters, Inflow, Outflow};
 pub use params::{

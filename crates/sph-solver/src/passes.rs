@@ -659,6 +659,107 @@ fn wall_forces<G: GradientShape, P: PressureShape, W: WallForm, const AV: bool, 
     }
 }
 
+/// What the on-demand wall load pass reads: the fluid's current state, the
+/// walls, and the coefficients of the wall force pass.
+pub(crate) struct WallLoadInputs<'a> {
+    pub boundaries: &'a crate::boundary::Boundaries,
+    pub positions: &'a [Vec2],
+    pub velocities: &'a [Vec2],
+    pub densities: &'a [f32],
+    pub pressures: &'a [f32],
+    /// Fluid particle mass (kg per metre of depth).
+    pub mass: f32,
+    pub rest_density: f32,
+    /// `μ` times the lattice calibration (Pa·s).
+    pub viscosity: f32,
+    /// `α c0` (m/s).
+    pub artificial: f32,
+    pub viscous_scale: f32,
+    pub constants: PairConstants,
+    pub smoothing: f32,
+}
+
+/// The force the fluid exerts on each wall particle, `[pressure, viscous]`
+/// (N per metre of depth; viscous includes artificial viscosity): minus the
+/// fluid particle's mass times what each wall–fluid pair adds to its
+/// acceleration in the wall force pass ([`WallForm::add`], the same
+/// formulas), evaluated on demand, outside the step.
+pub(crate) type WallLoadPass = fn(&WallLoadInputs<'_>) -> Vec<[Vec2; 2]>;
+
+/// The wall load pass for the run's settings and wall model.
+pub(crate) fn select_wall_load_pass(p: &FluidParameters) -> WallLoadPass {
+    by_gradient_and_form::<WallLoads>(p)
+}
+
+struct WallLoads;
+
+impl PassFamily for WallLoads {
+    type Pass = WallLoadPass;
+    fn select<G: GradientShape, P: PressureShape>(p: &FluidParameters) -> WallLoadPass {
+        use crate::boundary::WallModel;
+        match (p.wall_model, p.artificial_viscosity > 0.0) {
+            (WallModel::Dummy, false) => wall_loads::<G, P, DummyLayers, false>,
+            (WallModel::Dummy, true) => wall_loads::<G, P, DummyLayers, true>,
+            (WallModel::Akinci, false) => wall_loads::<G, P, AkinciSheet, false>,
+            (WallModel::Akinci, true) => wall_loads::<G, P, AkinciSheet, true>,
+        }
+    }
+}
+
+fn wall_loads<G: GradientShape, P: PressureShape, W: WallForm, const AV: bool>(
+    inputs: &WallLoadInputs<'_>,
+) -> Vec<[Vec2; 2]> {
+    let b = inputs.boundaries;
+    let c = &inputs.constants;
+    let mut loads = vec![[Vec2::ZERO; 2]; b.particle_count()];
+    for i in 0..inputs.positions.len() {
+        let density = inputs.densities[i];
+        if !(density > 0.0 && density.is_finite()) {
+            continue;
+        }
+        let inv_rho_i = 1.0 / density;
+        let term = P::term(inputs.pressures[i], inv_rho_i);
+        let terms = ParticleTerms {
+            velocity: inputs.velocities[i],
+            term,
+            p_over_rho2: P::pressure_over_density2(term, inv_rho_i),
+            inv_density: inv_rho_i,
+            density,
+            rest_density: inputs.rest_density,
+        };
+        let finish = W::finish::<P>(inv_rho_i);
+        let viscous = inputs.viscosity * inv_rho_i * inputs.viscous_scale;
+        b.for_each_near(
+            inputs.positions[i],
+            |index, r, d, volume, velocity, no_slip| {
+                if d <= 0.0 {
+                    return;
+                }
+                let t = support_fraction(d, c);
+                let wall = WallParticle {
+                    boundaries: b,
+                    index,
+                    r,
+                    d,
+                    grad: G::factor(d * d, d, t, 1.0, c),
+                    lap: viscosity_laplacian(t, c),
+                    volume,
+                    velocity,
+                    no_slip,
+                    smoothing: inputs.smoothing,
+                };
+                let mut sums = WallSums::default();
+                W::add::<P, AV, false>(&mut sums, &wall, &terms);
+                let load = &mut loads[index];
+                load[0] += inputs.mass * finish * sums.pressure;
+                load[1] -=
+                    inputs.mass * (viscous * sums.viscous + inputs.artificial * sums.artificial);
+            },
+        );
+    }
+    loads
+}
+
 #[cfg(all(test, target_arch = "x86_64"))]
 mod tests {
     use super::*;

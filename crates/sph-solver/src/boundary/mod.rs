@@ -422,6 +422,12 @@ impl Boundaries {
         self.positions.len()
     }
 
+    /// The index (in [`Boundaries::walls`]) of the wall that wall particle
+    /// `b` belongs to.
+    pub fn particle_wall(&self, b: usize) -> usize {
+        self.anchors[b].wall as usize
+    }
+
     /// Wall-particle positions (m).
     pub fn positions(&self) -> &[Vec2] {
         &self.positions
