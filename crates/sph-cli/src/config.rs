@@ -56,6 +56,8 @@ pub struct SceneFile {
     pub run: RunSection,
     /// `[output]`.
     pub output: OutputSection,
+    /// `[[gauge]]` probes.
+    pub gauges: Vec<crate::gauges::Gauge>,
 }
 
 /// The scene kinds and their geometry (the `[scene]` table).
@@ -794,7 +796,9 @@ pub(crate) fn section<T: DeserializeOwned>(
     })
 }
 
-const SECTIONS: [&str; 6] = ["scene", "fluid", "boundary", "run", "output", "heart"];
+const SECTIONS: [&str; 7] = [
+    "scene", "fluid", "boundary", "run", "output", "heart", "gauge",
+];
 
 fn typed(table: &Table, context: &Context<'_>) -> anyhow::Result<SceneFile> {
     for key in table.keys() {
@@ -889,6 +893,7 @@ fn typed(table: &Table, context: &Context<'_>) -> anyhow::Result<SceneFile> {
         boundary: section(table.get("boundary"), "boundary", context)?,
         run: section(table.get("run"), "run", context)?,
         output: section(table.get("output"), "output", context)?,
+        gauges: crate::gauges::parse(table, context)?,
     })
 }
 

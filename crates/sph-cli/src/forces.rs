@@ -67,7 +67,13 @@ pub fn text(rows: &[Row]) -> String {
 /// resumed run; none if the file is missing or unreadable (a checkpoint of
 /// a run without it).
 pub fn read(dir: &Path, until: f64) -> Vec<Row> {
-    let Ok(text) = std::fs::read_to_string(dir.join(FILE)) else {
+    read_rows(&dir.join(FILE), until)
+}
+
+/// The rows of a table whose first column is the time, up to and including
+/// `until` (s); none if the file is missing or unreadable.
+pub fn read_rows(path: &Path, until: f64) -> Vec<Row> {
+    let Ok(text) = std::fs::read_to_string(path) else {
         return Vec::new();
     };
     text.lines()

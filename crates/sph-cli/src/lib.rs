@@ -21,6 +21,7 @@ pub mod config;
 pub mod custom;
 pub mod expr;
 pub mod forces;
+pub mod gauges;
 pub mod heart;
 pub mod output;
 pub mod render;

@@ -164,6 +164,9 @@ pub fn text(file: &SceneFile, sim: &dyn Scenario) -> anyhow::Result<String> {
     }
     out.insert("run".into(), Value::try_from(&file.run)?);
     out.insert("output".into(), Value::try_from(&file.output)?);
+    if let Some(gauges) = file.table.get("gauge") {
+        out.insert("gauge".into(), gauges.clone());
+    }
     Ok(format!(
         "# Every parameter of this run as the solver got it, defaults filled in, written by sph {}.\n{}",
         env!("CARGO_PKG_VERSION"),

@@ -226,6 +226,8 @@ const OUTPUT_FILES: &[&str] = &[
     "diagnostics.csv",
     "diagnostics.png",
     crate::forces::FILE,
+    crate::gauges::FILE,
+    crate::gauges::PLOT,
     "summary.json",
     "animation.gif",
     "animation.mp4",
@@ -256,6 +258,10 @@ struct State {
     frames: Vec<FrameEntry>,
     /// `forces.csv`, sampled with the diagnostics.
     forces: Vec<crate::forces::Row>,
+    /// `gauges.csv`, sampled with the diagnostics.
+    gauges: Vec<crate::forces::Row>,
+    /// The scene's gauges (the columns of `gauges.csv`).
+    gauge_set: Vec<crate::gauges::Gauge>,
 }
 
 struct FrameEntry {
@@ -304,6 +310,8 @@ pub fn drive(
             let until = diagnostics.last().map_or(f64::NEG_INFINITY, |r| r.time);
             State {
                 forces: crate::forces::read(dir, until),
+                gauges: crate::forces::read_rows(&dir.join(crate::gauges::FILE), until),
+                gauge_set: file.gauges.clone(),
                 diagnostics,
                 frames: read_frames(dir, progress.frames)?,
                 progress,
@@ -318,6 +326,8 @@ pub fn drive(
             diagnostics: Vec::new(),
             frames: Vec::new(),
             forces: Vec::new(),
+            gauges: Vec::new(),
+            gauge_set: file.gauges.clone(),
         },
     };
     let frame_interval = if out.fps > 0.0 {
@@ -380,6 +390,7 @@ pub fn drive(
             let row = diagnostics_row(sim, &stats);
             state.diagnostics.push(row);
             sample_forces(sim, &mut state);
+            sample_gauges(sim, file, &mut state);
             while state.progress.next_diagnostics <= time {
                 state.progress.next_diagnostics += diagnostics_interval;
             }
@@ -416,10 +427,12 @@ pub fn drive(
     {
         state.diagnostics.push(diagnostics_row(sim, stats));
         sample_forces(sim, &mut state);
+        sample_gauges(sim, file, &mut state);
     }
     write_tables(dir, &state)?;
     sim.finish(dir)?;
     diagnostics_plot(dir, &state.diagnostics)?;
+    crate::gauges::plot(dir, &file.gauges, &state.gauges)?;
     if out.animation && out.frames && !state.frames.is_empty() {
         animation(dir, &state, out.fps)?;
     }
@@ -468,6 +481,14 @@ fn sample_forces(sim: &dyn Scenario, state: &mut State) {
     let simulation = sim.simulation();
     let rows = crate::forces::rows(simulation.time(), &simulation.wall_loads());
     state.forces.extend(rows);
+}
+
+/// Appends the gauges' readings now to `gauges.csv`'s rows.
+fn sample_gauges(sim: &dyn Scenario, file: &SceneFile, state: &mut State) {
+    if !file.gauges.is_empty() {
+        let row = crate::gauges::row(sim.simulation(), &file.gauges);
+        state.gauges.push(row);
+    }
 }
 
 fn diagnostics_row(sim: &dyn Scenario, stats: &StepStats) -> DiagnosticsRow {
@@ -603,6 +624,12 @@ fn write_tables(dir: &Path, state: &State) -> anyhow::Result<()> {
         output::atomic_write(
             &dir.join(crate::forces::FILE),
             crate::forces::text(&state.forces).as_bytes(),
+        )?;
+    }
+    if !state.gauge_set.is_empty() {
+        output::atomic_write(
+            &dir.join(crate::gauges::FILE),
+            crate::gauges::text(&state.gauge_set, &state.gauges).as_bytes(),
         )?;
     }
     let mut frames = String::from("frame,time_s,files\n");
