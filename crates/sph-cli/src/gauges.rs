@@ -194,7 +194,8 @@ pub fn interpolate(simulation: &dyn Simulation, point: Vec2) -> Option<(f32, Vec
     for k in 0..particles.positions.len() {
         let r = (particles.positions[k] - point).length() / h;
         let density = particles.densities[k];
-        if !(r < 1.0) || !(density > 0.0) {
+        let in_reach = r < 1.0 && density > 0.0;
+        if !in_reach {
             continue;
         }
         // Wendland C2 (2D) up to its constant, times the particle volume m/ρ.

@@ -120,13 +120,11 @@ impl Writer {
             xml,
             appended: Vec::new(),
         };
-        writer.xml.push_str("    <FieldData>\n");
-        writer.array(&Array {
-            name: "TimeValue",
-            components: 1,
-            values: Values::F64(vec![time]),
-        });
-        writer.xml.push_str("    </FieldData>\n");
+        // The time is one value: always text, which every reader takes in FieldData.
+        let _ = writeln!(
+            writer.xml,
+            "    <FieldData>\n        <DataArray type=\"Float64\" Name=\"TimeValue\" NumberOfTuples=\"1\" format=\"ascii\">{time}</DataArray>\n    </FieldData>"
+        );
         writer
     }
 
@@ -408,7 +406,10 @@ fn parse_raw(kind: &str, raw: &[u8]) -> Result<Values, String> {
 mod tests {
     use super::*;
 
-    fn frame_data() -> (Vec<Vec2>, Vec<Vec2>, Vec<f32>, Vec<f32>, Vec<f32>, Vec<u32>) {
+    /// Positions, velocities, densities, pressures, vorticity, ids.
+    type Fields = (Vec<Vec2>, Vec<Vec2>, Vec<f32>, Vec<f32>, Vec<f32>, Vec<u32>);
+
+    fn frame_data() -> Fields {
         let positions: Vec<Vec2> = (0..7)
             .map(|k| Vec2::new(0.1 * k as f32 + 0.013, -0.37 * k as f32))
             .collect();
