@@ -101,7 +101,7 @@ fn a_tiny_dam_break_writes_every_output() {
 fn vtk_files_parse_and_hold_every_particle() {
     let tmp = tempfile::tempdir().expect("temp dir");
     let dir = tmp.path().join("out");
-    let output = tiny_run(&dir, "0.05", &[]);
+    let output = tiny_run(&dir, "0.05", &["--set", "output.vtk_encoding=ascii"]);
     assert!(output.status.success(), "{}", stderr(&output));
     let pvd = fs::read_to_string(dir.join("particles.pvd")).unwrap();
     let collection = roxmltree::Document::parse(&pvd).expect("pvd is XML");
@@ -109,7 +109,8 @@ fn vtk_files_parse_and_hold_every_particle() {
         .descendants()
         .filter(|n| n.has_tag_name("DataSet"))
         .collect();
-    assert!(datasets.len() >= 2);
+    assert!(datasets.len() >= 4);
+    let mut ascii_positions = Vec::new();
     for dataset in datasets {
         let file = dataset.attribute("file").expect("file attribute");
         let text = fs::read_to_string(dir.join(file)).expect("listed file exists");
@@ -119,6 +120,13 @@ fn vtk_files_parse_and_hold_every_particle() {
             .find(|n| n.has_tag_name("Piece"))
             .expect("a Piece");
         let n: usize = piece.attribute("NumberOfPoints").unwrap().parse().unwrap();
+        if dataset.attribute("part") == Some("1") {
+            // The walls: the dam break's tank as one closed polyline.
+            assert!(file.contains("walls_"), "{file}");
+            assert_eq!(piece.attribute("NumberOfLines"), Some("1"));
+            assert!(n >= 3);
+            continue;
+        }
         assert_eq!(n, 200);
         for (name, components) in [
             ("position", 3),
@@ -143,7 +151,35 @@ fn vtk_files_parse_and_hold_every_particle() {
                 // Free-surface particles miss neighbours: down to about ρ0/2.
                 assert!(values.iter().all(|&d| (300.0..1500.0).contains(&d)));
             }
+            if name == "position" {
+                let exact: Vec<f32> = array
+                    .text()
+                    .unwrap_or("")
+                    .split_whitespace()
+                    .map(|v| v.parse().expect("an f32"))
+                    .collect();
+                ascii_positions.push(exact);
+            }
         }
+    }
+    // The default binary encoding: the same run, the same positions to the bit.
+    let binary = tmp.path().join("binary");
+    let output = tiny_run(&binary, "0.05", &[]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    for (k, ascii) in ascii_positions.iter().enumerate() {
+        let bytes = fs::read(binary.join(format!("particles/particles_{k:05}.vtp"))).unwrap();
+        assert!(
+            bytes
+                .windows(29)
+                .any(|w| w == b"<AppendedData encoding=\"raw\">")
+        );
+        let arrays = sph_cli::vtk::read_arrays(&bytes).expect("binary vtp parses");
+        let Some((_, sph_cli::vtk::Values::F32(positions))) =
+            arrays.iter().find(|(name, _)| name == "position")
+        else {
+            panic!("no Float32 position array");
+        };
+        assert_eq!(positions, ascii, "frame {k}");
     }
 }
 
@@ -183,7 +219,7 @@ fn a_resumed_run_ends_bit_identical_to_an_uninterrupted_one() {
     assert_eq!(a["state_checksum"], b["state_checksum"]);
     assert_eq!(a["steps"], b["steps"]);
     assert_eq!(a["simulated_time_s"], b["simulated_time_s"]);
-    for table in ["diagnostics.csv", "frames.csv", "scene.toml"] {
+    for table in ["diagnostics.csv", "forces.csv", "frames.csv", "scene.toml"] {
         assert_eq!(
             fs::read_to_string(whole.join(table)).unwrap(),
             fs::read_to_string(split.join(table)).unwrap(),
