@@ -2,8 +2,9 @@
 //! destination and renamed into place, so a reader (or a crash) never sees
 //! half a file.
 //!
-//! - particle data per frame: VTK XML PolyData (`.vtp`, ASCII, with a `.pvd`
-//!   collection so ParaView opens the series) or CSV;
+//! - particle data per frame: VTK XML PolyData (`.vtp`, binary or ASCII, and
+//!   the walls, with a `.pvd` collection so ParaView opens the series; see
+//!   [`crate::vtk`]; [`vtp`] here is the original ASCII writer) or CSV;
 //! - the tables `frames.csv` and `diagnostics.csv`, and `summary.json`;
 //! - PNG plots (plotters, with an embedded font so labels render anywhere).
 
