@@ -108,6 +108,7 @@ mod tests {
             samples += 1;
         }
         let (fy, fx) = (fy / samples as f64, fx / samples as f64);
+        eprintln!("fy {fy} N/m, fx {fx} N/m, weight {weight} N/m");
         // The fluid pushes the floor down: −fy is the load it carries.
         assert!(
             ((-fy) / weight - 1.0).abs() < 0.02,
