@@ -56,6 +56,8 @@ pub struct SceneFile {
     pub run: RunSection,
     /// `[output]`.
     pub output: OutputSection,
+    /// `[[gauge]]` probes.
+    pub gauges: Vec<crate::gauges::Gauge>,
 }
 
 /// The scene kinds and their geometry (the `[scene]` table).
@@ -664,6 +666,8 @@ pub struct OutputSection {
     pub animation: bool,
     /// Per-frame particle data.
     pub particles: ParticleData,
+    /// How `.vtp` arrays are stored (with `particles = "vtk"`).
+    pub vtk_encoding: crate::vtk::VtkEncoding,
     /// The frame renderer.
     pub renderer: RendererChoice,
     /// Diagnostics rows per simulated second.
@@ -685,6 +689,7 @@ impl Default for OutputSection {
             frames: true,
             animation: true,
             particles: ParticleData::Vtk,
+            vtk_encoding: crate::vtk::VtkEncoding::Binary,
             renderer: RendererChoice::Auto,
             diagnostics_rate: 200.0,
             color_range: None,
@@ -861,7 +866,9 @@ pub(crate) fn section<T: DeserializeOwned>(
     })
 }
 
-const SECTIONS: [&str; 6] = ["scene", "fluid", "boundary", "run", "output", "heart"];
+const SECTIONS: [&str; 7] = [
+    "scene", "fluid", "boundary", "run", "output", "heart", "gauge",
+];
 
 fn typed(table: &Table, context: &Context<'_>) -> anyhow::Result<SceneFile> {
     for key in table.keys() {
@@ -956,6 +963,7 @@ fn typed(table: &Table, context: &Context<'_>) -> anyhow::Result<SceneFile> {
         boundary: section(table.get("boundary"), "boundary", context)?,
         run: section(table.get("run"), "run", context)?,
         output: section(table.get("output"), "output", context)?,
+        gauges: crate::gauges::parse(table, context)?,
     })
 }
 

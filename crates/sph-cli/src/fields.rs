@@ -469,6 +469,13 @@ pub static FIELDS: &[Field] = &[
         || output_default("particles")
     ),
     other!(
+        "output.vtk_encoding",
+        "",
+        Ty::Name,
+        Allowed::Names(variant_names::<crate::vtk::VtkEncoding>),
+        || output_default("vtk_encoding")
+    ),
+    other!(
         "output.renderer",
         "",
         Ty::Name,

@@ -1,7 +1,7 @@
 //! # sph-cli
 //!
 //! The `sph` runner as a library: scene files ([`config`]), custom scenes
-//! ([`custom`]), the built-in scenes ([`scenes`]), the run loop ([`run`]), output writers ([`output`]),
+//! ([`custom`]), the built-in scenes ([`scenes`]), the run loop ([`run`]), output writers ([`output`], [`vtk`]),
 //! checkpoints ([`checkpoint`]), frames ([`render`]), the heart scene
 //! ([`heart`]), the live viewer ([`view`]), the scene-file field table ([`fields`]), `sph check`'s
 //! estimates ([`probe`]) and the command line ([`cli`]). The binary `sph` is
@@ -22,6 +22,8 @@ pub mod config;
 pub mod custom;
 pub mod expr;
 pub mod fields;
+pub mod forces;
+pub mod gauges;
 pub mod heart;
 pub mod output;
 pub mod probe;
@@ -30,3 +32,4 @@ pub mod resolved;
 pub mod run;
 pub mod scenes;
 pub mod view;
+pub mod vtk;

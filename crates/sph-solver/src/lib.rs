@@ -50,6 +50,7 @@ mod dfsph_passes;
 mod error;
 mod hold;
 mod lanes;
+mod loads;
 mod names;
 mod openings;
 pub mod pairs;
@@ -65,6 +66,7 @@ pub use boundary::WallModel;
 pub use error::{Field, Owner, SolverError};
 pub use glam::Vec2;
 pub use hold::Hold;
+pub use loads::WallLoad;
 pub use names::{variant_name, variant_names};
 pub use openings::{Counters, Inflow, Outflow};
 pub use params::{
