@@ -28,11 +28,11 @@ pub fn acoustic_step(p: &FluidParameters) -> f64 {
     (courant * smoothing / f64::from(p.sound_speed)).min(max)
 }
 
-/// Simulated SPH time of the run (s): the heart runs `beats` beats of 0.8 s,
-/// capped by `run.end_time`.
+/// Simulated SPH time of the run (s): the heart runs `beats` beats of
+/// 60/rate s, capped by `run.end_time`.
 pub fn simulated_time(file: &SceneFile) -> f64 {
     match &file.kind {
-        SceneKind::Heart(h) => (h.beats as f64 * 0.8).min(file.run.end_time),
+        SceneKind::Heart(h) => (h.beats as f64 * 60.0 / h.rate).min(file.run.end_time),
         _ => file.run.end_time,
     }
 }
@@ -244,6 +244,14 @@ pub fn report(file: &SceneFile, sim: &mut dyn Scenario) -> Vec<String> {
             0.5 * p.support_radius(),
             p.sound_speed
         ));
+    }
+    if let SceneKind::Heart(_) = &file.kind {
+        let dx_mm = 1e3 * f64::from(p.particle_spacing);
+        if (dx_mm - 1.0).abs() > 1e-3 {
+            lines.push(format!(
+                "warning: the heart's SPH blood is validated at dx = 1 mm (peak density error 2.0–2.2 % against its 3 % target); dx = {dx_mm:.3} mm is outside that: 1.05 mm reached 3.5 % and 2 mm 4–8 % (docs/heart.md §7)"
+            ));
+        }
     }
     let (extent, what) = smallest_fluid_dimension(file, sim);
     let across = extent / f64::from(p.particle_spacing);

@@ -59,6 +59,22 @@ pub fn fluid_table(p: &FluidParameters) -> Table {
     t.insert("xsph".into(), float(p.xsph));
     t.insert("integrator".into(), name(&p.integrator));
     t.insert("max_density_ratio".into(), float(p.max_density_ratio));
+    t.insert("scheme".into(), name(&p.scheme));
+    let mut dfsph = Table::new();
+    dfsph.insert("density_tolerance".into(), float(p.dfsph.density_tolerance));
+    dfsph.insert(
+        "divergence_tolerance".into(),
+        float(p.dfsph.divergence_tolerance),
+    );
+    dfsph.insert(
+        "min_iterations".into(),
+        Value::Integer(i64::from(p.dfsph.min_iterations)),
+    );
+    dfsph.insert(
+        "max_iterations".into(),
+        Value::Integer(i64::from(p.dfsph.max_iterations)),
+    );
+    t.insert("dfsph".into(), Value::Table(dfsph));
     let mut step = Table::new();
     match p.time_step {
         TimeStep::Fixed(dt) => {

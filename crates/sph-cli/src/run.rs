@@ -395,7 +395,8 @@ pub fn drive(
                 state.progress.next_diagnostics += diagnostics_interval;
             }
         }
-        if time >= state.progress.next_frame {
+        // `output.fps = 0`: no frames and no particle files at all.
+        if out.fps > 0.0 && time >= state.progress.next_frame {
             write_frame(sim, file, dir, renderer.as_mut(), &mut state)?;
             while state.progress.next_frame <= time {
                 state.progress.next_frame += frame_interval;

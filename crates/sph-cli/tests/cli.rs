@@ -390,11 +390,21 @@ fn the_example_hearts_parse_build_and_run() {
     for entry in fs::read_dir(root).expect("scenes/examples/") {
         let path = entry.unwrap().path();
         let name = path.file_stem().unwrap().to_string_lossy().into_owned();
+        // The heart examples only (tests/custom.rs runs the custom ones).
+        if !(name.starts_with("heart_") && path.extension().is_some_and(|e| e == "toml")) {
+            continue;
+        }
         let coarse = ["--set", "fluid.dx=0.002", "--set", "heart.warmup_beats=1"];
         let mut args = vec!["check", path.to_str().unwrap()];
         args.extend_from_slice(&coarse);
         let output = run(&args);
         assert!(output.status.success(), "{name}: {}", stderr(&output));
+        // 2 mm is outside the spacing the heart's blood is validated at.
+        let printed = String::from_utf8_lossy(&output.stdout);
+        assert!(
+            printed.contains("validated at dx = 1 mm"),
+            "{name}: {printed}"
+        );
         let dir = tmp.path().join(&name);
         let mut args = vec![
             "run",

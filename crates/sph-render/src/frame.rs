@@ -323,7 +323,7 @@ impl Frame {
             over.extend(
                 font::layout(
                     &label,
-                    viewport[0],
+                    viewport[0] + pad,
                     viewport[1].saturating_sub(pad + glyph),
                     text_scale,
                 )
@@ -344,7 +344,7 @@ impl Frame {
                 .find(|&l| l <= target)
                 .unwrap_or(decade);
             let pixels = (length * scale).round() as u32;
-            let (x0, y0) = (viewport[0], viewport[3] + pad);
+            let (x0, y0) = (viewport[0] + pad, viewport[3] + pad);
             let thickness = text_scale.max(2);
             if pixels >= 2 {
                 over.push(OverlayRect::solid(
