@@ -585,8 +585,7 @@ pub struct FluidSection {
 pub struct DfsphSection {
     /// Mean predicted compression the density solve stops at (fraction).
     pub density_tolerance: Option<f32>,
-    /// Compression per time step the divergence solve stops at (fraction of
-    /// ρ0: the mean compression rate times the step).
+    /// Mean compression rate the divergence solve stops at (1/s, of ρ0).
     pub divergence_tolerance: Option<f32>,
     /// Iterations each solve does at least.
     pub min_iterations: Option<u32>,

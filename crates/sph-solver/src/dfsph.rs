@@ -145,9 +145,6 @@ pub(crate) struct Dfsph {
     /// The scene's expected flow speed (m/s; 0 if it gives none): the
     /// particle-speed limit uses at least this speed.
     reference_speed: f32,
-    /// The step the divergence solve's tolerance is per (s): the particle-
-    /// speed step at the start of the step (see [`divergence_horizon`]).
-    horizon: f32,
     scratch: Scratch,
     caps: Caps,
 }
@@ -179,7 +176,6 @@ impl Dfsph {
             } else {
                 0.0
             },
-            horizon: 1.0,
             scratch: Scratch::default(),
             caps: Caps::default(),
         }
@@ -195,7 +191,6 @@ impl Scheme for Dfsph {
         self.evaluate_all(world)?;
 
         let start = Instant::now();
-        self.horizon = divergence_horizon(world, self.reference_speed);
         let divergence = self.solve(world, Solve::Divergence, 1.0)?;
         self.store_velocities(world);
         world.phase_times.density += start.elapsed();
@@ -482,8 +477,7 @@ impl Dfsph {
     fn solve(&mut self, world: &mut World, solve: Solve, dt: f32) -> Result<Outcome, SolverError> {
         let settings = self.settings;
         let (tolerance, scale, warm_factor) = match solve {
-            // A rate (1/s) whose change over one step is the tolerance.
-            Solve::Divergence => (settings.divergence_tolerance / self.horizon, 1.0, 0.5),
+            Solve::Divergence => (settings.divergence_tolerance, 1.0, 0.5),
             Solve::Density => (settings.density_tolerance, dt, 1.0),
         };
         let free_count = self.scratch.free.iter().filter(|f| **f).count();
@@ -828,31 +822,6 @@ fn max_free_acceleration(world: &World, free: &[bool]) -> f32 {
 /// step's total ones (`previous`), the viscous limit `λ_ν ℓ²/ν` and the
 /// maximum, as [`World::time_step`] reports them; with a fixed step, also the
 /// adaptive limit it exceeds.
-/// The step over which the divergence solve's tolerance is counted (s):
-/// a fixed step, or the particle-speed limit `courant · dx / max(v_max,
-/// v_ref)` at most `time_step.max`, from the velocities at the start of the
-/// step (so it needs no state of its own and resumes bit-identically).
-fn divergence_horizon(world: &World, reference_speed: f32) -> f32 {
-    let p = &world.parameters;
-    match p.time_step {
-        TimeStep::Fixed(dt) => dt,
-        TimeStep::Adaptive { courant, max, .. } => {
-            let max_speed = world
-                .particles
-                .velocities
-                .par_iter()
-                .map(|v| v.length())
-                .reduce(|| 0.0, f32::max)
-                .max(reference_speed);
-            if max_speed > 0.0 {
-                (courant * p.particle_spacing / max_speed).min(max)
-            } else {
-                max
-            }
-        }
-    }
-}
-
 fn time_step(
     world: &World,
     free: &[bool],

@@ -151,11 +151,8 @@ pub struct DfsphParameters {
     /// Mean compression `⟨max(ρ*/ρ0 − 1, 0)⟩` the density solve stops at (a
     /// fraction: 1e-3 = 0.1 %).
     pub density_tolerance: f32,
-    /// Compression per time step the divergence solve stops at: it stops
-    /// when the mean rate `⟨max(Dρ/Dt, 0)⟩/ρ0` times the step (the
-    /// particle-speed step `courant · dx / v_max`, or the fixed step) is at
-    /// most this (1e-3: the density would grow by 0.1 % of ρ0 over one step,
-    /// the convention of SPlisHSPlasH and salva).
+    /// Mean compression rate `⟨max(Dρ/Dt, 0)⟩/ρ0` the divergence solve stops
+    /// at (1/s: 1e-3 = 0.1 % of ρ0 per second).
     pub divergence_tolerance: f32,
     /// Iterations each solve does at least.
     pub min_iterations: u32,
