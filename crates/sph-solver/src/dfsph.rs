@@ -33,14 +33,14 @@ use std::time::Instant;
 
 use glam::Vec2;
 use rayon::prelude::*;
-use sph_kernels::{Kernel, Poly6, WendlandC2};
 use sph_spatial::SLOT_PADDING;
 
 use crate::boundary::WallModel;
 use crate::dfsph_passes::{self, DfsphPasses};
 use crate::error::SolverError;
 use crate::pairs::PairConstants;
-use crate::params::{DensityKernel, DfsphParameters, FluidParameters, TimeStep, TimeStepLimit};
+use crate::params::{DfsphParameters, FluidParameters, TimeStep, TimeStepLimit};
+use crate::passes::WallDensity;
 use crate::passes::{
     FluidCoefficients, FluidDensityPass, FluidForcePass, FluidInputs, FluidOutputs, WallForcePass,
     WallInputs, select_density_pass, select_force_pass, select_wall_pass,
@@ -133,9 +133,7 @@ struct Caps {
 /// The DFSPH scheme: its selected passes, kernels and scratch.
 #[derive(Debug)]
 pub(crate) struct Dfsph {
-    wendland: Kernel<WendlandC2, f32, 2>,
-    poly6: Kernel<Poly6, f32, 2>,
-    use_wendland: bool,
+    wall_density: WallDensity,
     pair_constants: PairConstants,
     density_pass: FluidDensityPass,
     force_pass: FluidForcePass,
@@ -162,9 +160,7 @@ impl Dfsph {
     pub(crate) fn new(p: &FluidParameters, expected_speed: f32) -> Self {
         let h = p.support_radius();
         Self {
-            wendland: Kernel::new(h),
-            poly6: Kernel::new(h),
-            use_wendland: p.density_kernel == DensityKernel::WendlandC2,
+            wall_density: WallDensity::new(p),
             pair_constants: PairConstants::new(h),
             density_pass: select_density_pass(p),
             force_pass: select_force_pass(p),
@@ -280,7 +276,7 @@ impl Dfsph {
             self.pair_constants,
         );
         let density_pass = self.density_pass;
-        let (wendland, poly6, use_wendland) = (self.wendland, self.poly6, self.use_wendland);
+        let wall_density = self.wall_density;
         let positions = &world.particles.positions;
         let rest_density = p.rest_density;
         let n = positions.len();
@@ -300,25 +296,15 @@ impl Dfsph {
                     densities.iter_mut().zip(near_wall.iter_mut()).enumerate()
                 {
                     let xi = positions[first + k];
-                    let mut wall = 0.0;
-                    let mut near = false;
                     let cell = grid.slot_cell(first + k);
                     if cell != cached.0 {
                         cached = (cell, boundaries.block_may_be_near(cell.0, cell.1));
                     }
-                    if cached.1 {
-                        if use_wendland {
-                            boundaries.for_each_near(xi, |_, _, r, volume, _, _| {
-                                near = true;
-                                wall += volume * wendland.value(r);
-                            });
-                        } else {
-                            boundaries.for_each_near(xi, |_, _, r, volume, _, _| {
-                                near = true;
-                                wall += volume * poly6.value(r);
-                            });
-                        }
-                    }
+                    let (wall, near) = if cached.1 {
+                        wall_density.share(boundaries, xi)
+                    } else {
+                        (0.0, false)
+                    };
                     *near_wall = near;
                     *density = mass * *density + rest_density * wall;
                     worst = worst.max(*density);

@@ -121,6 +121,45 @@ fn fluid_density_impl<L: Lanes, K: DensityShape>(
     }
 }
 
+/// The walls' share of a fluid particle's density, `Σ_b V_b W(r_b)`, by the
+/// run's density kernel (chosen once per run: the pair loop tests nothing).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct WallDensity {
+    wendland: sph_kernels::Kernel<sph_kernels::WendlandC2, f32, 2>,
+    poly6: sph_kernels::Kernel<sph_kernels::Poly6, f32, 2>,
+    use_wendland: bool,
+}
+
+impl WallDensity {
+    /// For the run's density kernel and support radius `h`.
+    pub(crate) fn new(p: &FluidParameters) -> Self {
+        let h = p.support_radius();
+        Self {
+            wendland: sph_kernels::Kernel::new(h),
+            poly6: sph_kernels::Kernel::new(h),
+            use_wendland: p.density_kernel == DensityKernel::WendlandC2,
+        }
+    }
+
+    /// `(Σ_b V_b W(r_b), whether any wall particle is within h)` at `x`.
+    #[inline]
+    pub(crate) fn share(&self, boundaries: &crate::boundary::Boundaries, x: Vec2) -> (f32, bool) {
+        let (mut wall, mut near) = (0.0, false);
+        if self.use_wendland {
+            boundaries.for_each_near(x, |_, _, r, volume, _, _| {
+                near = true;
+                wall += volume * self.wendland.value(r);
+            });
+        } else {
+            boundaries.for_each_near(x, |_, _, r, volume, _, _| {
+                near = true;
+                wall += volume * self.poly6.value(r);
+            });
+        }
+        (wall, near)
+    }
+}
+
 /// What the fluid force pass reads, all in slot order and padded by
 /// [`sph_spatial::SLOT_PADDING`] finite entries (positions come from the grid).
 #[derive(Clone, Copy, Debug)]

@@ -13,13 +13,13 @@ use std::time::Instant;
 
 use glam::Vec2;
 use rayon::prelude::*;
-use sph_kernels::{Kernel, Poly6, WendlandC2};
 use sph_spatial::SLOT_PADDING;
 
 use crate::boundary::WallModel;
 use crate::error::SolverError;
 use crate::pairs::PairConstants;
-use crate::params::{DensityKernel, FluidParameters, FluidScheme, Integrator};
+use crate::params::{FluidParameters, FluidScheme, Integrator};
+use crate::passes::WallDensity;
 use crate::passes::{
     FluidCoefficients, FluidDensityPass, FluidForcePass, FluidInputs, FluidOutputs, WallForcePass,
     WallInputs, pressure_term, select_density_pass, select_force_pass, select_wall_pass,
@@ -80,9 +80,7 @@ struct ForceScratch {
 pub(crate) struct Wcsph {
     /// The density kernels of the wall term (sph-kernels, as the wall
     /// extrapolation uses them).
-    wendland: Kernel<WendlandC2, f32, 2>,
-    poly6: Kernel<Poly6, f32, 2>,
-    use_wendland: bool,
+    wall_density: WallDensity,
     /// The support radius's pair-formula constants.
     pair_constants: PairConstants,
     /// The passes this run's settings select (chosen once, in `new`).
@@ -101,9 +99,7 @@ impl Wcsph {
     pub(crate) fn new(p: &FluidParameters) -> Self {
         let h = p.support_radius();
         Self {
-            wendland: Kernel::new(h),
-            poly6: Kernel::new(h),
-            use_wendland: p.density_kernel == DensityKernel::WendlandC2,
+            wall_density: WallDensity::new(p),
             pair_constants: PairConstants::new(h),
             density_pass: select_density_pass(p),
             force_pass: select_force_pass(p),
@@ -220,7 +216,7 @@ impl Wcsph {
             self.pair_constants,
         );
         let density_pass = self.density_pass;
-        let (wendland, poly6, use_wendland) = (self.wendland, self.poly6, self.use_wendland);
+        let wall_density = self.wall_density;
         let positions = &world.particles.positions;
         let rest_density = p.rest_density;
         let h = p.support_radius();
@@ -247,25 +243,15 @@ impl Wcsph {
                     .enumerate()
                 {
                     let xi = positions[first + k];
-                    let mut wall = 0.0;
-                    let mut near = false;
                     let cell = grid.slot_cell(first + k);
                     if cell != cached.0 {
                         cached = (cell, boundaries.block_may_be_near(cell.0, cell.1));
                     }
-                    if cached.1 {
-                        if use_wendland {
-                            boundaries.for_each_near(xi, |_, _, r, volume, _, _| {
-                                near = true;
-                                wall += volume * wendland.value(r);
-                            });
-                        } else {
-                            boundaries.for_each_near(xi, |_, _, r, volume, _, _| {
-                                near = true;
-                                wall += volume * poly6.value(r);
-                            });
-                        }
-                    }
+                    let (wall, near) = if cached.1 {
+                        wall_density.share(boundaries, xi)
+                    } else {
+                        (0.0, false)
+                    };
                     *near_wall = near;
                     *density = mass * *density + rest_density * wall;
                     *pressure = p.pressure(*density);
