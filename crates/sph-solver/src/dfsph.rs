@@ -268,77 +268,13 @@ impl Dfsph {
     /// the near-wall flags and the largest density; fails on a non-finite or
     /// too-large density. Pressures are set after the density solve.
     fn density(&mut self, world: &mut World) -> Result<(), SolverError> {
-        let p = &world.parameters;
-        let (grid, boundaries, mass, constants) = (
-            &world.grid,
-            &world.boundaries,
-            world.mass,
-            self.pair_constants,
+        let worst = crate::scheme::sum_densities::<false>(
+            world,
+            self.density_pass,
+            &self.pair_constants,
+            self.wall_density,
         );
-        let density_pass = self.density_pass;
-        let wall_density = self.wall_density;
-        let positions = &world.particles.positions;
-        let rest_density = p.rest_density;
-        let n = positions.len();
-        world.near_wall.resize(n, false);
-        let worst = world
-            .particles
-            .densities
-            .par_chunks_mut(CHUNK)
-            .zip(world.near_wall.par_chunks_mut(CHUNK))
-            .enumerate()
-            .map(|(chunk, (densities, near_wall))| {
-                let first = chunk * CHUNK;
-                density_pass(grid, &constants, first, densities);
-                let mut worst = f32::NEG_INFINITY;
-                let mut cached = ((u32::MAX, u32::MAX), false);
-                for (k, (density, near_wall)) in
-                    densities.iter_mut().zip(near_wall.iter_mut()).enumerate()
-                {
-                    let xi = positions[first + k];
-                    let cell = grid.slot_cell(first + k);
-                    if cell != cached.0 {
-                        cached = (cell, boundaries.block_may_be_near(cell.0, cell.1));
-                    }
-                    let (wall, near) = if cached.1 {
-                        wall_density.share(boundaries, xi)
-                    } else {
-                        (0.0, false)
-                    };
-                    *near_wall = near;
-                    *density = mass * *density + rest_density * wall;
-                    worst = worst.max(*density);
-                }
-                worst
-            })
-            .reduce(|| f32::NEG_INFINITY, f32::max);
-        world.max_density_error = (worst / rest_density - 1.0).max(0.0);
-        let densities = &world.particles.densities;
-        let max_ratio = p.max_density_ratio;
-        let bad = crate::state::first_index(densities, densities, |d, _| {
-            !d.is_finite() || *d > max_ratio * rest_density
-        });
-        if let Some(i) = bad {
-            let d = densities[i];
-            let (particle, position) = (world.particles.ids[i], positions[i]);
-            return Err(if d.is_finite() {
-                SolverError::DensityOutOfBounds {
-                    step: world.steps,
-                    particle,
-                    position,
-                    ratio: d / rest_density,
-                    max: max_ratio,
-                }
-            } else {
-                SolverError::NonFinite {
-                    step: world.steps,
-                    particle,
-                    quantity: "density",
-                    position,
-                }
-            });
-        }
-        Ok(())
+        crate::scheme::check_densities(world, worst)
     }
 
     /// The held particles' prescribed velocities, the slot-ordered velocity

@@ -208,59 +208,15 @@ impl Wcsph {
     }
 
     fn evaluate_density(&mut self, world: &mut World) -> Result<(), SolverError> {
-        let p = &world.parameters;
-        let (grid, boundaries, mass, constants) = (
-            &world.grid,
-            &world.boundaries,
-            world.mass,
-            self.pair_constants,
+        let worst = sum_densities::<true>(
+            world,
+            self.density_pass,
+            &self.pair_constants,
+            self.wall_density,
         );
-        let density_pass = self.density_pass;
-        let wall_density = self.wall_density;
-        let positions = &world.particles.positions;
-        let rest_density = p.rest_density;
-        let h = p.support_radius();
-        let n = positions.len();
-        world.near_wall.resize(n, false);
-        // The largest density comes out of the same pass (max does not depend
-        // on the order, so this stays deterministic).
-        let worst = world
-            .particles
-            .densities
-            .par_chunks_mut(PASS_CHUNK)
-            .zip(world.particles.pressures.par_chunks_mut(PASS_CHUNK))
-            .zip(world.near_wall.par_chunks_mut(PASS_CHUNK))
-            .enumerate()
-            .map(|(chunk, ((densities, pressures), near_wall))| {
-                let first = chunk * PASS_CHUNK;
-                density_pass(grid, &constants, first, densities);
-                let mut worst = f32::NEG_INFINITY;
-                let mut cached = ((u32::MAX, u32::MAX), false);
-                for (k, ((density, pressure), near_wall)) in densities
-                    .iter_mut()
-                    .zip(pressures.iter_mut())
-                    .zip(near_wall.iter_mut())
-                    .enumerate()
-                {
-                    let xi = positions[first + k];
-                    let cell = grid.slot_cell(first + k);
-                    if cell != cached.0 {
-                        cached = (cell, boundaries.block_may_be_near(cell.0, cell.1));
-                    }
-                    let (wall, near) = if cached.1 {
-                        wall_density.share(boundaries, xi)
-                    } else {
-                        (0.0, false)
-                    };
-                    *near_wall = near;
-                    *density = mass * *density + rest_density * wall;
-                    *pressure = p.pressure(*density);
-                    worst = worst.max(*density);
-                }
-                worst
-            })
-            .reduce(|| f32::NEG_INFINITY, f32::max);
+        let p = &world.parameters;
         if world.boundaries.model() == WallModel::Dummy {
+            let h = p.support_radius();
             let (grid, particles) = (&world.grid, &world.particles);
             world.boundaries.extrapolate(
                 |x, f| grid.for_each_neighbor_of_point(&particles.positions, x, h, f),
@@ -270,36 +226,10 @@ impl Wcsph {
                 p.gravity + world.body_force,
                 p.clamp_negative_pressure,
                 |pressure| p.density_from_pressure(pressure),
-                rest_density,
+                p.rest_density,
             );
         }
-        let densities = &world.particles.densities;
-        let max_ratio = p.max_density_ratio;
-        world.max_density_error = (worst / rest_density - 1.0).max(0.0);
-        let bad = crate::state::first_index(densities, densities, |d, _| {
-            !d.is_finite() || *d > max_ratio * rest_density
-        });
-        if let Some(i) = bad {
-            let d = densities[i];
-            let (particle, position) = (world.particles.ids[i], positions[i]);
-            return Err(if d.is_finite() {
-                SolverError::DensityOutOfBounds {
-                    step: world.steps,
-                    particle,
-                    position,
-                    ratio: d / rest_density,
-                    max: max_ratio,
-                }
-            } else {
-                SolverError::NonFinite {
-                    step: world.steps,
-                    particle,
-                    quantity: "density",
-                    position,
-                }
-            });
-        }
-        Ok(())
+        check_densities(world, worst)
     }
 
     /// Fills the structure-of-arrays inputs of the force passes (slot order,
@@ -432,4 +362,91 @@ impl Wcsph {
                 .for_each(|(chunk, a)| run(chunk, a, &mut [], &mut []));
         }
     }
+}
+
+/// The densities of the fluid (the pair pass times the mass, plus the walls'
+/// share times ρ0) and the near-wall flags at the current positions, and,
+/// with `EOS`, the pressures by the equation of state; returns the largest
+/// density (a max, so it does not depend on the order: deterministic).
+pub(crate) fn sum_densities<const EOS: bool>(
+    world: &mut World,
+    density_pass: FluidDensityPass,
+    constants: &PairConstants,
+    wall_density: WallDensity,
+) -> f32 {
+    let p = &world.parameters;
+    let (grid, boundaries, mass) = (&world.grid, &world.boundaries, world.mass);
+    let positions = &world.particles.positions;
+    let rest_density = p.rest_density;
+    world.near_wall.resize(positions.len(), false);
+    world
+        .particles
+        .densities
+        .par_chunks_mut(PASS_CHUNK)
+        .zip(world.particles.pressures.par_chunks_mut(PASS_CHUNK))
+        .zip(world.near_wall.par_chunks_mut(PASS_CHUNK))
+        .enumerate()
+        .map(|(chunk, ((densities, pressures), near_wall))| {
+            let first = chunk * PASS_CHUNK;
+            density_pass(grid, constants, first, densities);
+            let mut worst = f32::NEG_INFINITY;
+            let mut cached = ((u32::MAX, u32::MAX), false);
+            for (k, ((density, pressure), near_wall)) in densities
+                .iter_mut()
+                .zip(pressures.iter_mut())
+                .zip(near_wall.iter_mut())
+                .enumerate()
+            {
+                let cell = grid.slot_cell(first + k);
+                if cell != cached.0 {
+                    cached = (cell, boundaries.block_may_be_near(cell.0, cell.1));
+                }
+                let (wall, near) = if cached.1 {
+                    wall_density.share(boundaries, positions[first + k])
+                } else {
+                    (0.0, false)
+                };
+                *near_wall = near;
+                *density = mass * *density + rest_density * wall;
+                if EOS {
+                    *pressure = p.pressure(*density);
+                }
+                worst = worst.max(*density);
+            }
+            worst
+        })
+        .reduce(|| f32::NEG_INFINITY, f32::max)
+}
+
+/// Records the largest density error from `worst` (the largest density) and
+/// fails on the first non-finite density or one above `max_density_ratio`.
+pub(crate) fn check_densities(world: &mut World, worst: f32) -> Result<(), SolverError> {
+    let rest_density = world.parameters.rest_density;
+    let max_ratio = world.parameters.max_density_ratio;
+    world.max_density_error = (worst / rest_density - 1.0).max(0.0);
+    let densities = &world.particles.densities;
+    let bad = crate::state::first_index(densities, densities, |d, _| {
+        !d.is_finite() || *d > max_ratio * rest_density
+    });
+    let Some(i) = bad else {
+        return Ok(());
+    };
+    let d = densities[i];
+    let (particle, position) = (world.particles.ids[i], world.particles.positions[i]);
+    Err(if d.is_finite() {
+        SolverError::DensityOutOfBounds {
+            step: world.steps,
+            particle,
+            position,
+            ratio: d / rest_density,
+            max: max_ratio,
+        }
+    } else {
+        SolverError::NonFinite {
+            step: world.steps,
+            particle,
+            quantity: "density",
+            position,
+        }
+    })
 }
