@@ -39,7 +39,7 @@ use crate::boundary::WallModel;
 use crate::dfsph_passes::{self, DfsphPasses};
 use crate::error::SolverError;
 use crate::pairs::PairConstants;
-use crate::params::{DfsphParameters, FluidParameters, TimeStep, TimeStepLimit};
+use crate::params::{DfsphParameters, FluidParameters, TimeStepLimit};
 use crate::passes::WallDensity;
 use crate::passes::{
     FluidCoefficients, FluidDensityPass, FluidForcePass, FluidInputs, FluidOutputs, WallForcePass,
@@ -751,7 +751,6 @@ fn time_step(
     reference_speed: f32,
 ) -> (f32, TimeStepLimit, Option<TimeStepLimit>) {
     let p = &world.parameters;
-    let smoothing = 0.5 * p.support_radius();
     let max_speed = world
         .particles
         .velocities
@@ -760,38 +759,16 @@ fn time_step(
         .reduce(|| 0.0, f32::max)
         .max(reference_speed);
     let max_acceleration = max_free_acceleration(world, free).max(previous);
-    let (courant, force, viscous, max) = match p.time_step {
-        TimeStep::Adaptive {
-            courant,
-            force,
-            viscous,
-            max,
-        } => (courant, force, viscous, max),
-        TimeStep::Fixed(_) => (0.4, 0.25, 0.125, f32::INFINITY),
-    };
-    let mut limits = [
-        (f32::INFINITY, TimeStepLimit::ParticleSpeed),
-        (f32::INFINITY, TimeStepLimit::Force),
-        (f32::INFINITY, TimeStepLimit::Viscosity),
-        (max, TimeStepLimit::Maximum),
-    ];
-    if max_speed > 0.0 {
-        limits[0].0 = courant * p.particle_spacing / max_speed;
-    }
-    if max_acceleration > 0.0 {
-        limits[1].0 = force * (smoothing / max_acceleration).sqrt();
-    }
-    if p.dynamic_viscosity > 0.0 {
-        limits[2].0 = viscous * smoothing * smoothing / p.kinematic_viscosity();
-    }
-    let (adaptive, binding) =
-        limits
-            .into_iter()
-            .fold((f32::INFINITY, TimeStepLimit::Maximum), |best, l| {
-                if l.0 < best.0 { l } else { best }
-            });
-    match p.time_step {
-        TimeStep::Adaptive { .. } => (adaptive, binding, None),
-        TimeStep::Fixed(dt) => (dt, TimeStepLimit::Fixed, (dt > adaptive).then_some(binding)),
-    }
+    crate::solver::choose_step(
+        p,
+        |courant| {
+            let limit = if max_speed > 0.0 {
+                courant * p.particle_spacing / max_speed
+            } else {
+                f32::INFINITY
+            };
+            (limit, TimeStepLimit::ParticleSpeed)
+        },
+        max_acceleration,
+    )
 }

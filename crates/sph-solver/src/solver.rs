@@ -447,40 +447,12 @@ impl World {
                 }
             })
             .reduce(|| 0.0, f32::max);
-        let (courant, force, viscous, max) = match p.time_step {
-            TimeStep::Adaptive {
-                courant,
-                force,
-                viscous,
-                max,
-            } => (courant, force, viscous, max),
-            TimeStep::Fixed(_) => (0.4, 0.25, 0.125, f32::INFINITY),
-        };
-        let mut limits = [
-            (
-                courant * smoothing / (p.sound_speed + max_speed),
-                TimeStepLimit::SoundSpeed,
-            ),
-            (f32::INFINITY, TimeStepLimit::Force),
-            (f32::INFINITY, TimeStepLimit::Viscosity),
-            (max, TimeStepLimit::Maximum),
-        ];
-        if max_acceleration > 0.0 {
-            limits[1].0 = force * (smoothing / max_acceleration).sqrt();
-        }
-        if p.dynamic_viscosity > 0.0 {
-            limits[2].0 = viscous * smoothing * smoothing / p.kinematic_viscosity();
-        }
-        let (adaptive, binding) =
-            limits
-                .into_iter()
-                .fold((f32::INFINITY, TimeStepLimit::Maximum), |best, l| {
-                    if l.0 < best.0 { l } else { best }
-                });
-        match p.time_step {
-            TimeStep::Adaptive { .. } => (adaptive, binding, None),
-            TimeStep::Fixed(dt) => (dt, TimeStepLimit::Fixed, (dt > adaptive).then_some(binding)),
-        }
+        let sound = p.sound_speed + max_speed;
+        choose_step(
+            p,
+            |courant| (courant * smoothing / sound, TimeStepLimit::SoundSpeed),
+            max_acceleration,
+        )
     }
 
     /// Kick (`v += kick a`), drift (with the advection corrections `drift`
@@ -759,6 +731,49 @@ fn grid_config(scene: &Scene, h: f32) -> GridConfig {
         cell_size: h,
         out_of_bounds: OutOfBounds::Clamp,
         periodic: d.periodic,
+    }
+}
+
+/// The step from its limits, the binding one, and for a fixed step the
+/// adaptive limit it exceeds (if any): `speed(courant)` is the scheme's
+/// own speed limit (acoustic for WCSPH, the particle speed for DFSPH), then
+/// the force limit `λ_f √(ℓ/|a|max)`, the viscous `λ_ν ℓ²/ν` and `max`.
+pub(crate) fn choose_step(
+    p: &FluidParameters,
+    speed: impl FnOnce(f32) -> (f32, TimeStepLimit),
+    max_acceleration: f32,
+) -> (f32, TimeStepLimit, Option<TimeStepLimit>) {
+    let smoothing = 0.5 * p.support_radius();
+    let (courant, force, viscous, max) = match p.time_step {
+        TimeStep::Adaptive {
+            courant,
+            force,
+            viscous,
+            max,
+        } => (courant, force, viscous, max),
+        TimeStep::Fixed(_) => (0.4, 0.25, 0.125, f32::INFINITY),
+    };
+    let mut limits = [
+        speed(courant),
+        (f32::INFINITY, TimeStepLimit::Force),
+        (f32::INFINITY, TimeStepLimit::Viscosity),
+        (max, TimeStepLimit::Maximum),
+    ];
+    if max_acceleration > 0.0 {
+        limits[1].0 = force * (smoothing / max_acceleration).sqrt();
+    }
+    if p.dynamic_viscosity > 0.0 {
+        limits[2].0 = viscous * smoothing * smoothing / p.kinematic_viscosity();
+    }
+    let (adaptive, binding) =
+        limits
+            .into_iter()
+            .fold((f32::INFINITY, TimeStepLimit::Maximum), |best, l| {
+                if l.0 < best.0 { l } else { best }
+            });
+    match p.time_step {
+        TimeStep::Adaptive { .. } => (adaptive, binding, None),
+        TimeStep::Fixed(dt) => (dt, TimeStepLimit::Fixed, (dt > adaptive).then_some(binding)),
     }
 }
 
