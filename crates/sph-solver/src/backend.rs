@@ -68,6 +68,36 @@ pub struct WallOutline<'a> {
     pub closed: bool,
 }
 
+/// What a backend that runs the step elsewhere reads from a [`Solver`] built
+/// from the scene ([`Solver::backend_scene`]): the CPU solver lays out and
+/// checks everything (parameters, walls and their particles, the grid), and
+/// the other backend copies it.
+#[derive(Clone, Copy, Debug)]
+pub struct BackendScene<'a> {
+    /// The fluid parameters.
+    pub parameters: &'a FluidParameters,
+    /// Particle mass (kg per metre of depth).
+    pub mass: f32,
+    /// Dynamic viscosity times the lattice calibration (Pa·s), as the force pass uses it.
+    pub viscosity: f32,
+    /// Gravity plus the scene's body force (m/s²).
+    pub body: Vec2,
+    /// Lower corner of the domain (m).
+    pub domain_min: Vec2,
+    /// Upper corner of the domain (m).
+    pub domain_max: Vec2,
+    /// Periodic axes.
+    pub periodic: sph_spatial::Periodic,
+    /// The neighbour grid's cells.
+    pub grid: sph_spatial::GridLayout,
+    /// The walls and their particles.
+    pub boundaries: &'a crate::boundary::Boundaries,
+    /// Number of openings (outflows and inflows).
+    pub openings: usize,
+    /// Number of holds.
+    pub holds: usize,
+}
+
 /// A simulation as the runner drives it; object safe (`&dyn Simulation`,
 /// `Box<dyn Simulation>`). [`Solver`] implements it by delegating to its own
 /// methods.

@@ -176,6 +176,13 @@ pub enum SolverError {
         /// The solve's mean error there.
         error: f32,
     },
+    /// Another backend (the GPU's) failed outside the physics: a lost
+    /// device, a readback, a snapshot that does not fit it.
+    #[error("the simulation backend failed: {reason}")]
+    Backend {
+        /// What failed.
+        reason: String,
+    },
     /// The neighbour grid rejected the input.
     #[error("neighbour grid: {0}")]
     Spatial(#[from] SpatialError),

@@ -61,7 +61,7 @@ mod scheme;
 mod solver;
 mod state;
 
-pub use backend::{ParticlesView, Simulation, WallOutline};
+pub use backend::{BackendScene, ParticlesView, Simulation, WallOutline};
 pub use boundary::WallModel;
 pub use error::{Field, Owner, SolverError};
 pub use glam::Vec2;
@@ -75,5 +75,5 @@ pub use params::{
 };
 pub use scene::{Domain, Scene};
 pub use solver::{InflowSnapshot, PhaseTimes, Solver, SolverSnapshot, WallSnapshot};
-pub use sph_spatial::{Periodic, cell_store_bytes};
+pub use sph_spatial::{GridLayout, Periodic, cell_store_bytes};
 pub use state::{Particles, StepStats};

@@ -377,11 +377,42 @@ impl Solver {
         self.scheme.step(&mut self.world)
     }
 
-    /// Grid, densities, pressures and accelerations at the current
-    /// positions, without advancing ([`Scheme::evaluate`]).
-    #[cfg(test)]
-    fn evaluate(&mut self) -> Result<(), SolverError> {
+    /// Sorts the particles into the grid and computes their densities,
+    /// pressures and accelerations at the current positions, without
+    /// advancing: what another backend's passes are compared with.
+    ///
+    /// # Errors
+    /// A density out of bounds or not finite, as [`Solver::step`].
+    pub fn evaluate(&mut self) -> Result<(), SolverError> {
         self.scheme.evaluate(&mut self.world)
+    }
+
+    /// The advection corrections of the last evaluation: the XSPH drift
+    /// velocity and the transport-velocity shift acceleration, one per
+    /// particle, or empty when off.
+    pub fn advection(&self) -> (&[Vec2], &[Vec2]) {
+        self.scheme.advection()
+    }
+
+    /// What a backend that runs the step elsewhere (`sph-gpu`) reads from
+    /// this solver, built and checked on the CPU from a scene: the derived
+    /// constants, the domain and grid layout, and the walls with their
+    /// particles.
+    pub fn backend_scene(&self) -> crate::backend::BackendScene<'_> {
+        let w = &self.world;
+        crate::backend::BackendScene {
+            parameters: &w.parameters,
+            mass: w.mass,
+            viscosity: w.parameters.dynamic_viscosity * w.viscosity_calibration,
+            body: w.parameters.gravity + w.body_force,
+            domain_min: w.domain_min,
+            domain_max: w.domain_max,
+            periodic: w.periodic,
+            grid: w.grid.layout(),
+            boundaries: &w.boundaries,
+            openings: w.outflows.len() + w.inflows.len(),
+            holds: w.holds.len(),
+        }
     }
 
     /// Kinetic `Σ ½ m v²` and potential `−Σ m g·x` energy (J per metre of

@@ -118,6 +118,31 @@ fn gather<T: Copy + Send + Sync>(v: &mut Vec<T>, order: &[u32], scratch: &mut Ve
 }
 
 impl Particles {
+    /// Particles with the given WCSPH fields (one entry per particle in
+    /// each; the DFSPH stiffnesses start at 0), as another backend reads
+    /// them back for a snapshot. `None` if the lengths differ.
+    pub fn from_fields(
+        positions: Vec<Vec2>,
+        velocities: Vec<Vec2>,
+        accelerations: Vec<Vec2>,
+        densities: Vec<f32>,
+        pressures: Vec<f32>,
+        ids: Vec<u32>,
+    ) -> Option<Self> {
+        let n = positions.len();
+        let particles = Self {
+            positions,
+            velocities,
+            accelerations,
+            densities,
+            pressures,
+            ids,
+            kappas: vec![0.0; n],
+            divergence_kappas: vec![0.0; n],
+        };
+        particles.is_consistent().then_some(particles)
+    }
+
     /// Number of particles.
     pub fn len(&self) -> usize {
         self.positions.len()

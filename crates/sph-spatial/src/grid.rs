@@ -335,6 +335,22 @@ impl Geom {
     }
 }
 
+/// A grid's cells as plain numbers ([`Grid::layout`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GridLayout {
+    /// Lower corner of the cell block (m).
+    pub min: Vec2,
+    /// Upper corner; on a periodic axis `max - min` is the period (m).
+    pub max: Vec2,
+    /// Number of cells along x and y.
+    pub cells: (u32, u32),
+    /// Cells per metre along each axis (`1/cell_size`, or `n/period` on a
+    /// periodic axis).
+    pub inv_width: Vec2,
+    /// The periodic axes.
+    pub periodic: crate::Periodic,
+}
+
 /// A uniform cell grid over a rectangle, rebuilt from a position slice, that
 /// answers fixed-radius neighbour queries.
 ///
@@ -464,6 +480,20 @@ impl Grid {
     /// `true` if the grid holds no particles; every query then reports nothing.
     pub fn is_empty(&self) -> bool {
         self.n == 0
+    }
+
+    /// The cell layout as plain numbers, for another backend that must put
+    /// points in the same cells (a GPU grid): a point's cell along an axis is
+    /// `floor((x - min) * inv_width)` clamped into `0 .. cells`.
+    pub fn layout(&self) -> GridLayout {
+        let (ax, ay) = (&self.geom.ax, &self.geom.ay);
+        GridLayout {
+            min: Vec2::new(ax.min, ay.min),
+            max: Vec2::new(ax.max, ay.max),
+            cells: (ax.n, ay.n),
+            inv_width: Vec2::new(ax.inv_w, ay.inv_w),
+            periodic: self.config.periodic,
+        }
     }
 
     /// Number of cells `(nx, ny)` along x and y, each at least 1.

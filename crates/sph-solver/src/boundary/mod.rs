@@ -496,6 +496,35 @@ impl Boundaries {
         self.grid.block_occupied(cx, cy)
     }
 
+    /// The region each wall particle serves: fluid at `x` interacts with
+    /// particle `b` only if `(x − x_b)·n > c` for each of its three `(n, c)`
+    /// (always true except on two-sided open walls).
+    pub fn sides(&self) -> &[[(Vec2, f32); 3]] {
+        &self.sides
+    }
+
+    /// The no-slip factor of each wall particle's wall.
+    pub fn no_slip(&self) -> &[f32] {
+        &self.no_slip
+    }
+
+    /// Wall acceleration at each particle (m/s²; prescribed motions).
+    pub fn accelerations(&self) -> &[Vec2] {
+        &self.accelerations
+    }
+
+    /// The wall and edge each particle was laid on, `(wall, edge)`.
+    pub fn particle_edge(&self, b: usize) -> (usize, usize) {
+        let a = self.anchors[b];
+        (a.wall as usize, a.edge as usize)
+    }
+
+    /// Dummy-particle densities (kg/m³) and no-slip ghost velocities (m/s),
+    /// as extrapolated for the last step.
+    pub fn dummy_state(&self) -> (&[f32], &[Vec2]) {
+        (&self.densities, &self.ghost_velocities)
+    }
+
     /// The wall model.
     pub fn model(&self) -> WallModel {
         self.model

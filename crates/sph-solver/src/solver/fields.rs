@@ -13,9 +13,25 @@ impl Solver {
     /// density kernel, from a neighbour search on the current positions.
     /// Walls are not included, so it is one-sided next to them.
     pub fn vorticity(&self) -> Vec<f32> {
-        let positions = &self.world.particles.positions;
-        let velocities = &self.world.particles.velocities;
-        let densities = &self.world.particles.densities;
+        self.vorticity_of(
+            self.world.particles.positions(),
+            self.world.particles.velocities(),
+            self.world.particles.densities(),
+        )
+    }
+
+    /// [`Solver::vorticity`] of other particles in this solver's domain and
+    /// fluid (another backend's read-back state): positions, velocities and
+    /// densities, one entry per particle in each.
+    pub fn vorticity_of(
+        &self,
+        positions: &[Vec2],
+        velocities: &[Vec2],
+        densities: &[f32],
+    ) -> Vec<f32> {
+        if velocities.len() != positions.len() || densities.len() != positions.len() {
+            return vec![0.0; positions.len()];
+        }
         let mut grid = match Grid::new(*self.world.grid.config()) {
             Ok(grid) => grid,
             Err(_) => return vec![0.0; positions.len()],

@@ -1,0 +1,2 @@
+//! Criterion benchmarks of the GPU step (filled in below).
+fn main() {}
