@@ -117,9 +117,19 @@ impl GpuSolver {
         let n = host.particles().len();
         let mut params = layout::params(&scene);
         let (edges, edge_base) = layout::edges(&scene);
-        let (walls, wall_starts, wall_order) = layout::wall_particles(&scene, &params, &edge_base);
+        let (mut walls, wall_starts, wall_order) =
+            layout::wall_particles(&scene, &params, &edge_base);
+        let n_wall = walls.len();
+        let mut edges = edges;
+        // Bound buffers hold at least one record (their loops never reach it).
+        if walls.is_empty() {
+            walls.push(layout::WallParticle::default());
+        }
+        if edges.is_empty() {
+            edges.push(layout::Edge::default());
+        }
         params.n = n as u32;
-        params.n_wall = walls.len() as u32;
+        params.n_wall = n_wall as u32;
         params.n_groups = (n as u32).div_ceil(256);
         let n_cells = params.n_cells as usize;
         let storage = wgpu::BufferUsages::STORAGE
@@ -128,7 +138,7 @@ impl GpuSolver {
         let sized = |label: &str, bytes: u64| {
             device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),
-                size: bytes.max(16).next_multiple_of(16),
+                size: bytes.max(ACCELERATION_BYTES).next_multiple_of(16),
                 usage: storage,
                 mapped_at_creation: false,
             })
@@ -214,7 +224,7 @@ impl GpuSolver {
             &refs,
             1,
         )?;
-        let dummy_walls = scene.parameters.wall_model == WallModel::Dummy && !walls.is_empty();
+        let dummy_walls = scene.parameters.wall_model == WallModel::Dummy && n_wall > 0;
         let mut solver = Self {
             time: host.time(),
             steps: host.step_count(),
@@ -569,6 +579,114 @@ impl GpuSolver {
         self.record(&mut encoder, 0..self.split(), None);
         self.ctx.queue.submit([encoder.finish()]);
         self.cache = OnceCell::new();
+        self.read_evaluation()
+    }
+
+    /// The passes of a step, in order (the names [`GpuSolver::run_passes`] takes).
+    pub fn pass_names(&self) -> Vec<&'static str> {
+        self.passes.iter().map(|p| p.name).collect()
+    }
+
+    /// Runs the named passes alone, in the order given, on the buffers as
+    /// they stand, and reads the results back: one pass compared with the
+    /// CPU's on the same input (set by [`GpuSolver::set_fluid_state`] and
+    /// [`GpuSolver::set_wall_state`]). Passes after `forces` advance nothing
+    /// the host counts; use [`Simulation::step`] to step.
+    ///
+    /// # Errors
+    /// An unknown pass name, or a device failure.
+    pub fn run_passes(&mut self, names: &[&str]) -> Result<Evaluation, GpuError> {
+        let mut encoder = self
+            .ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("passes"),
+            });
+        for name in names {
+            let k = self
+                .passes
+                .iter()
+                .position(|p| p.name == *name)
+                .ok_or_else(|| GpuError::Device(format!("no pass named `{name}`")))?;
+            self.record(&mut encoder, k..k + 1, None);
+        }
+        self.ctx.queue.submit([encoder.finish()]);
+        self.cache = OnceCell::new();
+        self.read_evaluation()
+    }
+
+    /// Overwrites the densities, pressures and near-wall flags, one per
+    /// particle in the device's current order (that of the last sort).
+    ///
+    /// # Errors
+    /// Slices of the wrong length.
+    pub fn set_fluid_state(
+        &mut self,
+        densities: &[f32],
+        pressures: &[f32],
+        near_wall: &[bool],
+    ) -> Result<(), GpuError> {
+        let n = self.params.n as usize;
+        if densities.len() != n || pressures.len() != n || near_wall.len() != n {
+            return Err(GpuError::Device(format!(
+                "fluid state for {} particles, the device has {n}",
+                densities.len()
+            )));
+        }
+        let muller = self.host.parameters().pressure_force == sph_solver::PressureForce::Muller2003;
+        let fluid: Vec<[f32; 4]> = densities
+            .iter()
+            .zip(pressures)
+            .map(|(&rho, &p)| {
+                let inv = 1.0 / rho;
+                let term = if muller { p } else { p * inv * inv };
+                [rho, p, term, inv]
+            })
+            .collect();
+        let flags: Vec<u32> = near_wall.iter().map(|&b| u32::from(b)).collect();
+        let q = &self.ctx.queue;
+        q.write_buffer(&self.buffers[slot::FLUID], 0, bytemuck::cast_slice(&fluid));
+        q.write_buffer(&self.buffers[slot::FLAGS], 0, bytemuck::cast_slice(&flags));
+        Ok(())
+    }
+
+    /// Overwrites the dummy walls' pressures, densities and ghost
+    /// velocities, one per wall particle in the CPU solver's order.
+    ///
+    /// # Errors
+    /// Slices of the wrong length.
+    pub fn set_wall_state(
+        &mut self,
+        pressures: &[f32],
+        densities: &[f32],
+        ghosts: &[Vec2],
+    ) -> Result<(), GpuError> {
+        let n = self.wall_order.len();
+        if pressures.len() != n || densities.len() != n || ghosts.len() != n {
+            return Err(GpuError::Device(format!(
+                "wall state for {} particles, the device has {n}",
+                pressures.len()
+            )));
+        }
+        let state: Vec<[f32; 4]> = self
+            .wall_order
+            .iter()
+            .map(|&k| {
+                let k = k as usize;
+                [pressures[k], densities[k], ghosts[k].x, ghosts[k].y]
+            })
+            .collect();
+        if !state.is_empty() {
+            self.ctx.queue.write_buffer(
+                &self.buffers[slot::WALL_STATE],
+                0,
+                bytemuck::cast_slice(&state),
+            );
+        }
+        Ok(())
+    }
+
+    fn read_evaluation(&self) -> Result<Evaluation, GpuError> {
         let particles = self.read_particles()?;
         let n = particles.len();
         let accel = self.read_buffer(slot::ACCEL, ACCELERATION_BYTES * n as u64)?;

@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{by_id, device, gpu, worst, worst_scalar};
+use common::{by_id, device, worst, worst_scalar};
 use sph_solver::scene::{self, DamBreak};
 use sph_solver::{
     DensityKernel, EquationOfState, FluidParameters, PressureForce, PressureKernel, Scene, Solver,
@@ -45,34 +45,64 @@ fn compare(name: &str, scene: Scene, steps: usize) {
         rest,
     );
     let p_scale = c.pressures().iter().fold(0.0f32, |m, p| m.max(p.abs()));
-    // A pressure is a difference of densities times c0²: its error scales
-    // with ρ0 c0², not with the pressure itself.
+    // The pressure is the equation of state of the density: a density
+    // within 1e-4 ρ0 gives a pressure within 1e-4 ρ0 c0² (dp/dρ = c0² at ρ0),
+    // whatever the pressure itself (near zero in a shallow layer).
     let c0 = cpu.parameters().sound_speed;
     close(
         &format!("{name} pressures"),
         worst_scalar(g.particles.pressures(), c.pressures(), &order),
-        p_scale.max(rest * c0 * c0 * 1e-2),
+        p_scale.max(rest * c0 * c0),
     );
-    let g_scale = cpu.parameters().gravity.length().max(1e-6);
-    close(
-        &format!("{name} accelerations"),
-        worst(g.particles.accelerations(), c.accelerations(), &order),
-        g_scale,
-    );
+    // The wall-pressure and force passes on the CPU's input: the fluid
+    // state (densities, pressures, near-wall flags) and the wall state.
+    // (Fed each other's outputs instead, the f32 rounding of a density,
+    // amplified by the stiff equation of state, moves a pressure by
+    // 7 B δρ/ρ0, about 1e-3 of a particle's acceleration.)
     let b = cpu.boundaries();
-    if b.model() == WallModel::Dummy && b.particle_count() > 0 {
+    let dummy = b.model() == WallModel::Dummy && b.particle_count() > 0;
+    let near: Vec<bool> = g.near_wall.clone();
+    gpu.set_fluid_state(c.densities(), c.pressures(), &near)
+        .expect("fluid state");
+    if dummy {
         let all: Vec<usize> = (0..b.particle_count()).collect();
+        let w = gpu.run_passes(&["wall_pressure"]).expect("wall pass");
         close(
             &format!("{name} wall pressures"),
-            worst_scalar(&g.wall_pressures, b.pressures(), &all),
-            p_scale.max(rest * c0 * c0 * 1e-2),
+            worst_scalar(&w.wall_pressures, b.pressures(), &all),
+            p_scale.max(rest * c0 * c0),
         );
-        let (densities, _) = b.dummy_state();
+        let (densities, ghosts) = b.dummy_state();
         close(
             &format!("{name} wall densities"),
-            worst_scalar(&g.wall_densities, densities, &all),
+            worst_scalar(&w.wall_densities, densities, &all),
             rest,
         );
+        gpu.set_wall_state(b.pressures(), densities, ghosts)
+            .expect("wall state");
+    }
+    let f = gpu.run_passes(&["forces"]).expect("force pass");
+    let a_scale = c
+        .accelerations()
+        .iter()
+        .fold(0.0f32, |m, a| m.max(a.length()));
+    close(
+        &format!("{name} accelerations"),
+        worst(f.particles.accelerations(), c.accelerations(), &order),
+        a_scale.max(cpu.parameters().gravity.length()),
+    );
+    let (drift, shift) = cpu.advection();
+    if !drift.is_empty() {
+        let scale = drift.iter().fold(0.0f32, |m, v| m.max(v.length()));
+        close(&format!("{name} drift"), worst(&f.drift, drift, &order), scale);
+        // The shift is a sum of terms of size p_b/(ρ0 h) that nearly cancel
+        // on a regular arrangement: the terms' size is the scale.
+        let p = cpu.parameters();
+        let terms = p.transport_pressure / (p.rest_density * p.support_radius());
+        let scale = shift.iter().fold(terms, |m, v| m.max(v.length()));
+        if scale > 0.0 {
+            close(&format!("{name} shift"), worst(&f.shift, shift, &order), scale);
+        }
     }
 }
 
@@ -138,23 +168,4 @@ fn periodic_flows_match() {
     compare("taylor-green", scene::taylor_green(100.0, 24), 20);
     compare("poiseuille", scene::poiseuille(5e-5), 20);
     compare("couette", scene::couette(5e-5), 20);
-}
-
-#[test]
-fn the_drift_and_shift_match() {
-    let Some(ctx) = device() else { return };
-    let scene = dam_break(|f| {
-        f.xsph = 0.1;
-        f.transport_pressure = 1000.0;
-    });
-    let mut cpu = Solver::new(scene.clone()).expect("valid");
-    let mut g = gpu(scene, ctx);
-    cpu.evaluate().expect("evaluate");
-    let e = g.evaluate().expect("evaluate");
-    let (drift, shift) = cpu.advection();
-    let order = by_id(&e.particles, cpu.particles());
-    let scale = drift.iter().fold(0.0f32, |m, v| m.max(v.length()));
-    close("drift", worst(&e.drift, drift, &order), scale.max(1e-6));
-    let scale = shift.iter().fold(0.0f32, |m, v| m.max(v.length()));
-    close("shift", worst(&e.shift, shift, &order), scale.max(1e-6));
 }
