@@ -39,6 +39,17 @@ mod tests {
             ],
         ),
         (
+            "sph-gpu",
+            &[
+                "sph-solver",
+                "wgpu",
+                "bytemuck",
+                "glam",
+                "thiserror",
+                "pollster",
+            ],
+        ),
+        (
             "sph-heart",
             &["sph-solver", "glam", "rayon", "serde", "thiserror"],
         ),
