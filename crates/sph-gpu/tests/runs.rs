@@ -1,0 +1,138 @@
+//! Whole GPU runs: the same bits run to run and after a resume, the first
+//! steps as the CPU takes them, no particle through a wall, and every scene
+//! the backend cannot run refused by name.
+
+mod common;
+
+use common::{by_id, device, gpu, worst};
+use sph_gpu::{GpuError, GpuSolver};
+use sph_solver::scene::{self, Container, DamBreak};
+use sph_solver::boundary::WallMotion;
+use sph_solver::{Integrator, Scene, Simulation, Solver, Vec2};
+
+fn dam_break(dx: f32) -> Scene {
+    DamBreak {
+        particle_spacing: dx,
+        ..DamBreak::default()
+    }
+    .build()
+}
+
+#[test]
+fn the_same_adapter_gives_the_same_bits() {
+    let Some(ctx) = device() else { return };
+    let mut a = gpu(dam_break(0.04), ctx.clone());
+    let mut b = gpu(dam_break(0.04), ctx);
+    for _ in 0..3 {
+        a.advance(40).expect("steps");
+    }
+    for _ in 0..120 {
+        b.step().expect("step");
+    }
+    assert_eq!(a.step_count(), 120);
+    assert_eq!(a.time().to_bits(), b.time().to_bits());
+    assert_eq!(a.snapshot(), b.snapshot(), "batched and single steps, bit for bit");
+}
+
+#[test]
+fn a_restored_snapshot_continues_bit_for_bit() {
+    let Some(ctx) = device() else { return };
+    let mut a = gpu(dam_break(0.04), ctx.clone());
+    a.advance(50).expect("steps");
+    let snapshot = a.snapshot();
+    a.advance(50).expect("steps");
+    let mut b = gpu(dam_break(0.04), ctx);
+    b.restore(&snapshot).expect("same scene");
+    assert_eq!(b.step_count(), 50);
+    b.advance(50).expect("steps");
+    assert_eq!(a.snapshot(), b.snapshot());
+    // A snapshot of another scene does not fit, and changes nothing.
+    let other = gpu(dam_break(0.05), b.context().clone()).snapshot();
+    let before = b.snapshot();
+    assert!(b.restore(&other).is_err());
+    assert_eq!(b.snapshot(), before);
+}
+
+#[test]
+fn the_first_steps_follow_the_cpu() {
+    let Some(ctx) = device() else { return };
+    let scene = dam_break(0.04);
+    let mut cpu = Solver::new(scene.clone()).expect("valid");
+    let mut g = gpu(scene, ctx);
+    for k in 0..100 {
+        let (c, s) = (cpu.step().expect("cpu"), g.step().expect("gpu"));
+        assert_eq!(c.limit, s.limit, "step {k}: the same binding limit");
+        assert!(
+            (c.dt - s.dt).abs() <= 1e-3 * c.dt,
+            "step {k}: dt {} on the CPU, {} on the GPU",
+            c.dt,
+            s.dt
+        );
+        assert_eq!(c.particle_count, s.particle_count);
+    }
+    assert!((cpu.time() - g.time()).abs() < 1e-3 * cpu.time());
+    let gp = g.snapshot().particles;
+    let order = by_id(&gp, cpu.particles());
+    let (diff, _) = worst(gp.positions(), cpu.particles().positions(), &order);
+    // 100 steps of a breaking column: positions within a thousandth of dx.
+    assert!(diff < 0.04 * 1e-3, "positions differ by {diff} m");
+}
+
+#[test]
+fn sloshing_particles_never_cross_a_wall() {
+    let Some(ctx) = device() else { return };
+    // A violent drop in a heptagon (a closed polygon with sharp corners):
+    // every particle stays inside it.
+    let mut scene = scene::sloshing(
+        Container::Polygon {
+            sides: 7,
+            radius: 0.3,
+        },
+        0.5,
+        0.0,
+        0.0,
+        0.02,
+    );
+    scene.walls[0] = scene.walls[0].clone().with_motion(WallMotion::Static);
+    for v in &mut scene.velocities {
+        *v = Vec2::new(3.0, -2.0);
+    }
+    scene.fluid.sound_speed = 40.0;
+    let mut g = gpu(scene, ctx);
+    let wall: Vec<Vec2> = g.walls()[0].vertices.to_vec();
+    for _ in 0..10 {
+        g.advance(60).expect("steps");
+        for x in g.particles().positions {
+            assert!(
+                sph_solver::boundary::geometry::polygon_contains(&wall, *x),
+                "a particle at {x} left the container"
+            );
+        }
+    }
+}
+
+#[test]
+fn what_the_gpu_lacks_is_refused_by_name() {
+    let Some(ctx) = device() else { return };
+    let refused = |scene: Scene, expect: &str| {
+        let host = Solver::new(scene).expect("valid on the CPU");
+        match GpuSolver::from_solver(host, ctx.clone()) {
+            Err(GpuError::Unsupported { what }) => {
+                assert!(what.contains(expect), "`{what}` does not name `{expect}`");
+            }
+            other => panic!("expected a refusal naming {expect}, got {other:?}"),
+        }
+    };
+    let mut dfsph = dam_break(0.05);
+    dfsph.fluid.scheme = sph_solver::FluidScheme::Dfsph;
+    refused(dfsph, "dfsph");
+    let mut verlet = dam_break(0.05);
+    verlet.fluid.integrator = Integrator::VelocityVerlet;
+    refused(verlet, "velocity_verlet");
+    refused(scene::piston(1.0, 0.2, 0.6, 0.5, 0.2, 0.05), "wall 1 moving (translate)");
+    let message = GpuError::Unsupported {
+        what: "x".into(),
+    }
+    .to_string();
+    assert!(message.contains("--backend cpu"), "{message}");
+}
