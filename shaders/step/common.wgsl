@@ -267,23 +267,6 @@ fn cell_index(c: vec2i) -> u32 {
     return u32(c.y) * P.nx + u32(c.x);
 }
 
-// The neighbour cell `c + o` (wrapped on periodic axes), or NONE outside.
-fn neighbour_cell(c: vec2i, o: vec2i) -> u32 {
-    var q = c + o;
-    let n = vec2i(i32(P.nx), i32(P.ny));
-    if PERIODIC_X {
-        q.x = (q.x + n.x) % n.x;
-    } else if q.x < 0 || q.x >= n.x {
-        return NONE;
-    }
-    if PERIODIC_Y {
-        q.y = (q.y + n.y) % n.y;
-    } else if q.y < 0 || q.y >= n.y {
-        return NONE;
-    }
-    return cell_index(q);
-}
-
 // x_a − x_b, by the minimum image on periodic axes.
 fn displacement(a: vec2f, b: vec2f) -> vec2f {
     var d = a - b;

@@ -34,12 +34,10 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
     var xsph = vec2f(0.0);
     let c = cell_coord(xi);
     for (var oy = -1; oy <= 1; oy++) {
-        for (var ox = -1; ox <= 1; ox++) {
-            let cell = neighbour_cell(c, vec2i(ox, oy));
-            if cell == NONE {
-                continue;
-            }
-            for (var j = cells[cell]; j < cells[cell + 1u]; j++) {
+        let s = row_spans(c, oy, 0u);
+        for (var part = 0u; part < 2u; part++) {
+            let span = select(s.xy, s.zw, part == 1u);
+            for (var j = span.x; j < span.y; j++) {
                 let sj = state[j];
                 let fj = fluid[j];
                 let d = displacement(xi, sj.xy);
@@ -82,13 +80,10 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
         var w_shift = vec2f(0.0);
         let p_over_rho2 = pressure_over_density2(term_i, inv_rho_i);
         for (var oy = -1; oy <= 1; oy++) {
-            for (var ox = -1; ox <= 1; ox++) {
-                let cell = neighbour_cell(c, vec2i(ox, oy));
-                if cell == NONE {
-                    continue;
-                }
-                let wc = P.wall_cells + cell;
-                for (var b = cells[wc]; b < cells[wc + 1u]; b++) {
+            let ws = row_spans(c, oy, P.wall_cells);
+            for (var part = 0u; part < 2u; part++) {
+                let span = select(ws.xy, ws.zw, part == 1u);
+                for (var b = span.x; b < span.y; b++) {
                     let w = walls[b];
                     let r = displacement(xi, w.position);
                     let r2 = dot(r, r);

@@ -43,13 +43,10 @@ fn collide(x: ptr<function, vec2f>, v: ptr<function, vec2f>, previous: vec2f, re
     var count = 0u;
     let c = cell_coord(*x);
     for (var oy = -1; oy <= 1; oy++) {
-        for (var ox = -1; ox <= 1; ox++) {
-            let cell = neighbour_cell(c, vec2i(ox, oy));
-            if cell == NONE {
-                continue;
-            }
-            let wc = P.wall_cells + cell;
-            for (var b = cells[wc]; b < cells[wc + 1u]; b++) {
+        let ws = row_spans(c, oy, P.wall_cells);
+        for (var part = 0u; part < 2u; part++) {
+            let span = select(ws.xy, ws.zw, part == 1u);
+            for (var b = span.x; b < span.y; b++) {
                 let r = displacement(*x, walls[b].position);
                 if dot(r, r) < P.h2 {
                     let e = walls[b].edge;

@@ -25,12 +25,10 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
     var velocity = vec2f(0.0);
     let c = cell_coord(w.position);
     for (var oy = -1; oy <= 1; oy++) {
-        for (var ox = -1; ox <= 1; ox++) {
-            let cell = neighbour_cell(c, vec2i(ox, oy));
-            if cell == NONE {
-                continue;
-            }
-            for (var j = cells[cell]; j < cells[cell + 1u]; j++) {
+        let s = row_spans(c, oy, 0u);
+        for (var part = 0u; part < 2u; part++) {
+            let span = select(s.xy, s.zw, part == 1u);
+            for (var j = span.x; j < span.y; j++) {
                 let xj = state[j];
                 // r = x_b − x_j; the fluid must be on the side b serves.
                 let r = displacement(w.position, xj.xy);

@@ -15,6 +15,20 @@ macro_rules! pass_source {
     };
 }
 
+/// The source of a pass that visits neighbour cells: `common.wgsl`,
+/// `neighbours.wgsl`, then the pass's own file.
+macro_rules! neighbour_pass_source {
+    ($name:literal) => {
+        concat!(
+            include_str!("../../../shaders/step/common.wgsl"),
+            "\n",
+            include_str!("../../../shaders/step/neighbours.wgsl"),
+            "\n",
+            include_str!(concat!("../../../shaders/step/", $name, ".wgsl"))
+        )
+    };
+}
+
 /// Every pass, in the order a step runs them: `(name, WGSL source)`.
 pub(crate) const SOURCES: [(&str, &str); 13] = [
     ("grid_count", pass_source!("grid_count")),
@@ -24,19 +38,19 @@ pub(crate) const SOURCES: [(&str, &str); 13] = [
     ("scatter", pass_source!("scatter")),
     ("cell_sort", pass_source!("cell_sort")),
     ("reorder", pass_source!("reorder")),
-    ("density", pass_source!("density")),
-    ("wall_pressure", pass_source!("wall_pressure")),
-    ("forces", pass_source!("forces")),
+    ("density", neighbour_pass_source!("density")),
+    ("wall_pressure", neighbour_pass_source!("wall_pressure")),
+    ("forces", neighbour_pass_source!("forces")),
     ("reduce_step", pass_source!("reduce_step")),
     ("step_size", pass_source!("step_size")),
-    ("integrate", pass_source!("integrate")),
+    ("integrate", neighbour_pass_source!("integrate")),
 ];
 
 /// The report pass (after integration).
 pub(crate) const FINISH: (&str, &str) = ("finish_step", pass_source!("finish_step"));
 
 /// The `@binding(N)` numbers a pass declares in group 0 (its own file's
-/// declarations: `common.wgsl` declares none).
+/// declarations: `common.wgsl` and `neighbours.wgsl` declare none).
 pub(crate) fn bindings(source: &str) -> Vec<u32> {
     let mut found: Vec<u32> = source
         .match_indices("@binding(")
