@@ -68,7 +68,8 @@ impl GpuContext {
                     backends: format!("{backends:?}"),
                 })?,
         };
-        let wanted = wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::TIMESTAMP_QUERY_INSIDE_ENCODERS;
+        let wanted =
+            wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::TIMESTAMP_QUERY_INSIDE_ENCODERS;
         let features = adapter.features() & wanted;
         let info = adapter.get_info();
         let (device, queue) = adapter

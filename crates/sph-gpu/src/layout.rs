@@ -150,17 +150,11 @@ pub(crate) fn check_supported(s: &BackendScene<'_>) -> Result<(), GpuError> {
         return refuse(format!("{} hold(s) (holds run on the CPU only)", s.holds));
     }
     for (k, wall) in s.boundaries.walls().iter().enumerate() {
-        let motion = match wall.motion {
-            WallMotion::Static | WallMotion::Slide { .. } => continue,
-            WallMotion::Kinematic => "driven by the caller",
-            WallMotion::Oscillate { .. } => "oscillate",
-            WallMotion::Translate { .. } => "translate",
-            WallMotion::Rotate { .. } => "rotate",
-            WallMotion::Table { .. } => "table",
-        };
-        return refuse(format!(
-            "wall {k} moving ({motion}); the GPU backend has walls that stand still or slide along themselves"
-        ));
+        if wall.motion == WallMotion::Kinematic {
+            return refuse(format!(
+                "wall {k} driven by the caller (a deforming wall, as the heart's); the GPU backend has walls that stand still or move by a prescribed law"
+            ));
+        }
     }
     if s.grid.cells.0 < 3 && s.grid.periodic.x || s.grid.cells.1 < 3 && s.grid.periodic.y {
         return refuse("a periodic axis shorter than 3 support radii".into());

@@ -27,10 +27,14 @@
 //! in a fixed order; atomics only count or take maxima), and agree with the
 //! CPU solver within f32 rounding (`tests/parity.rs`).
 //!
+//! Walls that move by a prescribed law (oscillate, translate, rotate, a
+//! table) are moved by the CPU solver the scene was built with, to the end of
+//! each step as the CPU step moves them, and their particles uploaded (a
+//! few kilobytes; such a step reads its `dt` back before it integrates).
+//!
 //! What it lacks, each refused by name when a scene needs it
 //! ([`GpuError::Unsupported`]): DFSPH, the velocity-Verlet integrator,
-//! openings, holds, and walls that move other than by sliding along
-//! themselves.
+//! openings, holds, and walls driven by the caller (the heart's).
 //!
 //! # Example
 //! ```no_run

@@ -6,6 +6,7 @@
 use std::cell::OnceCell;
 
 use glam::Vec2;
+use sph_solver::boundary::WallMotion;
 use sph_solver::{
     Counters, FluidParameters, Particles, ParticlesView, Scene, Simulation, Solver, SolverError,
     SolverSnapshot, StepStats, TimeStepLimit, WallModel, WallOutline,
@@ -80,6 +81,9 @@ pub struct GpuSolver {
     passes: Vec<Pass>,
     finish: Pass,
     dummy_walls: bool,
+    /// Whether some wall moves by a prescribed law (the host moves it, and
+    /// its particles are uploaded, every step).
+    moving_walls: bool,
     /// Sorted wall particle → its index in the CPU solver's order.
     wall_order: Vec<u32>,
     time: f64,
@@ -214,7 +218,9 @@ impl GpuSolver {
                 "wall_pressure" => groups(params.n_wall),
                 _ => groups(params.n),
             };
-            built.push(passes::build(device, name, source, &constants, &refs, count)?);
+            built.push(passes::build(
+                device, name, source, &constants, &refs, count,
+            )?);
         }
         let finish = passes::build(
             device,
@@ -225,6 +231,11 @@ impl GpuSolver {
             1,
         )?;
         let dummy_walls = scene.parameters.wall_model == WallModel::Dummy && n_wall > 0;
+        let moving_walls = scene
+            .boundaries
+            .walls()
+            .iter()
+            .any(|w| !matches!(w.motion, WallMotion::Static | WallMotion::Slide { .. }));
         let mut solver = Self {
             time: host.time(),
             steps: host.step_count(),
@@ -241,6 +252,7 @@ impl GpuSolver {
             passes: built,
             finish,
             dummy_walls,
+            moving_walls,
             wall_order,
             cache: OnceCell::new(),
         };
@@ -399,6 +411,13 @@ impl GpuSolver {
     /// The first failed check, naming the particle.
     pub fn advance(&mut self, count: u32) -> Result<StepStats, SolverError> {
         let count = count.clamp(1, MAX_BATCH);
+        if self.moving_walls {
+            let mut last = self.step_moving_walls()?;
+            for _ in 1..count {
+                last = self.step_moving_walls()?;
+            }
+            return Ok(last);
+        }
         let mut encoder = self
             .ctx
             .device
@@ -435,12 +454,96 @@ impl GpuSolver {
         for record in &records[..count as usize] {
             self.time += f64::from(record.dt);
             self.steps += 1;
-            self.max_density_error =
-                (record.max_density / self.params.rest_density - 1.0).max(0.0);
+            self.max_density_error = (record.max_density / self.params.rest_density - 1.0).max(0.0);
             last = Some(self.stats(record));
         }
         self.check(errors)?;
         Ok(last.expect("at least one step"))
+    }
+
+    /// One step with walls that move by a prescribed law: the passes up to
+    /// the time step, its `dt` read back, the host's walls moved to the end
+    /// of the step (as the CPU solver moves them before integrating) and
+    /// uploaded, then the integration and the report.
+    fn step_moving_walls(&mut self) -> Result<StepStats, SolverError> {
+        let device = self.ctx.device.clone();
+        let to_step = self.split() + 2;
+        let mut encoder = device.create_command_encoder(&Default::default());
+        encoder.copy_buffer_to_buffer(
+            &self.errors_init,
+            0,
+            &self.buffers[slot::ERRORS],
+            0,
+            ERROR_BYTES,
+        );
+        self.record(&mut encoder, 0..to_step, None);
+        let record = self.submit_and_read_record(encoder)?;
+        let dt = record.0.dt;
+        let end_time = self.time + f64::from(dt);
+        self.host.advance_walls(end_time, dt)?;
+        self.upload_walls();
+        let mut encoder = device.create_command_encoder(&Default::default());
+        self.record(&mut encoder, to_step..self.passes.len(), None);
+        self.dispatch(&mut encoder, &self.finish, None);
+        let (record, errors) = self.submit_and_read_record(encoder)?;
+        self.cache = OnceCell::new();
+        self.time = end_time;
+        self.steps += 1;
+        self.max_density_error = (record.max_density / self.params.rest_density - 1.0).max(0.0);
+        let stats = self.stats(&record);
+        self.check(errors)?;
+        Ok(stats)
+    }
+
+    /// Copies the step record and the failure flags out, submits `encoder`
+    /// and reads them.
+    fn submit_and_read_record(
+        &self,
+        mut encoder: wgpu::CommandEncoder,
+    ) -> Result<(StepRecord, [u32; 8]), SolverError> {
+        encoder.copy_buffer_to_buffer(
+            &self.buffers[slot::RECORD],
+            0,
+            &self.history,
+            0,
+            RECORD_BYTES,
+        );
+        encoder.copy_buffer_to_buffer(
+            &self.buffers[slot::ERRORS],
+            0,
+            &self.history,
+            RECORD_BYTES,
+            ERROR_BYTES,
+        );
+        let bytes = RECORD_BYTES + ERROR_BYTES;
+        encoder.copy_buffer_to_buffer(&self.history, 0, &self.readback, 0, bytes);
+        self.ctx.queue.submit([encoder.finish()]);
+        let data = read(&self.ctx.device, &self.readback, bytes).map_err(device_error)?;
+        Ok((
+            bytemuck::pod_read_unaligned(&data[..RECORD_BYTES as usize]),
+            bytemuck::pod_read_unaligned(&data[RECORD_BYTES as usize..]),
+        ))
+    }
+
+    /// Uploads the host's walls as they stand: particles sorted into the
+    /// cells of their current positions, the cell starts, the edges.
+    fn upload_walls(&mut self) {
+        let scene = self.host.backend_scene();
+        let (edges, base) = layout::edges(&scene);
+        let (walls, starts, order) = layout::wall_particles(&scene, &self.params, &base);
+        let q = &self.ctx.queue;
+        if !walls.is_empty() {
+            q.write_buffer(&self.buffers[slot::WALLS], 0, bytemuck::cast_slice(&walls));
+        }
+        if !edges.is_empty() {
+            q.write_buffer(&self.buffers[slot::EDGES], 0, bytemuck::cast_slice(&edges));
+        }
+        q.write_buffer(
+            &self.buffers[slot::CELLS],
+            4 * u64::from(self.params.wall_cells),
+            bytemuck::cast_slice(&starts),
+        );
+        self.wall_order = order;
     }
 
     fn stats(&mut self, r: &StepRecord) -> StepStats {
@@ -719,7 +822,10 @@ impl GpuSolver {
     ///
     /// # Errors
     /// A device failure.
-    pub fn pass_timings(&mut self, steps: u32) -> Result<Option<Vec<(&'static str, f64)>>, GpuError> {
+    pub fn pass_timings(
+        &mut self,
+        steps: u32,
+    ) -> Result<Option<Vec<(&'static str, f64)>>, GpuError> {
         if !self.ctx.timestamps {
             return Ok(None);
         }
@@ -770,11 +876,7 @@ impl GpuSolver {
         let record: StepRecord = bytemuck::pod_read_unaligned(&data);
         self.time += f64::from(record.dt) * f64::from(steps.max(1));
         self.cache = OnceCell::new();
-        let names = self
-            .passes
-            .iter()
-            .map(|p| p.name)
-            .chain([self.finish.name]);
+        let names = self.passes.iter().map(|p| p.name).chain([self.finish.name]);
         Ok(Some(
             names
                 .zip(totals)
@@ -933,6 +1035,7 @@ impl Simulation for GpuSolver {
         self.max_density_error = snapshot.max_density_error;
         self.warned_fixed_step = snapshot.warned_fixed_step;
         self.upload_particles();
+        self.upload_walls();
         Ok(())
     }
     fn push_particles(&mut self, center: Vec2, radius: f32, delta_v: Vec2) -> usize {
@@ -957,11 +1060,9 @@ impl Simulation for GpuSolver {
                 [x.x, x.y, v.x, v.y]
             })
             .collect();
-        self.ctx.queue.write_buffer(
-            &self.buffers[slot::STATE],
-            0,
-            bytemuck::cast_slice(&state),
-        );
+        self.ctx
+            .queue
+            .write_buffer(&self.buffers[slot::STATE], 0, bytemuck::cast_slice(&state));
         self.cache = OnceCell::new();
         pushed
     }

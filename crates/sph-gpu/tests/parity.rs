@@ -37,7 +37,11 @@ fn compare(name: &str, scene: Scene, steps: usize) {
     let g = gpu.evaluate().expect("evaluate");
     let c = cpu.particles();
     let order = by_id(&g.particles, c);
-    assert_eq!(order, (0..c.len()).collect::<Vec<_>>(), "{name}: the same cell order");
+    assert_eq!(
+        order,
+        (0..c.len()).collect::<Vec<_>>(),
+        "{name}: the same cell order"
+    );
     let rest = cpu.parameters().rest_density;
     close(
         &format!("{name} densities"),
@@ -94,14 +98,22 @@ fn compare(name: &str, scene: Scene, steps: usize) {
     let (drift, shift) = cpu.advection();
     if !drift.is_empty() {
         let scale = drift.iter().fold(0.0f32, |m, v| m.max(v.length()));
-        close(&format!("{name} drift"), worst(&f.drift, drift, &order), scale);
+        close(
+            &format!("{name} drift"),
+            worst(&f.drift, drift, &order),
+            scale,
+        );
         // The shift is a sum of terms of size p_b/(ρ0 h) that nearly cancel
         // on a regular arrangement: the terms' size is the scale.
         let p = cpu.parameters();
         let terms = p.transport_pressure / (p.rest_density * p.support_radius());
         let scale = shift.iter().fold(terms, |m, v| m.max(v.length()));
         if scale > 0.0 {
-            close(&format!("{name} shift"), worst(&f.shift, shift, &order), scale);
+            close(
+                &format!("{name} shift"),
+                worst(&f.shift, shift, &order),
+                scale,
+            );
         }
     }
 }

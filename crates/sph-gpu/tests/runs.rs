@@ -6,8 +6,8 @@ mod common;
 
 use common::{by_id, device, gpu, worst};
 use sph_gpu::{GpuError, GpuSolver};
-use sph_solver::scene::{self, Container, DamBreak};
 use sph_solver::boundary::WallMotion;
+use sph_solver::scene::{self, Container, DamBreak};
 use sph_solver::{Integrator, Scene, Simulation, Solver, Vec2};
 
 fn dam_break(dx: f32) -> Scene {
@@ -31,7 +31,11 @@ fn the_same_adapter_gives_the_same_bits() {
     }
     assert_eq!(a.step_count(), 120);
     assert_eq!(a.time().to_bits(), b.time().to_bits());
-    assert_eq!(a.snapshot(), b.snapshot(), "batched and single steps, bit for bit");
+    assert_eq!(
+        a.snapshot(),
+        b.snapshot(),
+        "batched and single steps, bit for bit"
+    );
 }
 
 #[test]
@@ -129,10 +133,62 @@ fn what_the_gpu_lacks_is_refused_by_name() {
     let mut verlet = dam_break(0.05);
     verlet.fluid.integrator = Integrator::VelocityVerlet;
     refused(verlet, "velocity_verlet");
-    refused(scene::piston(1.0, 0.2, 0.6, 0.5, 0.2, 0.05), "wall 1 moving (translate)");
-    let message = GpuError::Unsupported {
-        what: "x".into(),
-    }
-    .to_string();
+    let mut driven = dam_break(0.05);
+    driven.walls[0] = driven.walls[0].clone().with_motion(WallMotion::Kinematic);
+    refused(driven, "wall 0 driven by the caller");
+    let message = GpuError::Unsupported { what: "x".into() }.to_string();
     assert!(message.contains("--backend cpu"), "{message}");
+}
+
+#[test]
+fn moving_walls_follow_the_cpu() {
+    let Some(ctx) = device() else { return };
+    // An oscillating circle and a translating piston: the walls move by
+    // their laws on both backends, and the particles follow them.
+    for (name, scene) in [
+        (
+            "sloshing",
+            scene::sloshing(Container::Circle { radius: 0.3 }, 0.5, 0.02, 1.5, 0.02),
+        ),
+        ("piston", scene::piston(1.0, 0.2, 0.6, 0.5, 0.2, 0.02)),
+    ] {
+        let mut cpu = Solver::new(scene.clone()).expect("valid");
+        let mut g = gpu(scene, ctx.clone());
+        for k in 0..200 {
+            let (c, s) = (cpu.step().expect("cpu"), g.step().expect("gpu"));
+            assert!(
+                (c.dt - s.dt).abs() <= 1e-3 * c.dt,
+                "{name} step {k}: dt {} on the CPU, {} on the GPU",
+                c.dt,
+                s.dt
+            );
+        }
+        let walls = g.walls();
+        for (a, b) in walls.iter().zip(cpu.boundaries().walls()) {
+            for (x, y) in a.vertices.iter().zip(b.vertices()) {
+                assert!(x.distance(*y) < 1e-5, "{name}: wall vertex {x} vs {y}");
+            }
+        }
+        let gp = g.snapshot().particles;
+        let order = by_id(&gp, cpu.particles());
+        let (diff, _) = worst(gp.positions(), cpu.particles().positions(), &order);
+        assert!(
+            diff < 1e-4,
+            "{name}: positions differ by {diff} m after 200 steps"
+        );
+    }
+}
+
+#[test]
+fn a_moving_wall_scene_resumes_bit_for_bit() {
+    let Some(ctx) = device() else { return };
+    let scene = scene::piston(1.0, 0.2, 0.6, 0.5, 0.2, 0.04);
+    let mut a = gpu(scene.clone(), ctx.clone());
+    a.advance(40).expect("steps");
+    let snapshot = a.snapshot();
+    a.advance(40).expect("steps");
+    let mut b = gpu(scene, ctx);
+    b.restore(&snapshot).expect("same scene");
+    b.advance(40).expect("steps");
+    assert_eq!(a.snapshot(), b.snapshot());
 }

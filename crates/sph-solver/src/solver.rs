@@ -345,6 +345,17 @@ impl Solver {
             .set_wall_state(wall, positions, velocities, self.world.time)
     }
 
+    /// Moves the walls with prescribed motions to time `end_time`, after a
+    /// step of `dt` (s), as [`Solver::step`] does before it integrates: for
+    /// a backend that steps the particles elsewhere and keeps this solver's
+    /// walls ([`Solver::backend_scene`]) in step with its own clock.
+    ///
+    /// # Errors
+    /// A non-finite wall state.
+    pub fn advance_walls(&mut self, end_time: f64, dt: f32) -> Result<(), SolverError> {
+        self.world.boundaries.advance(end_time as f32, dt)
+    }
+
     /// The holds ([`Hold`]).
     pub fn holds(&self) -> &[Hold] {
         &self.world.holds

@@ -71,6 +71,8 @@ mod permute;
 pub use config::{CellOrder, GridConfig, OutOfBounds, Periodic};
 pub use error::SpatialError;
 pub use glam::Vec2;
-pub use grid::{CellSpans, Grid, GridLayout, MAX_PARTICLES, SLOT_PADDING, SlotSpan, cell_store_bytes};
+pub use grid::{
+    CellSpans, Grid, GridLayout, MAX_PARTICLES, SLOT_PADDING, SlotSpan, cell_store_bytes,
+};
 pub use lists::NeighborLists;
 pub use permute::permute;
