@@ -29,6 +29,8 @@ override PERIODIC_Y: bool = false;
 override AKINCI: bool = false;
 // A fixed time step (else adaptive).
 override FIXED_STEP: bool = false;
+// Velocity Verlet (kick–drift–kick; else symplectic Euler).
+override VERLET: bool = false;
 
 const WORKGROUP: u32 = 256u;
 const NONE: u32 = 0xffffffffu;

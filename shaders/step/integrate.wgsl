@@ -1,5 +1,6 @@
-// Integration (symplectic Euler) and the collision with the wall segments:
-// `v += dt a`, `x += dt (v + drift + dt shift)`; a particle that starts the
+// Integration and the collision with the wall segments: `v += k a` (the
+// kick k is dt, or dt/2 under velocity Verlet, whose second kick is the
+// `kick` pass), `x += dt (v + drift + dt shift)`; a particle that starts the
 // step near a wall and ends it closer than the contact distance (or behind
 // the wall) is put back on its fluid side and loses its normal velocity by
 // the wall's restitution, as the CPU's `Boundaries::collide` does. Then the
@@ -180,7 +181,11 @@ fn main(@builtin(global_invocation_id) id: vec3u, @builtin(local_invocation_id) 
         let s = state[i];
         let acc = accel[i];
         let previous = s.xy;
-        var v = s.zw + dt * acc.a;
+        var kick = dt;
+        if VERLET {
+            kick = 0.5 * dt;
+        }
+        var v = s.zw + kick * acc.a;
         var advect = v;
         if XSPH || TRANSPORT {
             advect = v + acc.drift + dt * acc.shift;

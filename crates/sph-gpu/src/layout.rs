@@ -134,12 +134,6 @@ pub(crate) fn check_supported(s: &BackendScene<'_>) -> Result<(), GpuError> {
             sph_solver::variant_name(&p.scheme).unwrap_or("?")
         ));
     }
-    if p.integrator != Integrator::SymplecticEuler {
-        return refuse(
-            "fluid.integrator = \"velocity_verlet\" (the GPU backend integrates by symplectic Euler only)"
-                .into(),
-        );
-    }
     if s.openings > 0 {
         return refuse(format!(
             "{} opening(s) (inflows and outflows run on the CPU only)",
@@ -200,6 +194,7 @@ pub(crate) fn pipeline_constants(s: &BackendScene<'_>) -> Vec<(&'static str, f64
         ("PERIODIC_Y", b(s.grid.periodic.y)),
         ("AKINCI", b(p.wall_model == WallModel::Akinci)),
         ("FIXED_STEP", b(matches!(p.time_step, TimeStep::Fixed(_)))),
+        ("VERLET", b(p.integrator == Integrator::VelocityVerlet)),
     ]
 }
 

@@ -18,8 +18,10 @@
 //! 4. the forces, with every WCSPH option (kernels, pressure forms,
 //!    artificial viscosity, XSPH, transport velocity, dummy or Akinci walls);
 //! 5. the time-step reduction (maxima, then the limits, on the device);
-//! 6. integration, the collision with the wall segments, the checks, and
-//!    the step's report (48 bytes, the only readback of a step).
+//! 6. integration (symplectic Euler, or velocity Verlet with its second
+//!    kick after the forces at the new positions), the collision with the
+//!    wall segments, the checks, and the step's report (48 bytes, the only
+//!    readback of a step).
 //!
 //! The run's settings are pipeline-overridable constants, so each pass is
 //! specialised once, when its pipeline is built, and no pair loop tests a
@@ -33,8 +35,8 @@
 //! few kilobytes; such a step reads its `dt` back before it integrates).
 //!
 //! What it lacks, each refused by name when a scene needs it
-//! ([`GpuError::Unsupported`]): DFSPH, the velocity-Verlet integrator,
-//! openings, holds, and walls driven by the caller (the heart's).
+//! ([`GpuError::Unsupported`]): DFSPH, openings, holds, and walls driven by
+//! the caller (the heart's).
 //!
 //! # Example
 //! ```no_run

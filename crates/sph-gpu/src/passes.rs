@@ -49,6 +49,9 @@ pub(crate) const SOURCES: [(&str, &str); 13] = [
 /// The report pass (after integration).
 pub(crate) const FINISH: (&str, &str) = ("finish_step", pass_source!("finish_step"));
 
+/// Velocity Verlet's second kick (after the forces at the new positions).
+pub(crate) const KICK: (&str, &str) = ("kick", pass_source!("kick"));
+
 /// The `@binding(N)` numbers a pass declares in group 0 (its own file's
 /// declarations: `common.wgsl` and `neighbours.wgsl` declare none).
 pub(crate) fn bindings(source: &str) -> Vec<u32> {
@@ -134,7 +137,7 @@ mod tests {
     /// setting at their defaults, and binds only what it declares.
     #[test]
     fn every_pass_is_valid_wgsl() {
-        for (name, source) in SOURCES.iter().chain([&FINISH]) {
+        for (name, source) in SOURCES.iter().chain([&FINISH, &KICK]) {
             let module = naga::front::wgsl::parse_str(source)
                 .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(source)));
             naga::valid::Validator::new(

@@ -80,6 +80,12 @@ pub struct GpuSolver {
     readback: wgpu::Buffer,
     passes: Vec<Pass>,
     finish: Pass,
+    kick: Pass,
+    /// Velocity Verlet (else symplectic Euler).
+    verlet: bool,
+    /// Whether the accelerations on the device belong to the positions
+    /// there (Verlet's second evaluation), so a step need not evaluate first.
+    accelerations_valid: bool,
     dummy_walls: bool,
     /// Whether some wall moves by a prescribed law (the host moves it, and
     /// its particles are uploaded, every step).
@@ -230,6 +236,15 @@ impl GpuSolver {
             &refs,
             1,
         )?;
+        let kick = passes::build(
+            device,
+            passes::KICK.0,
+            passes::KICK.1,
+            &constants,
+            &refs,
+            groups(params.n),
+        )?;
+        let verlet = scene.parameters.integrator == sph_solver::Integrator::VelocityVerlet;
         let dummy_walls = scene.parameters.wall_model == WallModel::Dummy && n_wall > 0;
         let moving_walls = scene
             .boundaries
@@ -251,6 +266,9 @@ impl GpuSolver {
             readback,
             passes: built,
             finish,
+            kick,
+            verlet,
+            accelerations_valid: false,
             dummy_walls,
             moving_walls,
             wall_order,
@@ -378,20 +396,21 @@ impl GpuSolver {
             .unwrap_or(self.passes.len())
     }
 
-    /// Records one whole step, its report copied to record `k` of the history.
+    /// Records one whole step, its report copied to record `k` of the
+    /// history; `evaluate` first (unless Verlet's accelerations are valid).
     fn record_step(
         &self,
         encoder: &mut wgpu::CommandEncoder,
         k: u32,
+        evaluate: bool,
         queries: Option<&wgpu::QuerySet>,
     ) {
-        self.record(encoder, 0..self.passes.len(), queries);
-        let finish_index = self.passes.len();
-        self.dispatch(
-            encoder,
-            &self.finish,
-            queries.map(|q| (q, 2 * finish_index as u32)),
-        );
+        let split = self.split();
+        if evaluate {
+            self.record(encoder, 0..split, queries);
+        }
+        self.record(encoder, split..self.passes.len(), queries);
+        self.record_after_integration(encoder, queries);
         encoder.copy_buffer_to_buffer(
             &self.buffers[slot::RECORD],
             0,
@@ -399,6 +418,22 @@ impl GpuSolver {
             u64::from(k) * RECORD_BYTES,
             RECORD_BYTES,
         );
+    }
+
+    /// What follows the integration: under Verlet the forces at the new
+    /// positions and the second kick; the report.
+    fn record_after_integration(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        queries: Option<&wgpu::QuerySet>,
+    ) {
+        let count = self.passes.len() as u32;
+        if self.verlet {
+            // (Timestamps: the second evaluation's overwrite the first's.)
+            self.record(encoder, 0..self.split(), queries);
+            self.dispatch(encoder, &self.kick, queries.map(|q| (q, 2 * count + 2)));
+        }
+        self.dispatch(encoder, &self.finish, queries.map(|q| (q, 2 * count)));
     }
 
     /// Runs `count` steps (at most [`MAX_BATCH`]) in one submission and
@@ -432,9 +467,12 @@ impl GpuSolver {
             0,
             ERROR_BYTES,
         );
+        let mut valid = self.accelerations_valid;
         for k in 0..count {
-            self.record_step(&mut encoder, k, None);
+            self.record_step(&mut encoder, k, !(self.verlet && valid), None);
+            valid = self.verlet;
         }
+        self.accelerations_valid = valid;
         encoder.copy_buffer_to_buffer(
             &self.buffers[slot::ERRORS],
             0,
@@ -476,7 +514,12 @@ impl GpuSolver {
             0,
             ERROR_BYTES,
         );
-        self.record(&mut encoder, 0..to_step, None);
+        let from = if self.verlet && self.accelerations_valid {
+            self.split()
+        } else {
+            0
+        };
+        self.record(&mut encoder, from..to_step, None);
         let record = self.submit_and_read_record(encoder)?;
         let dt = record.0.dt;
         let end_time = self.time + f64::from(dt);
@@ -484,9 +527,10 @@ impl GpuSolver {
         self.upload_walls();
         let mut encoder = device.create_command_encoder(&Default::default());
         self.record(&mut encoder, to_step..self.passes.len(), None);
-        self.dispatch(&mut encoder, &self.finish, None);
+        self.record_after_integration(&mut encoder, None);
         let (record, errors) = self.submit_and_read_record(encoder)?;
         self.cache = OnceCell::new();
+        self.accelerations_valid = self.verlet;
         self.time = end_time;
         self.steps += 1;
         self.max_density_error = (record.max_density / self.params.rest_density - 1.0).max(0.0);
@@ -829,7 +873,7 @@ impl GpuSolver {
         if !self.ctx.timestamps {
             return Ok(None);
         }
-        let count = 2 * (self.passes.len() as u32 + 1);
+        let count = 2 * (self.passes.len() as u32 + 2);
         let device = &self.ctx.device;
         let queries = device.create_query_set(&wgpu::QuerySetDescriptor {
             label: Some("pass timings"),
@@ -850,10 +894,10 @@ impl GpuSolver {
             mapped_at_creation: false,
         });
         let period = f64::from(self.ctx.queue.get_timestamp_period());
-        let mut totals = vec![0.0f64; self.passes.len() + 1];
+        let mut totals = vec![0.0f64; self.passes.len() + 2];
         for _ in 0..steps.max(1) {
             let mut encoder = device.create_command_encoder(&Default::default());
-            self.record_step(&mut encoder, 0, Some(&queries));
+            self.record_step(&mut encoder, 0, true, Some(&queries));
             encoder.resolve_query_set(&queries, 0..count, &resolve, 0);
             encoder.copy_buffer_to_buffer(&resolve, 0, &staging, 0, bytes);
             self.ctx.queue.submit([encoder.finish()]);
@@ -875,12 +919,20 @@ impl GpuSolver {
         )?;
         let record: StepRecord = bytemuck::pod_read_unaligned(&data);
         self.time += f64::from(record.dt) * f64::from(steps.max(1));
+        self.accelerations_valid = self.verlet;
         self.cache = OnceCell::new();
-        let names = self.passes.iter().map(|p| p.name).chain([self.finish.name]);
+        let names = self
+            .passes
+            .iter()
+            .map(|p| p.name)
+            .chain([self.finish.name, self.kick.name]);
         Ok(Some(
             names
                 .zip(totals)
-                .filter(|(name, _)| *name != "wall_pressure" || self.dummy_walls)
+                .filter(|(name, _)| {
+                    (*name != "wall_pressure" || self.dummy_walls)
+                        && (*name != "kick" || self.verlet)
+                })
                 .map(|(name, t)| (name, t / f64::from(steps.max(1))))
                 .collect(),
         ))
@@ -1014,9 +1066,23 @@ impl Simulation for GpuSolver {
         s.steps = self.steps;
         s.max_density_error = self.max_density_error;
         s.warned_fixed_step = self.warned_fixed_step;
-        s.accelerations_valid = false;
-        s.drift = Vec::new();
-        s.shift = Vec::new();
+        s.accelerations_valid = self.accelerations_valid;
+        let p = self.host.parameters();
+        let n = self.params.n as usize;
+        (s.drift, s.shift) = if p.xsph > 0.0 || p.transport_pressure > 0.0 {
+            match self.read_buffer(slot::ACCEL, ACCELERATION_BYTES * n as u64) {
+                Ok(bytes) => {
+                    let a: &[[f32; 8]] = bytemuck::cast_slice(&bytes);
+                    (
+                        a.iter().map(|a| Vec2::new(a[2], a[3])).collect(),
+                        a.iter().map(|a| Vec2::new(a[4], a[5])).collect(),
+                    )
+                }
+                Err(_) => (Vec::new(), Vec::new()),
+            }
+        } else {
+            (Vec::new(), Vec::new())
+        };
         s
     }
     fn restore(&mut self, snapshot: &SolverSnapshot) -> Result<(), SolverError> {
@@ -1036,6 +1102,25 @@ impl Simulation for GpuSolver {
         self.warned_fixed_step = snapshot.warned_fixed_step;
         self.upload_particles();
         self.upload_walls();
+        // Verlet's accelerations (and advection corrections) of the last
+        // evaluation, which the next step reuses.
+        self.accelerations_valid = self.verlet && snapshot.accelerations_valid;
+        if self.accelerations_valid {
+            let p = &snapshot.particles;
+            let accel: Vec<[f32; 8]> = (0..p.len())
+                .map(|i| {
+                    let a = p.accelerations()[i];
+                    let d = snapshot.drift.get(i).copied().unwrap_or(Vec2::ZERO);
+                    let s = snapshot.shift.get(i).copied().unwrap_or(Vec2::ZERO);
+                    [a.x, a.y, d.x, d.y, s.x, s.y, 0.0, 0.0]
+                })
+                .collect();
+            self.ctx.queue.write_buffer(
+                &self.buffers[slot::ACCEL],
+                0,
+                bytemuck::cast_slice(&accel),
+            );
+        }
         Ok(())
     }
     fn push_particles(&mut self, center: Vec2, radius: f32, delta_v: Vec2) -> usize {

@@ -130,9 +130,6 @@ fn what_the_gpu_lacks_is_refused_by_name() {
     let mut dfsph = dam_break(0.05);
     dfsph.fluid.scheme = sph_solver::FluidScheme::Dfsph;
     refused(dfsph, "dfsph");
-    let mut verlet = dam_break(0.05);
-    verlet.fluid.integrator = Integrator::VelocityVerlet;
-    refused(verlet, "velocity_verlet");
     let mut driven = dam_break(0.05);
     driven.walls[0] = driven.walls[0].clone().with_motion(WallMotion::Kinematic);
     refused(driven, "wall 0 driven by the caller");
@@ -190,5 +187,34 @@ fn a_moving_wall_scene_resumes_bit_for_bit() {
     let mut b = gpu(scene, ctx);
     b.restore(&snapshot).expect("same scene");
     b.advance(40).expect("steps");
+    assert_eq!(a.snapshot(), b.snapshot());
+}
+
+#[test]
+fn velocity_verlet_follows_the_cpu_and_resumes_bit_for_bit() {
+    let Some(ctx) = device() else { return };
+    let mut scene = scene::taylor_green(100.0, 24);
+    scene.fluid.integrator = Integrator::VelocityVerlet;
+    scene.fluid.xsph = 0.1;
+    let mut cpu = Solver::new(scene.clone()).expect("valid");
+    let mut a = gpu(scene.clone(), ctx.clone());
+    // The vortex amplifies rounding (symplectic Euler diverges from the CPU
+    // as fast: 1e-4 m after 60 steps), so compare after 10 steps.
+    for _ in 0..10 {
+        cpu.step().expect("cpu");
+    }
+    a.advance(5).expect("steps");
+    let snapshot = a.snapshot();
+    assert!(snapshot.accelerations_valid);
+    a.advance(5).expect("steps");
+    let gp = a.snapshot().particles;
+    let order = by_id(&gp, cpu.particles());
+    let (diff, _) = worst(gp.positions(), cpu.particles().positions(), &order);
+    assert!(diff < 1e-6, "positions differ by {diff} m after 10 steps");
+    let (dv, scale) = worst(gp.velocities(), cpu.particles().velocities(), &order);
+    assert!(dv < 1e-4 * scale, "velocities differ by {dv} m/s");
+    let mut b = gpu(scene, ctx);
+    b.restore(&snapshot).expect("same scene");
+    b.advance(5).expect("steps");
     assert_eq!(a.snapshot(), b.snapshot());
 }
