@@ -43,11 +43,16 @@ mod tests {
             &["sph-solver", "glam", "rayon", "serde", "thiserror"],
         ),
         (
+            "sph-gpu",
+            &["sph-solver", "wgpu", "bytemuck", "glam", "thiserror", "pollster"],
+        ),
+        (
             "sph-cli",
             &[
                 "sph-solver",
                 "sph-render",
                 "sph-heart",
+                "sph-gpu",
                 "glam",
                 "rayon",
                 "image",
