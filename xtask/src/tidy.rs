@@ -44,7 +44,14 @@ mod tests {
         ),
         (
             "sph-gpu",
-            &["sph-solver", "wgpu", "bytemuck", "glam", "thiserror", "pollster"],
+            &[
+                "sph-solver",
+                "wgpu",
+                "bytemuck",
+                "glam",
+                "thiserror",
+                "pollster",
+            ],
         ),
         (
             "sph-cli",

@@ -94,6 +94,10 @@ struct RunArgs {
     /// Per-frame particle data; same as `--set output.particles=…`.
     #[arg(long, value_parser = names::<config::ParticleData>())]
     particles: Option<String>,
+    /// Where the SPH step runs (auto: a hardware GPU when the scene allows
+    /// it, else the CPU); same as `--set run.backend=…`.
+    #[arg(long, value_parser = names::<config::Backend>())]
+    backend: Option<String>,
     /// Worker threads (0 = one per core; results do not depend on it).
     #[arg(long)]
     threads: Option<usize>,
@@ -208,7 +212,14 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
             let (text, source) = read_scene(&scene)?;
             let file = config::load(&text, &source, &set)?;
             scenes::check_memory(&file)?;
-            let mut sim = scenario(&file)?;
+            // The check builds on the CPU only (no device): it names the
+            // backend asked for, and refuses the heart on the GPU as a run would.
+            if matches!(file.kind, config::SceneKind::Heart(_))
+                && file.run.backend == config::Backend::Gpu
+            {
+                crate::backend::heart(file.run.backend)?;
+            }
+            let mut sim = scenario_on(&file, config::Backend::Cpu)?;
             let particles = sim.simulation().particles().len();
             let fluid = *sim.simulation().parameters();
             // The heart runs for its beats (`run.end_time` only caps its SPH time).
@@ -239,6 +250,7 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
             } else {
                 println!("  scheme: {scheme}");
             }
+            println!("  backend: {}", backend_line(&file));
             let (walls, cells) = scenes::estimated_walls_and_cells(&file);
             if walls > 0.0 {
                 println!(
@@ -252,6 +264,32 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
     }
+}
+
+/// `sph check`'s backend line: the one asked for, and what deciding it
+/// takes (without a device: the check builds nothing on the GPU).
+fn backend_line(file: &SceneFile) -> String {
+    let heart = matches!(file.kind, config::SceneKind::Heart(_));
+    match file.run.backend {
+        config::Backend::Cpu => "cpu".into(),
+        config::Backend::Auto if heart => {
+            "auto: the CPU (the heart model drives the heart's walls; the GPU backend does not)"
+                .into()
+        }
+        config::Backend::Auto => "auto: the GPU if `sph run` finds a hardware adapter and the GPU backend supports the scene, else the CPU (the estimates below are the CPU's)".into(),
+        config::Backend::Gpu => "gpu: `sph run` checks on the device whether the GPU backend supports the scene (WCSPH, symplectic Euler, walls that stand still or slide, no openings or holds) and refuses it by name otherwise (the estimates below are the CPU's)".into(),
+    }
+}
+
+/// The backend a run directory's run used: `run.backend` of its
+/// `resolved.toml` (`cpu` or `gpu`), else `fallback` (a directory without one).
+fn recorded_backend(dir: &Path, fallback: config::Backend) -> config::Backend {
+    fs::read_to_string(dir.join(crate::resolved::FILE))
+        .ok()
+        .and_then(|text| text.parse::<toml::Table>().ok())
+        .and_then(|t| t.get("run")?.get("backend")?.clone().try_into().ok())
+        .filter(|b| *b != config::Backend::Auto)
+        .unwrap_or(fallback)
 }
 
 /// The text of a scene argument: a built-in name or a file path.
@@ -275,10 +313,19 @@ fn read_scene(scene: &str) -> anyhow::Result<(String, String)> {
     Ok((text, scene.to_string()))
 }
 
+/// The scene of `file` on `run.backend` (`auto` resolved, saying why on
+/// stderr when it falls back to the CPU).
 fn scenario(file: &SceneFile) -> anyhow::Result<Box<dyn Scenario>> {
+    scenario_on(file, file.run.backend)
+}
+
+fn scenario_on(file: &SceneFile, backend: config::Backend) -> anyhow::Result<Box<dyn Scenario>> {
     Ok(match &file.kind {
-        config::SceneKind::Heart(heart) => Box::new(heart::Heart::new(heart, file)?),
-        _ => Box::new(run::Plain::new(scenes::build(file)?)?),
+        config::SceneKind::Heart(heart) => {
+            crate::backend::heart(backend)?;
+            Box::new(heart::Heart::new(heart, file)?)
+        }
+        _ => Box::new(run::Plain::on(scenes::build(file)?, backend)?),
     })
 }
 
@@ -327,6 +374,9 @@ fn run_command(args: RunArgs) -> anyhow::Result<ExitCode> {
     }
     if let Some(n) = args.threads {
         overrides.push(format!("run.threads={n}"));
+    }
+    if let Some(b) = &args.backend {
+        overrides.push(format!("run.backend=\"{b}\""));
     }
     let file = config::load(&text, &source, &overrides)?;
     scenes::check_memory(&file)?;
@@ -396,7 +446,9 @@ fn resume_command(
     if let Some(n) = threads {
         overrides.push(format!("run.threads={n}"));
     }
-    let file = config::load(&text, &scene_path.display().to_string(), &overrides)?;
+    let mut file = config::load(&text, &scene_path.display().to_string(), &overrides)?;
+    // The backend the run used, not `auto` again: a GPU checkpoint goes on on the GPU.
+    file.run.backend = recorded_backend(dir, file.run.backend);
     if beats.is_some() && !matches!(file.kind, config::SceneKind::Heart(_)) {
         return Err(input_error("--beats is for the heart scene"));
     }

@@ -269,6 +269,21 @@ pub enum RendererChoice {
     Cpu,
 }
 
+/// `run.backend`: where the SPH step runs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Backend {
+    /// The CPU solver (every scene and option).
+    #[default]
+    Cpu,
+    /// The wgpu compute solver (WCSPH with symplectic Euler, walls that
+    /// stand still or slide; anything else is refused by name).
+    Gpu,
+    /// The GPU when a hardware adapter is found and the scene is supported,
+    /// otherwise the CPU (saying why on stderr).
+    Auto,
+}
+
 /// `kind = "dam_break"`.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
@@ -631,6 +646,9 @@ pub struct RunSection {
     pub threads: usize,
     /// Simulated time between checkpoints (s); 0 = only at the end.
     pub checkpoint_interval: f64,
+    /// Where the SPH step runs (`resolved.toml` records the one used: `cpu`
+    /// or `gpu`, never `auto`).
+    pub backend: Backend,
 }
 
 impl Default for RunSection {
@@ -639,6 +657,7 @@ impl Default for RunSection {
             end_time: 2.0,
             threads: 0,
             checkpoint_interval: 0.5,
+            backend: Backend::Cpu,
         }
     }
 }

@@ -17,8 +17,8 @@ use sph_solver::{
 };
 
 use crate::config::{
-    ColorBy, ColormapName, DrawMode, OutputSection, ParticleData, RendererChoice, RunSection,
-    SceneFile, input_error,
+    Backend, ColorBy, ColormapName, DrawMode, OutputSection, ParticleData, RendererChoice,
+    RunSection, SceneFile, input_error,
 };
 
 /// What a field's TOML value is.
@@ -113,7 +113,7 @@ fn run_default(key: &str) -> String {
     toml::Value::try_from(RunSection::default())
         .ok()
         .and_then(|t| t.get(key).cloned())
-        .map_or("-".into(), |v| v.to_string())
+        .map_or("-".into(), |v| v.to_string().trim_matches('"').to_string())
 }
 
 fn output_default(key: &str) -> String {
@@ -395,6 +395,13 @@ pub static FIELDS: &[Field] = &[
         default: || run_default("checkpoint_interval"),
         value: |f| Some(f.run.checkpoint_interval),
     },
+    other!(
+        "run.backend",
+        "",
+        Ty::Name,
+        Allowed::Names(variant_names::<Backend>),
+        || run_default("backend")
+    ),
     Field {
         path: "output.fps",
         unit: "1/s",

@@ -1,7 +1,8 @@
 //! # sph-cli
 //!
 //! The `sph` runner as a library: scene files ([`config`]), custom scenes
-//! ([`custom`]), the built-in scenes ([`scenes`]), the run loop ([`run`]), output writers ([`output`], [`vtk`]),
+//! ([`custom`]), the built-in scenes ([`scenes`]), the solver's backend
+//! ([`backend`]: CPU or GPU), the run loop ([`run`]), output writers ([`output`], [`vtk`]),
 //! checkpoints ([`checkpoint`]), frames ([`render`]), the heart scene
 //! ([`heart`]), the live viewer ([`view`]), the scene-file field table ([`fields`]), `sph check`'s
 //! estimates ([`probe`]) and the command line ([`cli`]). The binary `sph` is
@@ -16,6 +17,7 @@
 //! parameters, files, output directory, checkpoint), 130 interrupted (a
 //! checkpoint was written; `sph resume DIR` continues).
 
+pub mod backend;
 pub mod checkpoint;
 pub mod cli;
 pub mod config;

@@ -178,7 +178,12 @@ pub fn text(file: &SceneFile, sim: &dyn Scenario) -> anyhow::Result<String> {
     if !boundary.is_empty() {
         out.insert("boundary".into(), Value::Table(boundary));
     }
-    out.insert("run".into(), Value::try_from(&file.run)?);
+    // The backend the run got (`auto` resolved).
+    let run = crate::config::RunSection {
+        backend: sim.backend(),
+        ..file.run.clone()
+    };
+    out.insert("run".into(), Value::try_from(&run)?);
     out.insert("output".into(), Value::try_from(&file.output)?);
     if let Some(gauges) = file.table.get("gauge") {
         out.insert("gauge".into(), gauges.clone());

@@ -13,10 +13,10 @@ use std::time::{Duration, Instant};
 use anyhow::Context as _;
 use glam::Vec2;
 use sph_render::{Range, Rect};
-use sph_solver::{Domain, Scene, Simulation, Solver, StepStats};
+use sph_solver::{Domain, Scene, Simulation, StepStats};
 
 use crate::checkpoint::{self, Checkpoint, Progress, SceneState};
-use crate::config::{ColorBy, ParticleData, SceneFile, input_error};
+use crate::config::{Backend, ColorBy, ParticleData, SceneFile, input_error};
 use crate::output::{self, DiagnosticsRow, Panel, ParticleFrame};
 use crate::render::{Frame, Renderer};
 use crate::scenes;
@@ -75,11 +75,21 @@ pub trait Scenario {
     fn wall_contacts(&self) -> Vec<[f32; 3]> {
         Vec::new()
     }
+    /// The backend the simulation runs on ([`Backend::Cpu`] or [`Backend::Gpu`]).
+    fn backend(&self) -> Backend {
+        Backend::Cpu
+    }
+    /// The GPU adapter's one-line description (`None` on the CPU).
+    fn adapter(&self) -> Option<String> {
+        None
+    }
 }
 
 /// A plain solver scene.
 pub struct Plain {
     simulation: Box<dyn Simulation>,
+    backend: Backend,
+    adapter: Option<String>,
     contacts: Vec<[f32; 3]>,
     domain: Domain,
     expected_speed: f32,
@@ -90,6 +100,12 @@ impl Plain {
     /// Builds the CPU solver for `scene` (its errors are input errors, named
     /// by their scene-file paths).
     pub fn new(scene: Scene) -> anyhow::Result<Self> {
+        Self::on(scene, Backend::Cpu)
+    }
+
+    /// Builds the solver for `scene` on `backend` ([`crate::backend::build`]:
+    /// `auto` resolved, saying so on stderr when it falls back to the CPU).
+    pub fn on(scene: Scene, backend: Backend) -> anyhow::Result<Self> {
         let domain = scene.domain;
         let expected_speed = scene.expected_speed;
         let rest_density = scene.fluid.rest_density;
@@ -98,10 +114,11 @@ impl Plain {
             .iter()
             .map(|w| [w.restitution, w.friction, w.no_slip])
             .collect();
-        let solver = Solver::new(scene)
-            .map_err(|e| input_error(format!("invalid scene: {}", scenes::solver_message(&e))))?;
+        let built = crate::backend::build(scene, backend)?;
         Ok(Self {
-            simulation: Box::new(solver),
+            simulation: built.simulation,
+            backend: built.backend,
+            adapter: built.adapter,
             contacts,
             domain,
             expected_speed,
@@ -116,6 +133,12 @@ impl Scenario for Plain {
     }
     fn wall_contacts(&self) -> Vec<[f32; 3]> {
         self.contacts.clone()
+    }
+    fn backend(&self) -> Backend {
+        self.backend
+    }
+    fn adapter(&self) -> Option<String> {
+        self.adapter.clone()
     }
     fn step(&mut self) -> anyhow::Result<StepStats> {
         Ok(self.simulation.step()?)
@@ -262,6 +285,8 @@ struct State {
     gauges: Vec<crate::forces::Row>,
     /// The scene's gauges (the columns of `gauges.csv`).
     gauge_set: Vec<crate::gauges::Gauge>,
+    /// The runner's own warnings (beside the solver's), for the summary.
+    warnings: Vec<String>,
 }
 
 struct FrameEntry {
@@ -315,6 +340,7 @@ pub fn drive(
                 diagnostics,
                 frames: read_frames(dir, progress.frames)?,
                 progress,
+                warnings: Vec::new(),
             }
         }
         None => State {
@@ -328,8 +354,18 @@ pub fn drive(
             forces: Vec::new(),
             gauges: Vec::new(),
             gauge_set: file.gauges.clone(),
+            warnings: Vec::new(),
         },
     };
+    if sim.backend() == Backend::Gpu && !sim.simulation().walls().is_empty() {
+        // No file of zeros: the GPU solver does not integrate the wall loads.
+        let warning = format!(
+            "the GPU backend does not compute the loads on the walls: {} is not written (run with --backend cpu for it)",
+            crate::forces::FILE
+        );
+        eprintln!("warning: {warning}");
+        state.warnings.push(warning);
+    }
     let frame_interval = if out.fps > 0.0 {
         1.0 / out.fps
     } else {
@@ -881,7 +917,9 @@ fn summary(
         "frames": state.frames.len(),
         "renderer": renderer.map_or("none".to_string(), Renderer::describe),
         "threads": rayon::current_num_threads(),
-        "warnings": simulation.warnings(),
+        "backend": crate::config::name(&sim.backend()),
+        "adapter": sim.adapter(),
+        "warnings": simulation.warnings().iter().chain(&state.warnings).collect::<Vec<_>>(),
         "state_checksum": format!("{state_checksum:08x}"),
     });
     if let serde_json::Value::Object(m) = &mut map {

@@ -1168,3 +1168,216 @@ fn checks_disk_estimate_is_within_a_factor_of_two_of_the_run() {
         "estimate {estimate} B, actual {actual} B"
     );
 }
+
+/// Whether a GPU adapter exists. Without one a GPU test passes as a skip,
+/// saying so, unless `SPH_RENDER_REQUIRE_GPU` is set (CI), where it fails.
+fn gpu_available(test: &str) -> bool {
+    match sph_gpu::GpuContext::new() {
+        Ok(ctx) => {
+            eprintln!("{test}: on {}", ctx.description());
+            true
+        }
+        Err(e) => {
+            assert!(
+                std::env::var_os("SPH_RENDER_REQUIRE_GPU").is_none(),
+                "{test}: no GPU adapter, and SPH_RENDER_REQUIRE_GPU requires one: {e}"
+            );
+            eprintln!("skipped {test}: {e}");
+            false
+        }
+    }
+}
+
+#[test]
+fn the_backend_takes_its_names_only_and_the_heart_refuses_the_gpu() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let t = tmp.path();
+    let output = run(&["run", "dam_break", "--backend", "bogus", "--quiet"]);
+    assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
+    let message = stderr(&output);
+    assert!(message.contains("cpu, gpu, auto"), "{message}");
+    let output = run(&["check", "dam_break", "--set", "run.backend=\"bogus\""]);
+    assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
+    let message = stderr(&output);
+    assert!(
+        message.contains("`run.backend`") && message.contains("`cpu`, `gpu`, `auto`"),
+        "{message}"
+    );
+    // The heart keeps its CPU solver: a clean refusal, before any work.
+    let heart = scene_file(
+        t,
+        "heart_gpu.toml",
+        "[scene]\nkind = \"heart\"\n\n[run]\nbackend = \"gpu\"\n",
+    );
+    let out = t.join("heart_out");
+    for args in [
+        vec![
+            "run",
+            heart.to_str().unwrap(),
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        vec!["check", heart.to_str().unwrap()],
+        vec![
+            "run",
+            "heart",
+            "--backend",
+            "gpu",
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    ] {
+        let output = run(&args);
+        let message = stderr(&output);
+        assert_eq!(output.status.code(), Some(2), "{args:?}: {message}");
+        assert!(
+            message.contains("cannot run the heart") && message.contains("heart model"),
+            "{args:?}: {message}"
+        );
+        assert!(!message.contains("panicked"), "{message}");
+    }
+    assert!(!out.exists(), "a refused run writes nothing");
+    // `sph check` names the backend without building anything on a device.
+    for (backend, expected) in [
+        ("cpu", "backend: cpu"),
+        ("gpu", "backend: gpu"),
+        ("auto", "backend: auto"),
+    ] {
+        let output = run(&[
+            "check",
+            "dam_break",
+            "--set",
+            "fluid.dx=0.1",
+            "--set",
+            &format!("run.backend=\"{backend}\""),
+        ]);
+        assert!(output.status.success(), "{}", stderr(&output));
+        let stdout = String::from_utf8_lossy(&output.stdout);
+        assert!(stdout.contains(expected), "{stdout}");
+    }
+    let fields = run(&["fields"]);
+    let text = String::from_utf8_lossy(&fields.stdout);
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("run.backend"))
+        .unwrap_or_else(|| panic!("no run.backend in:\n{text}"));
+    assert!(line.contains("\"cpu\" / \"gpu\" / \"auto\""), "{line}");
+    let help = run(&["run", "--help"]);
+    assert!(String::from_utf8_lossy(&help.stdout).contains("--backend <BACKEND>"));
+}
+
+#[test]
+fn a_dam_break_on_the_gpu_backend_names_it_and_writes_no_false_wall_loads() {
+    if !gpu_available("a_dam_break_on_the_gpu_backend") {
+        return;
+    }
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let dir = tmp.path().join("gpu");
+    let output = tiny_run(
+        &dir,
+        "0.05",
+        &["--set", "fluid.dx=0.05", "--backend", "gpu"],
+    );
+    assert!(output.status.success(), "{}", stderr(&output));
+    let message = stderr(&output);
+    assert!(message.contains("forces.csv is not written"), "{message}");
+    let s = summary(&dir);
+    assert_eq!(s["backend"], "gpu");
+    assert!(
+        !s["adapter"].as_str().expect("an adapter").is_empty(),
+        "{s}"
+    );
+    assert_eq!(s["escaped"], 0);
+    assert_eq!(s["particles"]["final"], 800);
+    assert!(
+        s["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|w| w.as_str().unwrap().contains("forces.csv")),
+        "{s}"
+    );
+    assert!(!dir.join("forces.csv").exists(), "no file of zeros");
+    let resolved = fs::read_to_string(dir.join("resolved.toml")).unwrap();
+    assert!(resolved.contains("backend = \"gpu\""), "{resolved}");
+
+    // `auto`: the GPU on a hardware adapter, the CPU on a software one
+    // (saying so); resolved.toml records which, never "auto".
+    let auto = tmp.path().join("auto");
+    let output = tiny_run(&auto, "0.02", &["--backend", "auto"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let s = summary(&auto);
+    let resolved = fs::read_to_string(auto.join("resolved.toml")).unwrap();
+    let used = s["backend"].as_str().unwrap().to_string();
+    assert!(
+        resolved.contains(&format!("backend = \"{used}\"")),
+        "{resolved}"
+    );
+    if used == "cpu" {
+        assert!(s["adapter"].is_null());
+        let message = stderr(&output);
+        assert!(
+            message.contains("backend auto:") && message.contains("running on the CPU"),
+            "{message}"
+        );
+    }
+
+    // What the GPU backend lacks is refused by name, as bad input.
+    let output = tiny_run(
+        &tmp.path().join("dfsph"),
+        "0.02",
+        &["--set", "fluid.scheme=\"dfsph\"", "--backend", "gpu"],
+    );
+    let message = stderr(&output);
+    assert_eq!(output.status.code(), Some(2), "{message}");
+    assert!(
+        message.contains("dfsph") && message.contains("--backend cpu"),
+        "{message}"
+    );
+}
+
+#[test]
+fn a_resumed_gpu_run_ends_bit_identical_to_an_uninterrupted_gpu_run() {
+    if !gpu_available("a_resumed_gpu_run") {
+        return;
+    }
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let whole = tmp.path().join("whole");
+    let split = tmp.path().join("split");
+    let gpu = ["--set", "run.checkpoint_interval=0.04", "--backend", "gpu"];
+    let output = tiny_run(&whole, "0.15", &gpu);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let output = tiny_run(&split, "0.0712", &gpu);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let output = run(&[
+        "resume",
+        split.to_str().unwrap(),
+        "--end-time",
+        "0.15",
+        "--quiet",
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let (a, b) = (summary(&whole), summary(&split));
+    assert_eq!(b["backend"], "gpu", "the resumed run stays on the GPU");
+    assert_eq!(a["adapter"], b["adapter"]);
+    assert_eq!(a["state_checksum"], b["state_checksum"]);
+    assert_eq!(a["steps"], b["steps"]);
+    assert_eq!(a["simulated_time_s"], b["simulated_time_s"]);
+    // (Not the mean: the resumed run reads the first rows back from the
+    // CSV's digits, on the CPU as well.)
+    assert_eq!(a["density_error"]["max"], b["density_error"]["max"]);
+    for table in [
+        "diagnostics.csv",
+        "frames.csv",
+        "scene.toml",
+        "resolved.toml",
+    ] {
+        assert_eq!(
+            fs::read_to_string(whole.join(table)).unwrap(),
+            fs::read_to_string(split.join(table)).unwrap(),
+            "{table}"
+        );
+    }
+}
