@@ -48,6 +48,9 @@ enum Command {
         /// Override a field by its dotted path, e.g. `fluid.dx=0.01`.
         #[arg(long = "set", value_name = "PATH=VALUE")]
         set: Vec<String>,
+        /// Where the SPH step runs; same as `--set run.backend=…`.
+        #[arg(long, value_parser = names::<config::Backend>())]
+        backend: Option<String>,
     },
     /// List the built-in scenes and examples, or print one as a commented template.
     Scenes {
@@ -156,14 +159,27 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
             quiet,
             threads,
         } => resume_command(&dir, end_time, beats, quiet, threads),
-        Command::View { scene, set } => {
+        Command::View {
+            scene,
+            mut set,
+            backend,
+        } => {
             let scene = scene.unwrap_or_else(|| "dam_break".into());
             let (text, source) = read_scene(&scene)?;
+            if let Some(b) = backend {
+                set.push(format!("run.backend=\"{b}\""));
+            }
             let file = config::load(&text, &source, &set)?;
             scenes::check_memory(&file)?;
             set_threads(file.run.threads)?;
             let for_build = file.clone();
-            crate::view::view(file, move || scenario(&for_build))?;
+            // `auto` is decided (and explained) once; a reset rebuilds on that backend.
+            let backend = std::cell::Cell::new(file.run.backend);
+            crate::view::view(file, move || {
+                let sim = scenario_on(&for_build, backend.get())?;
+                backend.set(sim.backend());
+                Ok(sim)
+            })?;
             Ok(ExitCode::SUCCESS)
         }
         Command::Scenes { show: Some(name) } => {

@@ -1,5 +1,10 @@
 //! `sph view`: the scene live in a window (winit + the wgpu renderer).
 //!
+//! The simulation runs on `run.backend` (`--backend`): on the GPU its
+//! particles are read back each frame and drawn by the renderer's own
+//! device (a second device, no buffer sharing). The title shows the frame
+//! rate and simulated over wall time.
+//!
 //! Keys: `space` pause/run, `s` or `→` one step (while paused), `r` reset,
 //! `c` next colour field, `m` points/surface, `q` or `Esc` quit. Drag with
 //! the left mouse button to push the liquid.
@@ -113,6 +118,17 @@ pub fn push_velocity(from: Vec2, to: Vec2, seconds: f32, limit: f32) -> Vec2 {
     (0.5 * (to - from) / seconds).clamp_length_max(limit)
 }
 
+/// Simulated seconds per wall second over a window of `wall` seconds in
+/// which the simulation advanced `simulated` seconds (0 after a reset, which
+/// turns the clock back, or for an empty window).
+pub fn simulated_per_wall(simulated: f64, wall: f64) -> f64 {
+    if wall > 0.0 && simulated > 0.0 {
+        simulated / wall
+    } else {
+        0.0
+    }
+}
+
 /// Opens the window and runs until it is closed.
 pub fn view(
     file: SceneFile,
@@ -141,6 +157,8 @@ pub fn view(
         frames: 0,
         fps_since: Instant::now(),
         fps: 0.0,
+        simulated_since: 0.0,
+        speed: 0.0,
     };
     event_loop.run_app(&mut app)?;
     match app.error {
@@ -173,6 +191,10 @@ struct App {
     frames: u32,
     fps_since: Instant,
     fps: f32,
+    /// Simulated time at `fps_since` (s).
+    simulated_since: f64,
+    /// Simulated over wall time in the last measurement window.
+    speed: f64,
 }
 
 impl App {
@@ -201,6 +223,7 @@ impl App {
         if self.controls.reset {
             self.controls.reset = false;
             self.sim = (self.build)()?;
+            self.simulated_since = self.sim.simulation().time();
         }
         let budget = Duration::from_millis(12);
         let start = Instant::now();
@@ -287,15 +310,20 @@ impl App {
         let since = self.fps_since.elapsed().as_secs_f32();
         if since > 0.5 {
             self.fps = self.frames as f32 / since;
+            self.speed =
+                simulated_per_wall(simulation.time() - self.simulated_since, f64::from(since));
             self.frames = 0;
             self.fps_since = Instant::now();
+            self.simulated_since = simulation.time();
         }
         state.window.set_title(&format!(
-            "sph view — {} — t = {:.3} s — {} — {:.0} fps — [space] {} [s] step [r] reset [c] {} [m] {} [drag] push [q] quit",
+            "sph view — {} on the {} — t = {:.3} s — {} — {:.0} fps, {:.3}× real time — [space] {} [s] step [r] reset [c] {} [m] {} [drag] push [q] quit",
             self.file.kind.title(),
+            config::name(&self.sim.backend()).to_uppercase(),
             simulation.time(),
             if self.controls.paused { "paused" } else { "running" },
             self.fps,
+            self.speed,
             if self.controls.paused { "run" } else { "pause" },
             config::name(&field),
             config::name(if self.controls.surface { &DrawMode::Points } else { &DrawMode::Surface }),
@@ -415,5 +443,12 @@ mod tests {
         let fast = push_velocity(Vec2::ZERO, Vec2::new(10.0, 0.0), 0.01, 3.0);
         assert!((fast.length() - 3.0).abs() < 1e-5);
         assert_eq!(push_velocity(Vec2::ZERO, Vec2::ONE, 0.0, 3.0), Vec2::ZERO);
+    }
+
+    #[test]
+    fn the_speed_is_simulated_over_wall_time_and_never_negative() {
+        assert!((simulated_per_wall(0.05, 0.5) - 0.1).abs() < 1e-12);
+        assert_eq!(simulated_per_wall(-1.0, 0.5), 0.0, "after a reset");
+        assert_eq!(simulated_per_wall(0.1, 0.0), 0.0);
     }
 }
