@@ -39,17 +39,6 @@ mod tests {
             ],
         ),
         (
-            "sph-gpu",
-            &[
-                "sph-solver",
-                "wgpu",
-                "bytemuck",
-                "glam",
-                "thiserror",
-                "pollster",
-            ],
-        ),
-        (
             "sph-heart",
             &["sph-solver", "glam", "rayon", "serde", "thiserror"],
         ),
