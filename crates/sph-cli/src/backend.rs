@@ -49,6 +49,29 @@ fn fallback_line(why: &str) -> String {
     format!("backend auto: {why}; running on the CPU")
 }
 
+/// The CPU fallback of `auto` with its solver already built.
+fn on_cpu_solver(solver: Solver, line: String) -> Built {
+    eprintln!("{line}");
+    Built {
+        simulation: Box::new(solver),
+        backend: Backend::Cpu,
+        adapter: None,
+        fallback: Some(line),
+    }
+}
+
+/// `sph check`'s word on the GPU backend for `scene`, without a device:
+/// `None` if it can run it, else what it lacks.
+///
+/// # Errors
+/// The scene's own errors.
+pub fn gpu_lacks(scene: Scene) -> anyhow::Result<Option<String>> {
+    Ok(match sph_gpu::check_supported(&cpu(scene)?) {
+        Err(GpuError::Unsupported { what }) => Some(what),
+        _ => None,
+    })
+}
+
 /// Builds `scene` on `requested` (auto resolved). With `auto`, a CPU
 /// fallback is printed on stderr (and returned in [`Built::fallback`]).
 ///
@@ -83,6 +106,16 @@ pub fn build(scene: Scene, requested: Backend) -> anyhow::Result<Built> {
             ))
         }
         Backend::Auto => {
+            // What the GPU lacks is known without a device.
+            let solver = cpu(scene.clone())?;
+            if let Err(GpuError::Unsupported { what }) = sph_gpu::check_supported(&solver) {
+                return Ok(on_cpu_solver(
+                    solver,
+                    fallback_line(&format!(
+                        "the GPU backend cannot run this scene (it has {what})"
+                    )),
+                ));
+            }
             let ctx = match GpuContext::new() {
                 Ok(ctx) => ctx,
                 Err(GpuError::NoAdapter { .. }) => {
@@ -95,7 +128,7 @@ pub fn build(scene: Scene, requested: Backend) -> anyhow::Result<Built> {
                 return on_cpu(scene, Some(fallback_line(&why)));
             }
             // The CPU solver is consumed by the copy: keep the scene for a fallback.
-            match GpuSolver::from_solver(cpu(scene.clone())?, ctx) {
+            match GpuSolver::from_solver(solver, ctx) {
                 Ok(gpu) => Ok(on_gpu(gpu)),
                 Err(GpuError::Unsupported { what }) => on_cpu(
                     scene,

@@ -266,7 +266,16 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
             } else {
                 println!("  scheme: {scheme}");
             }
-            println!("  backend: {}", backend_line(&file));
+            let lacks = match (&file.kind, file.run.backend) {
+                (config::SceneKind::Heart(_), _) | (_, config::Backend::Cpu) => None,
+                _ => crate::backend::gpu_lacks(scenes::build(&file)?)?,
+            };
+            if let (Some(what), config::Backend::Gpu) = (&lacks, file.run.backend) {
+                return Err(config::input_error(format!(
+                    "{source}: the GPU backend cannot run this scene: it has {what}; run it with --backend cpu"
+                )));
+            }
+            println!("  backend: {}", backend_line(&file, lacks.as_deref()));
             let (walls, cells) = scenes::estimated_walls_and_cells(&file);
             if walls > 0.0 {
                 println!(
@@ -284,8 +293,11 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
 
 /// `sph check`'s backend line: the one asked for, and what deciding it
 /// takes (without a device: the check builds nothing on the GPU).
-fn backend_line(file: &SceneFile) -> String {
+fn backend_line(file: &SceneFile, gpu_lacks: Option<&str>) -> String {
     let heart = matches!(file.kind, config::SceneKind::Heart(_));
+    if let (Some(what), config::Backend::Auto) = (gpu_lacks, file.run.backend) {
+        return format!("auto: the CPU (the GPU backend cannot run this scene: it has {what})");
+    }
     match file.run.backend {
         config::Backend::Cpu => "cpu".into(),
         config::Backend::Auto if heart => {
@@ -293,7 +305,7 @@ fn backend_line(file: &SceneFile) -> String {
                 .into()
         }
         config::Backend::Auto => "auto: the GPU if `sph run` finds a hardware adapter and the GPU backend supports the scene, else the CPU (the estimates below are the CPU's)".into(),
-        config::Backend::Gpu => "gpu: `sph run` checks on the device whether the GPU backend supports the scene (WCSPH, symplectic Euler, walls that stand still or slide, no openings or holds) and refuses it by name otherwise (the estimates below are the CPU's)".into(),
+        config::Backend::Gpu => "gpu: the GPU backend supports the scene (`sph run` needs an adapter; the estimates below are the CPU's)".into(),
     }
 }
 

@@ -59,6 +59,15 @@ mod solver;
 pub use context::{GpuContext, is_software};
 pub use solver::{Evaluation, GpuSolver, MAX_BATCH};
 
+/// Whether the GPU backend can run the scene `solver` was built from,
+/// without a device: `Err(GpuError::Unsupported)` names what it lacks.
+///
+/// # Errors
+/// [`GpuError::Unsupported`].
+pub fn check_supported(solver: &sph_solver::Solver) -> Result<(), GpuError> {
+    layout::check_supported(&solver.backend_scene())
+}
+
 /// Why a [`GpuSolver`] could not be made or run.
 #[derive(Debug, thiserror::Error)]
 pub enum GpuError {
