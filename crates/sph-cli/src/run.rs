@@ -357,15 +357,6 @@ pub fn drive(
             warnings: Vec::new(),
         },
     };
-    if sim.backend() == Backend::Gpu && !sim.simulation().walls().is_empty() {
-        // No file of zeros: the GPU solver does not integrate the wall loads.
-        let warning = format!(
-            "the GPU backend does not compute the loads on the walls: {} is not written (run with --backend cpu for it)",
-            crate::forces::FILE
-        );
-        eprintln!("warning: {warning}");
-        state.warnings.push(warning);
-    }
     let frame_interval = if out.fps > 0.0 {
         1.0 / out.fps
     } else {

@@ -1269,7 +1269,7 @@ fn the_backend_takes_its_names_only_and_the_heart_refuses_the_gpu() {
 }
 
 #[test]
-fn a_dam_break_on_the_gpu_backend_names_it_and_writes_no_false_wall_loads() {
+fn a_dam_break_on_the_gpu_backend_names_its_adapter_and_writes_the_wall_loads() {
     if !gpu_available("a_dam_break_on_the_gpu_backend") {
         return;
     }
@@ -1281,8 +1281,6 @@ fn a_dam_break_on_the_gpu_backend_names_it_and_writes_no_false_wall_loads() {
         &["--set", "fluid.dx=0.05", "--backend", "gpu"],
     );
     assert!(output.status.success(), "{}", stderr(&output));
-    let message = stderr(&output);
-    assert!(message.contains("forces.csv is not written"), "{message}");
     let s = summary(&dir);
     assert_eq!(s["backend"], "gpu");
     assert!(
@@ -1291,15 +1289,9 @@ fn a_dam_break_on_the_gpu_backend_names_it_and_writes_no_false_wall_loads() {
     );
     assert_eq!(s["escaped"], 0);
     assert_eq!(s["particles"]["final"], 800);
-    assert!(
-        s["warnings"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .any(|w| w.as_str().unwrap().contains("forces.csv")),
-        "{s}"
-    );
-    assert!(!dir.join("forces.csv").exists(), "no file of zeros");
+    // The GPU run's wall loads: its state through the CPU's load formulas.
+    let forces = fs::read_to_string(dir.join("forces.csv")).unwrap();
+    assert!(forces.lines().count() > 1, "{forces}");
     let resolved = fs::read_to_string(dir.join("resolved.toml")).unwrap();
     assert!(resolved.contains("backend = \"gpu\""), "{resolved}");
 

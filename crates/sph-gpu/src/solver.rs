@@ -68,6 +68,9 @@ pub struct Evaluation {
     pub wall_densities: Vec<f32>,
 }
 
+/// Dummy-wall pressures, densities and ghost velocities, one per wall particle.
+type DummyState = (Vec<f32>, Vec<f32>, Vec<Vec2>);
+
 /// The weakly compressible step on a wgpu device (see the crate docs).
 #[derive(Debug)]
 pub struct GpuSolver {
@@ -92,6 +95,9 @@ pub struct GpuSolver {
     moving_walls: bool,
     /// Sorted wall particle → its index in the CPU solver's order.
     wall_order: Vec<u32>,
+    /// The order the wall state on the device was computed in (the last
+    /// wall-pressure pass; moving walls are re-sorted after it).
+    wall_state_order: Vec<u32>,
     time: f64,
     steps: u64,
     max_density_error: f32,
@@ -271,6 +277,7 @@ impl GpuSolver {
             accelerations_valid: false,
             dummy_walls,
             moving_walls,
+            wall_state_order: wall_order.clone(),
             wall_order,
             cache: OnceCell::new(),
         };
@@ -587,7 +594,7 @@ impl GpuSolver {
             4 * u64::from(self.params.wall_cells),
             bytemuck::cast_slice(&starts),
         );
-        self.wall_order = order;
+        self.wall_state_order = std::mem::replace(&mut self.wall_order, order);
     }
 
     fn stats(&mut self, r: &StepRecord) -> StepStats {
@@ -965,6 +972,20 @@ impl GpuSolver {
         .ok_or_else(|| GpuError::Device("read-back particle fields of different lengths".into()))
     }
 
+    /// The dummy walls' pressures, densities and ghost velocities of the
+    /// last wall-pressure pass, in the CPU solver's wall-particle order.
+    fn read_wall_state(&self) -> Result<DummyState, GpuError> {
+        let n = self.params.n_wall as usize;
+        let bytes = self.read_buffer(slot::WALL_STATE, 16 * n as u64)?;
+        let state: &[[f32; 4]] = bytemuck::cast_slice(&bytes);
+        let (mut p, mut rho, mut ghost) = (vec![0.0; n], vec![0.0; n], vec![Vec2::ZERO; n]);
+        for (s, &k) in state.iter().zip(&self.wall_state_order) {
+            let k = k as usize;
+            (p[k], rho[k], ghost[k]) = (s[0], s[1], Vec2::new(s[2], s[3]));
+        }
+        Ok((p, rho, ghost))
+    }
+
     fn cached(&self) -> &Particles {
         self.cache.get_or_init(|| {
             // A device lost between steps: the next step reports it.
@@ -1052,6 +1073,16 @@ impl Simulation for GpuSolver {
     }
     fn wall_particle_count(&self) -> usize {
         self.params.n_wall as usize
+    }
+    fn wall_loads(&self) -> Vec<sph_solver::WallLoad> {
+        let particles = self.cached();
+        if !self.dummy_walls {
+            return self.host.wall_loads_of(particles, None);
+        }
+        match self.read_wall_state() {
+            Ok((p, rho, ghost)) => self.host.wall_loads_of(particles, Some((&p, &rho, &ghost))),
+            Err(_) => Vec::new(),
+        }
     }
     fn counters(&self) -> Counters {
         Counters::default()

@@ -218,3 +218,34 @@ fn velocity_verlet_follows_the_cpu_and_resumes_bit_for_bit() {
     b.advance(5).expect("steps");
     assert_eq!(a.snapshot(), b.snapshot());
 }
+
+#[test]
+fn wall_loads_match_the_cpu() {
+    let Some(ctx) = device() else { return };
+    // A settling tank: the GPU's loads (its state, the CPU's load formulas)
+    // against the CPU's after the same steps.
+    let scene = scene::hydrostatic_tank(0.3, 0.2, 0.025);
+    let mut cpu = Solver::new(scene.clone()).expect("valid");
+    let mut g = gpu(scene, ctx);
+    for _ in 0..50 {
+        cpu.step().expect("cpu");
+        g.step().expect("gpu");
+    }
+    let (c, l) = (cpu.wall_loads(), g.wall_loads());
+    assert_eq!(c.len(), l.len());
+    for (a, b) in c.iter().zip(&l) {
+        let scale = a.force().length().max(1e-3);
+        assert!(
+            (a.force() - b.force()).length() < 1e-3 * scale,
+            "CPU {:?}, GPU {:?}",
+            a.force(),
+            b.force()
+        );
+        assert!(
+            (a.torque - b.torque).abs() < 1e-3 * scale,
+            "torques {} {}",
+            a.torque,
+            b.torque
+        );
+    }
+}

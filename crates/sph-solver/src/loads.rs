@@ -41,9 +41,40 @@ impl Solver {
     /// pressures of the last evaluation and the current positions and
     /// velocities; costs about one wall force pass.
     pub fn wall_loads(&self) -> Vec<WallLoad> {
+        self.loads_on(self.particles(), self.boundaries())
+    }
+
+    /// [`Solver::wall_loads`] of another backend's state on this solver's
+    /// walls: its particles, and for dummy walls their pressures, densities
+    /// and ghost velocities (one per wall particle, in
+    /// [`crate::boundary::Boundaries`] order) from its last evaluation.
+    /// Slices of the wrong length leave this solver's own wall state.
+    pub fn wall_loads_of(
+        &self,
+        particles: &crate::Particles,
+        dummy_state: Option<(&[f32], &[f32], &[Vec2])>,
+    ) -> Vec<WallLoad> {
+        let n = self.boundaries().particle_count();
+        match dummy_state {
+            Some((pressures, densities, ghosts))
+                if pressures.len() == n && densities.len() == n && ghosts.len() == n =>
+            {
+                let mut walls = self.boundaries().clone();
+                walls.pressures.copy_from_slice(pressures);
+                walls.densities.copy_from_slice(densities);
+                walls.ghost_velocities.copy_from_slice(ghosts);
+                self.loads_on(particles, &walls)
+            }
+            _ => self.loads_on(particles, self.boundaries()),
+        }
+    }
+
+    fn loads_on(
+        &self,
+        particles: &crate::Particles,
+        boundaries: &crate::boundary::Boundaries,
+    ) -> Vec<WallLoad> {
         let p = self.parameters();
-        let particles = self.particles();
-        let boundaries = self.boundaries();
         let h = p.support_radius();
         let inputs = WallLoadInputs {
             boundaries,

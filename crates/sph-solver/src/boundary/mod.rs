@@ -87,7 +87,7 @@ pub enum WallModel {
 }
 
 /// The walls of a scene and the particles sampled on them.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct Boundaries {
     walls: Vec<Wall>,
     anchors: Vec<Anchor>,
