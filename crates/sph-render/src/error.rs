@@ -75,6 +75,14 @@ pub enum RenderError {
         /// The format given, as wgpu prints it.
         format: String,
     },
+    /// A device buffer given as particles ([`crate::DeviceParticles`]) cannot be drawn from.
+    #[error("the device particles' {what} buffer cannot be drawn from: {reason}")]
+    DeviceBuffer {
+        /// Which buffer (`state` or `fluid`).
+        what: &'static str,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// Reading the rendered image back from the GPU failed.
     #[error("reading the frame back from the GPU failed: {0}")]
     Readback(String),

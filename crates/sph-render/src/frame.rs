@@ -118,6 +118,22 @@ fn check_style(
     }
 }
 
+/// Where a frame's particle scalar comes from.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum ScalarSource<'a> {
+    /// The scene's own slices ([`Scene::scalars`]).
+    Scene,
+    /// A device buffer: whether the particles have a scalar, and values
+    /// whose range is the data's for [`crate::Range::resolve`] (its extent,
+    /// `[lo, hi]`, or empty when it has no finite value).
+    Device {
+        /// The particles are coloured by a scalar.
+        present: bool,
+        /// The extent of the scalar.
+        extent: &'a [f32],
+    },
+}
+
 impl Frame {
     /// Validates the input and lays the frame out at `width`×`height`.
     pub(crate) fn prepare(
@@ -126,6 +142,19 @@ impl Frame {
         width: u32,
         height: u32,
         max_side: u32,
+    ) -> Result<Self, RenderError> {
+        Self::prepare_with(scene, style, width, height, max_side, ScalarSource::Scene)
+    }
+
+    /// [`Frame::prepare`] with the particle scalar from `scalars` (the
+    /// scene's positions and scalars are not looked at for a device source).
+    pub(crate) fn prepare_with(
+        scene: &Scene<'_>,
+        style: &Style,
+        width: u32,
+        height: u32,
+        max_side: u32,
+        scalars: ScalarSource<'_>,
     ) -> Result<Self, RenderError> {
         if width == 0 || height == 0 || width > max_side || height > max_side {
             return Err(RenderError::InvalidSize {
@@ -142,12 +171,13 @@ impl Frame {
                 max: world.max.to_array(),
             });
         }
-        if let Some(scalars) = scene.scalars
-            && scalars.len() != scene.positions.len()
+        if let ScalarSource::Scene = scalars
+            && let Some(values) = scene.scalars
+            && values.len() != scene.positions.len()
         {
             return Err(RenderError::LengthMismatch {
                 what: "scalars",
-                found: scalars.len(),
+                found: values.len(),
                 expected: scene.positions.len(),
                 per: "particle",
             });
@@ -210,7 +240,11 @@ impl Frame {
             )?;
         }
 
-        let (range_min, range_max) = style.range.resolve(scene.scalars.unwrap_or(&[]));
+        let (has_scalars, range_values) = match scalars {
+            ScalarSource::Scene => (scene.scalars.is_some(), scene.scalars.unwrap_or(&[])),
+            ScalarSource::Device { present, extent } => (present, extent),
+        };
+        let (range_min, range_max) = style.range.resolve(range_values);
         let wall_values: Vec<f32> = scene
             .walls
             .iter()
@@ -228,7 +262,7 @@ impl Frame {
         let mut panel_width = 0;
         let bar = style.color_bar.and_then(|source| {
             let (lo, hi, lut, used) = match source {
-                ColorBarSource::Particles => (range_min, range_max, 1, scene.scalars.is_some()),
+                ColorBarSource::Particles => (range_min, range_max, 1, has_scalars),
                 ColorBarSource::Walls => (wall_min, wall_max, 2, !wall_values.is_empty()),
             };
             used.then_some((lo, hi, lut))
@@ -429,7 +463,7 @@ impl Frame {
             highlight: surface.highlight.to_array(),
             letterbox: style.letterbox.to_array(),
             particle_color: style.particle_color.to_array(),
-            use_lut: scene.scalars.is_some(),
+            use_lut: has_scalars,
             range_min,
             range_inv_span: 1.0 / (range_max - range_min),
             particle_lut: style.colormap.table(),
@@ -590,12 +624,17 @@ impl Camera {
         height: u32,
     ) -> Result<Self, crate::RenderError> {
         let frame = Frame::prepare(scene, style, width, height, MAX_SIDE)?;
-        Ok(Self {
+        Ok(Self::of(&frame))
+    }
+
+    /// The camera of a prepared frame.
+    pub(crate) fn of(frame: &Frame) -> Self {
+        Self {
             world_min: frame.world_min,
             world_max: frame.world_max,
             offset: frame.offset,
             scale: frame.scale,
-        })
+        }
     }
 
     /// Pixels per world unit.

@@ -15,7 +15,8 @@ use image::RgbaImage;
 use rayon::prelude::*;
 
 use crate::RenderError;
-use crate::frame::{Frame, OverlayRect, Segment};
+use crate::colormap::Range;
+use crate::frame::{Camera, Frame, OverlayRect, ScalarSource, Segment};
 use crate::scene::{Mode, Scene, Style};
 
 /// A pipeline's WGSL source: the shared prelude `shaders/common.wgsl` (bind
@@ -34,6 +35,8 @@ const SURFACE_SPLAT_WGSL: &str = pipeline_wgsl!("surface_splat");
 const SURFACE_SHADE_WGSL: &str = pipeline_wgsl!("surface_shade");
 const WALLS_WGSL: &str = pipeline_wgsl!("walls");
 const OVERLAY_WGSL: &str = pipeline_wgsl!("overlay");
+const DEVICE_RANGE_WGSL: &str = pipeline_wgsl!("device_range");
+const DEVICE_UNPACK_WGSL: &str = pipeline_wgsl!("device_unpack");
 
 /// Format of the density field: renderable and blendable on every adapter
 /// (32-bit float blending is an optional feature).
@@ -191,13 +194,9 @@ impl Growable {
         }
     }
 
-    fn upload(
-        &mut self,
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
-        bytes: &[u8],
-    ) -> &wgpu::Buffer {
-        let needed = (bytes.len() as u64).max(256);
+    /// The buffer, grown to at least `bytes` (contents undefined after growth).
+    fn reserve(&mut self, device: &wgpu::Device, bytes: u64) -> &wgpu::Buffer {
+        let needed = bytes.max(256);
         if self.buffer.as_ref().is_none_or(|b| b.size() < needed) {
             self.buffer = Some(device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(self.label),
@@ -206,7 +205,16 @@ impl Growable {
                 mapped_at_creation: false,
             }));
         }
-        let buffer = self.buffer.as_ref().expect("allocated above");
+        self.buffer.as_ref().expect("allocated above")
+    }
+
+    fn upload(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        bytes: &[u8],
+    ) -> &wgpu::Buffer {
+        let buffer = self.reserve(device, bytes.len() as u64);
         if !bytes.is_empty() {
             queue.write_buffer(buffer, 0, bytes);
         }
@@ -219,6 +227,225 @@ struct SizedTexture {
     size: (u32, u32),
     texture: wgpu::Texture,
     view: wgpu::TextureView,
+}
+
+/// Which per-particle value of [`DeviceParticles`] colours the particles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DeviceScalar {
+    /// The speed `|v|`, from the velocity in the state buffer.
+    Speed,
+    /// The density, the fluid buffer's first component.
+    Density,
+    /// The pressure, the fluid buffer's second component.
+    Pressure,
+}
+
+impl DeviceScalar {
+    /// The code of `device_range.wgsl`'s `params.scalar`.
+    fn code(self) -> u32 {
+        match self {
+            Self::Speed => 1,
+            Self::Density => 2,
+            Self::Pressure => 3,
+        }
+    }
+
+    fn needs_fluid(self) -> bool {
+        !matches!(self, Self::Speed)
+    }
+}
+
+/// Particles whose data live in buffers of the renderer's own device (e.g.
+/// a GPU simulation's), drawn without reading them back
+/// ([`GpuRenderer::render_from_device`], [`GpuRenderer::render_to_view_from_device`]).
+///
+/// Layouts, in 4-byte floats, one record per particle in the same order:
+/// `state` holds `[x, y, vx, vy]` (world units and world units per second),
+/// `fluid` holds `[density, pressure, _, _]`. Both must have
+/// [`wgpu::BufferUsages::STORAGE`] and at least `16 × count` bytes. A
+/// particle with a non-finite position is not drawn; a non-finite scalar
+/// draws as the range minimum, as with slices.
+#[derive(Debug, Clone, Copy)]
+pub struct DeviceParticles<'a> {
+    /// Positions and velocities.
+    pub state: &'a wgpu::Buffer,
+    /// Densities and pressures; needed for [`DeviceScalar::Density`] and
+    /// [`DeviceScalar::Pressure`].
+    pub fluid: Option<&'a wgpu::Buffer>,
+    /// Number of particles.
+    pub count: u32,
+    /// The colouring scalar; `None` draws every particle in
+    /// [`Style::particle_color`].
+    pub scalar: Option<DeviceScalar>,
+}
+
+impl DeviceParticles<'_> {
+    fn check(&self) -> Result<(), RenderError> {
+        let needed = 16 * u64::from(self.count);
+        let check = |what: &'static str, buffer: &wgpu::Buffer| {
+            if !buffer.usage().contains(wgpu::BufferUsages::STORAGE) {
+                return Err(RenderError::DeviceBuffer {
+                    what,
+                    reason: format!("it lacks STORAGE usage (it has {:?})", buffer.usage()),
+                });
+            }
+            if buffer.size() < needed {
+                return Err(RenderError::DeviceBuffer {
+                    what,
+                    reason: format!(
+                        "it has {} bytes, {} particles need {needed}",
+                        buffer.size(),
+                        self.count
+                    ),
+                });
+            }
+            Ok(())
+        };
+        check("state", self.state)?;
+        match (self.fluid, self.scalar) {
+            (Some(fluid), _) => check("fluid", fluid),
+            (None, Some(scalar)) if scalar.needs_fluid() => Err(RenderError::DeviceBuffer {
+                what: "fluid",
+                reason: format!("colouring by {scalar:?} needs the fluid buffer, none was given"),
+            }),
+            (None, _) => Ok(()),
+        }
+    }
+}
+
+/// Uniforms of the compute passes `device_range.wgsl` and `device_unpack.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+struct DeviceParams {
+    count: u32,
+    scalar: u32,
+    /// 0: the range is `range_min` (resolved on the CPU); 1: automatic; 2: symmetric.
+    mode: u32,
+    _pad0: u32,
+    park: [f32; 2],
+    range_min: f32,
+    _pad1: f32,
+}
+
+/// Bytes of the extent buffer: two order keys, then the resolved
+/// `range_min` and `range_inv_span`.
+const EXTENT_BYTES: u64 = 16;
+/// The extent buffer before a reduction: no value seen.
+const EXTENT_EMPTY: [u32; 4] = [u32::MAX, 0, 0, 0];
+
+/// The value of an order key of `device_range.wgsl` (its `order_key` inverted).
+fn key_value(key: u32) -> f32 {
+    f32::from_bits(if key & 0x8000_0000 != 0 {
+        key & 0x7fff_ffff
+    } else {
+        !key
+    })
+}
+
+/// The extent `[lo, hi]` the keys hold, or `None` when no finite value was seen.
+fn extent_of(keys: [u32; 2]) -> Option<[f32; 2]> {
+    let [lo, hi] = keys;
+    (lo <= hi).then(|| [key_value(lo), key_value(hi)])
+}
+
+/// The compute side of drawing from device buffers, made on first use.
+struct DevicePasses {
+    layout: wgpu::BindGroupLayout,
+    range: wgpu::ComputePipeline,
+    unpack: wgpu::ComputePipeline,
+    params: wgpu::Buffer,
+    extent: wgpu::Buffer,
+    /// The extent read back at once (headless frames, a viewer's first).
+    extent_now: wgpu::Buffer,
+    /// The extent read back without waiting, for the next frame's labels.
+    extent_later: wgpu::Buffer,
+    /// A read of `extent_later` in flight: for which scalar, and its state
+    /// (0 waiting, 1 mapped, 2 failed).
+    pending: Option<(DeviceScalar, std::sync::Arc<std::sync::atomic::AtomicU8>)>,
+    /// The last extent read, and of which scalar.
+    last: Option<(DeviceScalar, Option<[f32; 2]>)>,
+    instances: Growable,
+}
+
+impl DevicePasses {
+    fn new(device: &wgpu::Device) -> Self {
+        let storage = |binding, read_only| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Storage { read_only },
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("sph-render device particles"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    visibility: wgpu::ShaderStages::COMPUTE,
+                    ..uniform_entry(2)
+                },
+                storage(3, true),
+                storage(4, true),
+                storage(5, false),
+                storage(6, false),
+            ],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("sph-render device particles"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let compute = |label, source: &str| {
+            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(label),
+                source: wgpu::ShaderSource::Wgsl(Cow::Borrowed(source)),
+            });
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(label),
+                layout: Some(&pipeline_layout),
+                module: &module,
+                entry_point: Some("cs_main"),
+                compilation_options: Default::default(),
+                cache: None,
+            })
+        };
+        let buffer = |label, size, usage| {
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size,
+                usage,
+                mapped_at_creation: false,
+            })
+        };
+        let readback = wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST;
+        Self {
+            range: compute("device_range.wgsl", DEVICE_RANGE_WGSL),
+            unpack: compute("device_unpack.wgsl", DEVICE_UNPACK_WGSL),
+            layout,
+            params: buffer(
+                "sph-render device params",
+                size_of::<DeviceParams>() as u64,
+                wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            ),
+            extent: buffer(
+                "sph-render scalar extent",
+                EXTENT_BYTES,
+                wgpu::BufferUsages::STORAGE
+                    | wgpu::BufferUsages::COPY_SRC
+                    | wgpu::BufferUsages::COPY_DST,
+            ),
+            extent_now: buffer("sph-render scalar extent readback", 8, readback),
+            extent_later: buffer("sph-render scalar extent readback (async)", 8, readback),
+            pending: None,
+            last: None,
+            instances: Growable::new(
+                "sph-render device instances",
+                wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::STORAGE,
+            ),
+        }
+    }
 }
 
 /// Draws a [`Scene`] with wgpu: headless with [`GpuRenderer::render`], into a
@@ -241,6 +468,17 @@ pub struct GpuRenderer {
     field: Option<(SizedTexture, wgpu::BindGroup)>,
     target: Option<SizedTexture>,
     readback: Option<wgpu::Buffer>,
+    device_passes: Option<DevicePasses>,
+}
+
+/// Where a frame's particle instances come from.
+#[derive(Clone, Copy)]
+enum Instances<'a> {
+    /// The scene's slices, packed on the CPU and uploaded.
+    Scene(&'a Scene<'a>),
+    /// Device buffers, packed by `device_unpack.wgsl`; `mode` as
+    /// [`DeviceParams::mode`].
+    Device(&'a DeviceParticles<'a>, u32),
 }
 
 impl std::fmt::Debug for GpuRenderer {
@@ -449,6 +687,7 @@ impl GpuRenderer {
             field: None,
             target: None,
             readback: None,
+            device_passes: None,
         }
     }
 
@@ -539,6 +778,315 @@ impl GpuRenderer {
         height: u32,
     ) -> Result<RgbaImage, RenderError> {
         let frame = Frame::prepare(scene, style, width, height, self.max_side())?;
+        self.render_headless(&frame, Instances::Scene(scene))
+    }
+
+    /// Renders particles that live in device buffers of this renderer's
+    /// device (`particles`, e.g. a GPU simulation's) with the walls, world
+    /// and time of `scene` (whose own positions and scalars are not drawn),
+    /// and reads the image back: the picture [`GpuRenderer::render`] draws
+    /// of the same particles given as slices. An automatic or symmetric
+    /// range is found on the device (the particles are not read back; the
+    /// range's two values are, for the colour bar).
+    ///
+    /// # Errors
+    /// As for [`GpuRenderer::render`], and [`RenderError::DeviceBuffer`]
+    /// for a buffer too small or without `STORAGE` usage.
+    pub fn render_from_device(
+        &mut self,
+        scene: &Scene<'_>,
+        particles: &DeviceParticles<'_>,
+        style: &Style,
+        width: u32,
+        height: u32,
+    ) -> Result<RgbaImage, RenderError> {
+        particles.check()?;
+        let extent = if needs_extent(style, particles) {
+            self.extent_now(particles)?
+        } else {
+            None
+        };
+        let frame = self.device_frame(scene, particles, style, width, height, extent)?;
+        self.render_headless(&frame, Instances::Device(particles, 0))
+    }
+
+    /// Renders particles that live in device buffers of this renderer's
+    /// device into `view`, as [`GpuRenderer::render_to_view`] renders
+    /// slices, and submits the work; the caller presents. Returns the
+    /// frame's camera (for mapping the pointer into the world).
+    ///
+    /// Nothing is read back per frame: an automatic or symmetric range is
+    /// found and applied on the device; only its two values are read, without
+    /// waiting, for the colour bar's labels, which therefore show the range
+    /// of a frame or two before (the first frame, and the first after the
+    /// scalar changes, wait for theirs).
+    ///
+    /// # Errors
+    /// As for [`GpuRenderer::render_to_view`] and [`RenderError::DeviceBuffer`].
+    #[allow(clippy::too_many_arguments)]
+    pub fn render_to_view_from_device(
+        &mut self,
+        view: &wgpu::TextureView,
+        format: wgpu::TextureFormat,
+        width: u32,
+        height: u32,
+        scene: &Scene<'_>,
+        particles: &DeviceParticles<'_>,
+        style: &Style,
+    ) -> Result<Camera, RenderError> {
+        particles.check()?;
+        self.collect_extent();
+        let scalar = particles.scalar.filter(|_| needs_extent(style, particles));
+        let extent = match scalar {
+            Some(scalar) => {
+                let last = self
+                    .device_passes
+                    .as_ref()
+                    .and_then(|p| p.last)
+                    .filter(|(s, _)| *s == scalar);
+                match last {
+                    Some((_, extent)) => extent,
+                    None => self.extent_now(particles)?,
+                }
+            }
+            None => None,
+        };
+        let frame = self.device_frame(scene, particles, style, width, height, extent)?;
+        let mode = match (scalar, style.range) {
+            (None, _) | (Some(_), Range::Fixed { .. }) => 0,
+            (Some(_), Range::Auto) => 1,
+            (Some(_), Range::Symmetric) => 2,
+        };
+        let mut encoder = self.encode(&frame, Instances::Device(particles, mode), view, format)?;
+        let passes = self.device_passes.as_mut().expect("made by encode");
+        let read = scalar.filter(|_| passes.pending.is_none() && particles.count > 0);
+        if read.is_some() {
+            encoder.copy_buffer_to_buffer(&passes.extent, 0, &passes.extent_later, 0, 8);
+        }
+        self.queue.submit([encoder.finish()]);
+        if let Some(scalar) = read {
+            let done = std::sync::Arc::new(std::sync::atomic::AtomicU8::new(0));
+            let flag = done.clone();
+            passes
+                .extent_later
+                .slice(..)
+                .map_async(wgpu::MapMode::Read, move |result| {
+                    flag.store(
+                        if result.is_ok() { 1 } else { 2 },
+                        std::sync::atomic::Ordering::Release,
+                    );
+                });
+            passes.pending = Some((scalar, done));
+        }
+        Ok(Camera::of(&frame))
+    }
+
+    /// The frame of device particles, with the range from `extent`.
+    fn device_frame(
+        &self,
+        scene: &Scene<'_>,
+        particles: &DeviceParticles<'_>,
+        style: &Style,
+        width: u32,
+        height: u32,
+        extent: Option<[f32; 2]>,
+    ) -> Result<Frame, RenderError> {
+        let values: &[f32] = match &extent {
+            Some(e) => e,
+            None => &[],
+        };
+        Frame::prepare_with(
+            scene,
+            style,
+            width,
+            height,
+            self.max_side(),
+            ScalarSource::Device {
+                present: particles.scalar.is_some(),
+                extent: values,
+            },
+        )
+    }
+
+    fn device_passes(&mut self) -> &mut DevicePasses {
+        if self.device_passes.is_none() {
+            self.device_passes = Some(DevicePasses::new(&self.device));
+        }
+        self.device_passes.as_mut().expect("made above")
+    }
+
+    /// Writes the compute passes' uniforms and makes their bind group.
+    fn device_bind_group(
+        &mut self,
+        particles: &DeviceParticles<'_>,
+        params: &DeviceParams,
+    ) -> wgpu::BindGroup {
+        let device = self.device.clone();
+        let queue = self.queue.clone();
+        let passes = self.device_passes();
+        let instances = passes
+            .instances
+            .reserve(&device, 12 * u64::from(particles.count))
+            .clone();
+        queue.write_buffer(&passes.params, 0, bytemuck::bytes_of(params));
+        queue.write_buffer(&passes.extent, 0, bytemuck::cast_slice(&EXTENT_EMPTY));
+        let fluid = particles.fluid.unwrap_or(particles.state);
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("sph-render device particles"),
+            layout: &passes.layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: passes.params.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: particles.state.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: fluid.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 5,
+                    resource: passes.extent.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 6,
+                    resource: instances.as_entire_binding(),
+                },
+            ],
+        })
+    }
+
+    /// The extent of the particles' scalar, reduced on the device and read
+    /// back at once (two values).
+    fn extent_now(
+        &mut self,
+        particles: &DeviceParticles<'_>,
+    ) -> Result<Option<[f32; 2]>, RenderError> {
+        let Some(scalar) = particles.scalar else {
+            return Ok(None);
+        };
+        let params = DeviceParams {
+            count: particles.count,
+            scalar: scalar.code(),
+            mode: 1,
+            _pad0: 0,
+            park: [0.0; 2],
+            range_min: 0.0,
+            _pad1: 0.0,
+        };
+        let bind_group = self.device_bind_group(particles, &params);
+        let passes = self.device_passes.as_ref().expect("made above");
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("sph-render scalar extent"),
+            });
+        dispatch(&mut encoder, &passes.range, &bind_group, particles.count);
+        encoder.copy_buffer_to_buffer(&passes.extent, 0, &passes.extent_now, 0, 8);
+        self.queue.submit([encoder.finish()]);
+        let slice = passes.extent_now.slice(..);
+        let (sender, receiver) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |result| {
+            let _ = sender.send(result);
+        });
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| RenderError::Readback(e.to_string()))?;
+        receiver
+            .recv()
+            .map_err(|e| RenderError::Readback(e.to_string()))?
+            .map_err(|e| RenderError::Readback(e.to_string()))?;
+        let keys: [u32; 2] = {
+            let mapped = slice
+                .get_mapped_range()
+                .map_err(|e| RenderError::Readback(e.to_string()))?;
+            bytemuck::pod_read_unaligned(&mapped[..8])
+        };
+        passes.extent_now.unmap();
+        let extent = extent_of(keys);
+        self.device_passes().last = Some((scalar, extent));
+        Ok(extent)
+    }
+
+    /// Takes the extent read without waiting, if it has arrived.
+    fn collect_extent(&mut self) {
+        let Some(passes) = self.device_passes.as_mut() else {
+            return;
+        };
+        let Some((scalar, done)) = passes.pending.clone() else {
+            return;
+        };
+        let _ = self.device.poll(wgpu::PollType::Poll);
+        let extent = match done.load(std::sync::atomic::Ordering::Acquire) {
+            0 => return,
+            1 => passes
+                .extent_later
+                .slice(..)
+                .get_mapped_range()
+                .ok()
+                .map(|mapped| extent_of(bytemuck::pod_read_unaligned(&mapped[..8]))),
+            _ => None,
+        };
+        if let Some(extent) = extent {
+            passes.last = Some((scalar, extent));
+            passes.extent_later.unmap();
+        }
+        passes.pending = None;
+    }
+
+    /// Records the packing of device particles into the instance buffer
+    /// (and, for `mode` ≠ 0, the range's reduction and its copy into the
+    /// globals); returns the instance buffer.
+    fn record_device(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        frame: &Frame,
+        particles: &DeviceParticles<'_>,
+        mode: u32,
+    ) -> wgpu::Buffer {
+        // Far enough beyond the world's lower left corner that no disc or
+        // splat of a parked particle reaches the target.
+        let margin =
+            (frame.width + frame.height) as f32 + frame.point_radius + frame.kernel_radius + 4.0;
+        let park = frame.world_min - glam::Vec2::splat(margin / frame.scale);
+        let params = DeviceParams {
+            count: particles.count,
+            scalar: particles.scalar.map_or(0, DeviceScalar::code),
+            mode,
+            _pad0: 0,
+            park: park.to_array(),
+            range_min: frame.range_min,
+            _pad1: 0.0,
+        };
+        let bind_group = self.device_bind_group(particles, &params);
+        let passes = self.device_passes.as_ref().expect("made above");
+        if particles.count > 0 {
+            if mode != 0 {
+                dispatch(encoder, &passes.range, &bind_group, particles.count);
+            }
+            dispatch(encoder, &passes.unpack, &bind_group, particles.count);
+            if mode != 0 {
+                encoder.copy_buffer_to_buffer(
+                    &passes.extent,
+                    8,
+                    &self.globals,
+                    std::mem::offset_of!(Globals, range_min) as u64,
+                    8,
+                );
+            }
+        }
+        passes.instances.buffer.clone().expect("reserved above")
+    }
+
+    fn render_headless(
+        &mut self,
+        frame: &Frame,
+        instances: Instances<'_>,
+    ) -> Result<RgbaImage, RenderError> {
+        let (width, height) = (frame.width, frame.height);
         if self
             .target
             .as_ref()
@@ -562,7 +1110,7 @@ impl GpuRenderer {
         let target = self.target.as_ref().expect("created above");
         let view = target.view.clone();
         let texture = target.texture.clone();
-        let mut encoder = self.encode(&frame, scene, &view, HEADLESS_FORMAT)?;
+        let mut encoder = self.encode(frame, instances, &view, HEADLESS_FORMAT)?;
         let readback = self.readback.as_ref().expect("created with the target");
         let padded = padded_bytes_per_row(width);
         encoder.copy_texture_to_buffer(
@@ -609,7 +1157,7 @@ impl GpuRenderer {
         style: &Style,
     ) -> Result<(), RenderError> {
         let frame = Frame::prepare(scene, style, width, height, self.max_side())?;
-        let encoder = self.encode(&frame, scene, view, format)?;
+        let encoder = self.encode(&frame, Instances::Scene(scene), view, format)?;
         self.queue.submit([encoder.finish()]);
         Ok(())
     }
@@ -673,7 +1221,7 @@ impl GpuRenderer {
     fn encode(
         &mut self,
         frame: &Frame,
-        scene: &Scene<'_>,
+        instances: Instances<'_>,
         view: &wgpu::TextureView,
         format: wgpu::TextureFormat,
     ) -> Result<wgpu::CommandEncoder, RenderError> {
@@ -708,27 +1256,41 @@ impl GpuRenderer {
         self.queue
             .write_buffer(&self.luts, 0, bytemuck::cast_slice(&luts));
 
-        // Non-finite particles are left out, as the CPU renderer skips them.
-        let instances: Vec<[f32; 3]> = match scene.scalars {
-            Some(scalars) => scene
-                .positions
-                .par_iter()
-                .zip(scalars.par_iter())
-                .filter(|(p, _)| p.is_finite())
-                .map(|(p, &s)| [p.x, p.y, frame.sanitize(s)])
-                .collect(),
-            None => scene
-                .positions
-                .par_iter()
-                .filter(|p| p.is_finite())
-                .map(|p| [p.x, p.y, 0.0])
-                .collect(),
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("sph-render frame"),
+            });
+        let (particles, particle_count) = match instances {
+            Instances::Scene(scene) => {
+                // Non-finite particles are left out, as the CPU renderer skips them.
+                let instances: Vec<[f32; 3]> = match scene.scalars {
+                    Some(scalars) => scene
+                        .positions
+                        .par_iter()
+                        .zip(scalars.par_iter())
+                        .filter(|(p, _)| p.is_finite())
+                        .map(|(p, &s)| [p.x, p.y, frame.sanitize(s)])
+                        .collect(),
+                    None => scene
+                        .positions
+                        .par_iter()
+                        .filter(|p| p.is_finite())
+                        .map(|p| [p.x, p.y, 0.0])
+                        .collect(),
+                };
+                let buffer = self
+                    .particles
+                    .upload(&self.device, &self.queue, bytemuck::cast_slice(&instances))
+                    .clone();
+                (buffer, instances.len() as u32)
+            }
+            // Parked (non-finite) particles are drawn off the target.
+            Instances::Device(particles, mode) => (
+                self.record_device(&mut encoder, frame, particles, mode),
+                particles.count,
+            ),
         };
-        let particle_count = instances.len() as u32;
-        let particles = self
-            .particles
-            .upload(&self.device, &self.queue, bytemuck::cast_slice(&instances))
-            .clone();
         let segments = self
             .segments
             .upload(
@@ -748,11 +1310,6 @@ impl GpuRenderer {
 
         let field =
             (frame.mode == Mode::Surface).then(|| self.field_view(frame.width, frame.height));
-        let mut encoder = self
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("sph-render frame"),
-            });
         let [x0, y0, x1, y1] = frame.viewport;
         if let Some((field_view, _)) = &field {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -836,6 +1393,30 @@ impl GpuRenderer {
     }
 }
 
+/// Whether drawing `particles` with `style` needs the extent of their scalar.
+fn needs_extent(style: &Style, particles: &DeviceParticles<'_>) -> bool {
+    particles.scalar.is_some() && !matches!(style.range, Range::Fixed { .. })
+}
+
+/// One compute pass of `pipeline` over `count` particles: workgroups of 64
+/// in rows of at most 65535 (the shaders' particle index).
+fn dispatch(
+    encoder: &mut wgpu::CommandEncoder,
+    pipeline: &wgpu::ComputePipeline,
+    bind_group: &wgpu::BindGroup,
+    count: u32,
+) {
+    const ROW: u32 = 65535;
+    let groups = count.div_ceil(64);
+    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+        label: Some("sph-render device particles"),
+        timestamp_writes: None,
+    });
+    pass.set_pipeline(pipeline);
+    pass.set_bind_group(0, bind_group, &[]);
+    pass.dispatch_workgroups(groups.min(ROW), groups.div_ceil(ROW), 1);
+}
+
 /// The clear colour as the attachment stores it (linear for sRGB targets).
 fn clear_color(c: [f32; 4], linear: bool) -> wgpu::Color {
     let channel = |v: f32| {
@@ -915,6 +1496,55 @@ mod tests {
         assert_eq!(padded_bytes_per_row(65), 512);
         assert_eq!(padded_bytes_per_row(1920), 7680);
         assert_eq!(padded_bytes_per_row(1), 256);
+    }
+
+    /// `order_key` of `device_range.wgsl`, restated.
+    fn order_key(x: f32) -> u32 {
+        let bits = if x == 0.0 { 0 } else { x.to_bits() };
+        if bits & 0x8000_0000 != 0 {
+            !bits
+        } else {
+            bits | 0x8000_0000
+        }
+    }
+
+    #[test]
+    fn order_keys_sort_as_the_floats_and_invert() {
+        let values = [
+            -f32::MAX,
+            -1e3,
+            -1.0,
+            -1e-40,
+            -0.0,
+            0.0,
+            1e-40,
+            1.0,
+            2.5,
+            f32::MAX,
+        ];
+        for pair in values.windows(2) {
+            assert!(order_key(pair[0]) <= order_key(pair[1]), "{pair:?}");
+        }
+        for v in values {
+            let back = key_value(order_key(v));
+            assert_eq!(back, v);
+            assert!(v != 0.0 || back.is_sign_positive(), "-0 counts as +0");
+        }
+        assert_eq!(extent_of(EXTENT_EMPTY[..2].try_into().unwrap()), None);
+        assert_eq!(
+            extent_of([order_key(-2.0), order_key(3.0)]),
+            Some([-2.0, 3.0])
+        );
+    }
+
+    #[test]
+    fn device_params_match_the_wgsl_layout() {
+        // u32 × 4, vec2 at 16, two f32: 32 bytes; the range the unpack
+        // pass writes lands on `Globals.range_min` and `range_inv_span`.
+        assert_eq!(size_of::<DeviceParams>(), 32);
+        assert_eq!(std::mem::offset_of!(DeviceParams, park), 16);
+        assert_eq!(std::mem::offset_of!(Globals, range_min), 48);
+        assert_eq!(std::mem::offset_of!(Globals, range_inv_span), 52);
     }
 
     #[test]

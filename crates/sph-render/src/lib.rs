@@ -21,7 +21,13 @@
 //!   path to.
 //!
 //! The input is plain slices ([`Scene`]): positions, an optional scalar per
-//! particle, walls, a world rectangle. The crate knows no solver.
+//! particle, walls, a world rectangle. The crate knows no solver. A
+//! simulation that keeps its particles on the renderer's device hands its
+//! buffers over instead ([`DeviceParticles`]: one `[x, y, vx, vy]` and one
+//! `[density, pressure, _, _]` per particle, coloured by a [`DeviceScalar`]),
+//! and [`GpuRenderer::render_to_view_from_device`] draws them with no
+//! readback of the particles: a compute pass packs them into the instances
+//! the slices would give, so the picture is the same.
 //!
 //! ```
 //! use glam::Vec2;
@@ -72,7 +78,7 @@ pub use colormap::{Colormap, LUT_SIZE, Range, lookup};
 pub use cpu::CpuRenderer;
 pub use error::RenderError;
 pub use frame::Camera;
-pub use gpu::{GpuContext, GpuOptions, GpuRenderer};
+pub use gpu::{DeviceParticles, DeviceScalar, GpuContext, GpuOptions, GpuRenderer};
 pub use image;
 pub use scene::{Color, ColorBarSource, Mode, Rect, Scene, Style, SurfaceStyle, Wall};
 pub use wgpu;

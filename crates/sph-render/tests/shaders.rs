@@ -1,7 +1,7 @@
-//! Every `shaders/*.wgsl` pipeline file, prefixed with `common.wgsl` exactly
-//! as the renderer does, parses and validates with naga (the WGSL front end
-//! wgpu uses), so a broken shader fails CI before any GPU sees it. An
-//! unreadable or empty folder fails too.
+//! Every `shaders/*.wgsl` pipeline file (render or compute), prefixed with
+//! `common.wgsl` exactly as the renderer does, parses and validates with
+//! naga (the WGSL front end wgpu uses), so a broken shader fails CI before
+//! any GPU sees it. An unreadable or empty folder fails too.
 
 use std::path::Path;
 
@@ -37,7 +37,17 @@ fn every_shader_parses_and_validates() {
                 e.emit_to_string_with_path(&source, &path.display().to_string())
             );
         }
-        for entry_point in ["vs_main", "fs_main"] {
+        // Render pipelines have `vs_main` and `fs_main`; compute passes `cs_main`.
+        let compute = module
+            .entry_points
+            .iter()
+            .any(|e| e.stage == naga::ShaderStage::Compute);
+        let entry_points: &[&str] = if compute {
+            &["cs_main"]
+        } else {
+            &["vs_main", "fs_main"]
+        };
+        for &entry_point in entry_points {
             assert!(
                 module.entry_points.iter().any(|e| e.name == entry_point),
                 "{} has no `{entry_point}`",
@@ -54,6 +64,8 @@ fn every_shader_parses_and_validates() {
     checked.sort();
     // The renderer include_str!s exactly these; a missing one fails here by name.
     for expected in [
+        "device_range.wgsl",
+        "device_unpack.wgsl",
         "overlay.wgsl",
         "particles.wgsl",
         "surface_shade.wgsl",
