@@ -17,6 +17,17 @@ pub enum RenderError {
         /// The backends that were searched, as wgpu names them.
         backends: String,
     },
+    /// No adapter can present to the window ([`crate::GpuContext::for_window`]).
+    #[error(
+        "no GPU adapter can present to this window (tried {tried}). Install a driver that can: \
+         on Debian/Ubuntu `apt-get install -y mesa-vulkan-drivers` gives lavapipe (software \
+         Vulkan), which presents to X11 windows; with Mesa's EGL and GL (`libegl1 \
+         libgl1-mesa-dri`) try `WGPU_BACKEND=gl`. Check that DISPLAY names a running X server"
+    )]
+    NoPresenter {
+        /// Each set of backends tried and what it found.
+        tried: String,
+    },
     /// The adapter refused to create a device.
     #[error("the adapter `{adapter}` could not create a device: {reason}")]
     NoDevice {

@@ -115,22 +115,93 @@ impl GpuContext {
                     backends: format!("{backends:?}"),
                 })?,
         };
-        let (device, queue) = adapter
-            .request_device(&wgpu::DeviceDescriptor {
-                label: Some("sph-render"),
-                required_limits: adapter.limits(),
-                ..Default::default()
-            })
-            .await
-            .map_err(|e| RenderError::NoDevice {
-                adapter: adapter.get_info().name,
-                reason: e.to_string(),
-            })?;
+        let (device, queue) = request_device(&adapter).await?;
         Ok(Self {
             instance,
             adapter,
             device,
             queue,
+        })
+    }
+
+    /// A context for drawing into a window: for each set of backends in
+    /// turn ([`present_plan`]: those of `options` or `WGPU_BACKEND`, then GL
+    /// alone), an instance that knows the window's display (GL needs it to
+    /// present), the window's surface, and the best adapter that can present
+    /// to it ([`choose_presenter`]). Returns the context and the surface,
+    /// unconfigured.
+    ///
+    /// `display` is the window system's connection (winit's
+    /// `OwnedDisplayHandle`), `window` the window (e.g. an `Arc<Window>`).
+    ///
+    /// # Errors
+    /// [`RenderError::NoPresenter`] (listing each adapter and why it was not
+    /// taken, and naming what to install) or [`RenderError::NoDevice`].
+    pub fn for_window<D, W>(
+        options: &GpuOptions,
+        display: D,
+        window: W,
+    ) -> Result<(Self, wgpu::Surface<'static>), RenderError>
+    where
+        D: wgpu::rwh::HasDisplayHandle + std::fmt::Debug + Clone + Send + Sync + 'static,
+        W: Into<wgpu::SurfaceTarget<'static>> + Clone,
+    {
+        pollster::block_on(Self::create_for_window(options, display, window))
+    }
+
+    async fn create_for_window<D, W>(
+        options: &GpuOptions,
+        display: D,
+        window: W,
+    ) -> Result<(Self, wgpu::Surface<'static>), RenderError>
+    where
+        D: wgpu::rwh::HasDisplayHandle + std::fmt::Debug + Clone + Send + Sync + 'static,
+        W: Into<wgpu::SurfaceTarget<'static>> + Clone,
+    {
+        let from_env = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+        let first = options.backends.unwrap_or(from_env.backends);
+        let mut tried = Vec::new();
+        for backends in present_plan(first) {
+            let mut descriptor = wgpu::InstanceDescriptor::new_with_display_handle_from_env(
+                Box::new(display.clone()),
+            );
+            descriptor.backends = backends;
+            let instance = wgpu::Instance::new(descriptor);
+            let surface = match instance.create_surface(window.clone()) {
+                Ok(surface) => surface,
+                Err(e) => {
+                    tried.push(format!("{}: no surface ({e})", backend_names(backends)));
+                    continue;
+                }
+            };
+            let adapters = instance.enumerate_adapters(backends).await;
+            let candidates: Vec<AdapterCandidate> = adapters
+                .iter()
+                .map(|a| AdapterCandidate::new(&a.get_info(), a.is_surface_supported(&surface)))
+                .collect();
+            let Some(index) = choose_presenter(&candidates, options.low_power) else {
+                tried.push(format!(
+                    "{}: {}",
+                    backend_names(backends),
+                    describe_candidates(&candidates)
+                ));
+                continue;
+            };
+            let adapter = adapters
+                .into_iter()
+                .nth(index)
+                .expect("chosen from the list");
+            let (device, queue) = request_device(&adapter).await?;
+            let context = Self {
+                instance,
+                adapter,
+                device,
+                queue,
+            };
+            return Ok((context, surface));
+        }
+        Err(RenderError::NoPresenter {
+            tried: tried.join("; "),
         })
     }
 
@@ -142,6 +213,135 @@ impl GpuContext {
             info.name, info.backend, info.device_type, info.driver, info.driver_info
         )
     }
+}
+
+/// A device with the adapter's own limits.
+async fn request_device(
+    adapter: &wgpu::Adapter,
+) -> Result<(wgpu::Device, wgpu::Queue), RenderError> {
+    adapter
+        .request_device(&wgpu::DeviceDescriptor {
+            label: Some("sph-render"),
+            required_limits: adapter.limits(),
+            ..Default::default()
+        })
+        .await
+        .map_err(|e| RenderError::NoDevice {
+            adapter: adapter.get_info().name,
+            reason: e.to_string(),
+        })
+}
+
+/// The backend sets [`GpuContext::for_window`] tries, in order: `first`,
+/// then GL alone when `first` is not GL alone (EGL/llvmpipe presents where
+/// no Vulkan driver is installed; a GL adapter found beside another backend
+/// is tried again on its own instance).
+pub fn present_plan(first: wgpu::Backends) -> Vec<wgpu::Backends> {
+    let mut plan = vec![first];
+    if first != wgpu::Backends::GL {
+        plan.push(wgpu::Backends::GL);
+    }
+    plan
+}
+
+fn backend_names(backends: wgpu::Backends) -> String {
+    if backends == wgpu::Backends::all() {
+        return "all backends".into();
+    }
+    let names: Vec<&str> = [
+        (wgpu::Backends::VULKAN, "Vulkan"),
+        (wgpu::Backends::GL, "GL"),
+        (wgpu::Backends::METAL, "Metal"),
+        (wgpu::Backends::DX12, "DX12"),
+        (wgpu::Backends::BROWSER_WEBGPU, "WebGPU"),
+    ]
+    .into_iter()
+    .filter(|(b, _)| backends.contains(*b))
+    .map(|(_, name)| name)
+    .collect();
+    if names.is_empty() {
+        "no backend".into()
+    } else {
+        names.join("+")
+    }
+}
+
+/// What [`choose_presenter`] knows of an adapter.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct AdapterCandidate {
+    /// The adapter's name (e.g. `llvmpipe (LLVM 15.0.6, 256 bits)`).
+    pub name: String,
+    /// Its backend.
+    pub backend: wgpu::Backend,
+    /// Its device type.
+    pub device_type: wgpu::DeviceType,
+    /// Whether it can present to the window's surface.
+    pub presents: bool,
+}
+
+impl AdapterCandidate {
+    /// The candidate of an adapter.
+    pub fn new(info: &wgpu::AdapterInfo, presents: bool) -> Self {
+        Self {
+            name: info.name.clone(),
+            backend: info.backend,
+            device_type: info.device_type,
+            presents,
+        }
+    }
+
+    /// A software rasteriser (lavapipe, llvmpipe, SwiftShader, WARP).
+    pub fn is_software(&self) -> bool {
+        let name = self.name.to_ascii_lowercase();
+        self.device_type == wgpu::DeviceType::Cpu
+            || ["llvmpipe", "lavapipe", "softpipe", "swiftshader", "warp"]
+                .iter()
+                .any(|s| name.contains(s))
+    }
+}
+
+/// The adapter to draw into a window with: among those that can present,
+/// a discrete GPU, then an integrated one (the other way round with
+/// `low_power`), then a virtual one, then any other, software last; the
+/// listing order (Vulkan before GL) among equals. `None` when none presents.
+pub fn choose_presenter(candidates: &[AdapterCandidate], low_power: bool) -> Option<usize> {
+    let rank = |c: &AdapterCandidate| {
+        if c.is_software() {
+            return 4;
+        }
+        match c.device_type {
+            wgpu::DeviceType::DiscreteGpu => u8::from(low_power),
+            wgpu::DeviceType::IntegratedGpu => u8::from(!low_power),
+            wgpu::DeviceType::VirtualGpu => 2,
+            _ => 3,
+        }
+    };
+    candidates
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| c.presents)
+        .min_by_key(|(i, c)| (rank(c), *i))
+        .map(|(i, _)| i)
+}
+
+/// `llvmpipe (Gl, Cpu): cannot present; …`, or `no adapter`.
+fn describe_candidates(candidates: &[AdapterCandidate]) -> String {
+    if candidates.is_empty() {
+        return "no adapter".into();
+    }
+    candidates
+        .iter()
+        .map(|c| {
+            format!(
+                "{} ({:?}, {:?}){}",
+                c.name,
+                c.backend,
+                c.device_type,
+                if c.presents { "" } else { ": cannot present" }
+            )
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// Uniforms of every pipeline: layout shared with the `Globals` struct of the shaders.
@@ -1535,6 +1735,134 @@ mod tests {
             extent_of([order_key(-2.0), order_key(3.0)]),
             Some([-2.0, 3.0])
         );
+    }
+
+    fn candidate(
+        name: &str,
+        backend: wgpu::Backend,
+        kind: wgpu::DeviceType,
+        presents: bool,
+    ) -> AdapterCandidate {
+        AdapterCandidate {
+            name: name.into(),
+            backend,
+            device_type: kind,
+            presents,
+        }
+    }
+
+    /// The machine of the report: GL/llvmpipe only. Without the display
+    /// handle its adapter could not present; with it, it is taken.
+    #[test]
+    fn the_presenter_is_the_best_adapter_that_can_present() {
+        use wgpu::{Backend, DeviceType};
+        let llvmpipe = |presents| {
+            candidate(
+                "llvmpipe (LLVM 15.0.6, 256 bits)",
+                Backend::Gl,
+                DeviceType::Cpu,
+                presents,
+            )
+        };
+        assert_eq!(choose_presenter(&[llvmpipe(false)], false), None);
+        assert_eq!(choose_presenter(&[llvmpipe(true)], false), Some(0));
+        assert_eq!(choose_presenter(&[], false), None);
+        let machine = [
+            candidate(
+                "llvmpipe (LLVM 15.0.6, 256 bits)",
+                Backend::Vulkan,
+                DeviceType::Cpu,
+                true,
+            ),
+            candidate(
+                "Intel(R) UHD Graphics",
+                Backend::Vulkan,
+                DeviceType::IntegratedGpu,
+                true,
+            ),
+            candidate(
+                "NVIDIA GeForce RTX 4070",
+                Backend::Vulkan,
+                DeviceType::DiscreteGpu,
+                false,
+            ),
+            candidate(
+                "NVIDIA GeForce RTX 4070",
+                Backend::Gl,
+                DeviceType::DiscreteGpu,
+                true,
+            ),
+            candidate(
+                "Intel(R) UHD Graphics",
+                Backend::Gl,
+                DeviceType::IntegratedGpu,
+                true,
+            ),
+        ];
+        assert_eq!(
+            choose_presenter(&machine, false),
+            Some(3),
+            "the discrete GPU that presents"
+        );
+        assert_eq!(
+            choose_presenter(&machine, true),
+            Some(1),
+            "low power: integrated, Vulkan first"
+        );
+        let software = [
+            candidate("llvmpipe", Backend::Gl, DeviceType::Other, true),
+            candidate("lavapipe", Backend::Vulkan, DeviceType::Cpu, true),
+        ];
+        assert_eq!(
+            choose_presenter(&software, false),
+            Some(0),
+            "listing order among software"
+        );
+        assert!(software[0].is_software(), "by name on GL");
+    }
+
+    #[test]
+    fn the_plan_tries_gl_alone_after_the_requested_backends() {
+        use wgpu::Backends;
+        assert_eq!(
+            present_plan(Backends::all()),
+            vec![Backends::all(), Backends::GL]
+        );
+        assert_eq!(
+            present_plan(Backends::VULKAN),
+            vec![Backends::VULKAN, Backends::GL]
+        );
+        assert_eq!(present_plan(Backends::GL), vec![Backends::GL]);
+        assert_eq!(backend_names(Backends::VULKAN | Backends::GL), "Vulkan+GL");
+        assert_eq!(backend_names(Backends::all()), "all backends");
+    }
+
+    /// What a user without a presenting driver reads: what was found, what
+    /// to install, what to try.
+    #[test]
+    fn no_presenter_names_the_package_and_the_variable() {
+        let tried = format!(
+            "all backends: {}; GL: no adapter",
+            describe_candidates(&[candidate(
+                "llvmpipe (LLVM 15.0.6, 256 bits)",
+                wgpu::Backend::Gl,
+                wgpu::DeviceType::Cpu,
+                false
+            )])
+        );
+        let message = RenderError::NoPresenter { tried }.to_string();
+        for needle in [
+            "llvmpipe (LLVM 15.0.6, 256 bits) (Gl, Cpu): cannot present",
+            "GL: no adapter",
+            "apt-get install -y mesa-vulkan-drivers",
+            "WGPU_BACKEND=gl",
+            "DISPLAY",
+        ] {
+            assert!(
+                message.contains(needle),
+                "{needle:?} missing from: {message}"
+            );
+        }
     }
 
     #[test]

@@ -78,7 +78,10 @@ pub use colormap::{Colormap, LUT_SIZE, Range, lookup};
 pub use cpu::CpuRenderer;
 pub use error::RenderError;
 pub use frame::Camera;
-pub use gpu::{DeviceParticles, DeviceScalar, GpuContext, GpuOptions, GpuRenderer};
+pub use gpu::{
+    AdapterCandidate, DeviceParticles, DeviceScalar, GpuContext, GpuOptions, GpuRenderer,
+    choose_presenter, present_plan,
+};
 pub use image;
 pub use scene::{Color, ColorBarSource, Mode, Rect, Scene, Style, SurfaceStyle, Wall};
 pub use wgpu;
