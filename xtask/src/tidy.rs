@@ -57,6 +57,7 @@ mod tests {
             "sph-cli",
             &[
                 "sph-solver",
+                "sph-gpu",
                 "sph-render",
                 "sph-heart",
                 "glam",

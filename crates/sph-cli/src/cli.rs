@@ -48,6 +48,9 @@ enum Command {
         /// Override a field by its dotted path, e.g. `fluid.dx=0.01`.
         #[arg(long = "set", value_name = "PATH=VALUE")]
         set: Vec<String>,
+        /// Where to simulate: `gpu` steps on the window's GPU and draws from its buffers; `auto` takes the GPU on a real (not software) adapter.
+        #[arg(long, value_enum, default_value_t)]
+        backend: crate::view::Backend,
     },
     /// List the built-in scenes and examples, or print one as a commented template.
     Scenes {
@@ -152,14 +155,18 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
             quiet,
             threads,
         } => resume_command(&dir, end_time, beats, quiet, threads),
-        Command::View { scene, set } => {
+        Command::View {
+            scene,
+            set,
+            backend,
+        } => {
             let scene = scene.unwrap_or_else(|| "dam_break".into());
             let (text, source) = read_scene(&scene)?;
             let file = config::load(&text, &source, &set)?;
             scenes::check_memory(&file)?;
             set_threads(file.run.threads)?;
             let for_build = file.clone();
-            crate::view::view(file, move || scenario(&for_build))?;
+            crate::view::view(file, backend, move || scenario(&for_build))?;
             Ok(ExitCode::SUCCESS)
         }
         Command::Scenes { show: Some(name) } => {

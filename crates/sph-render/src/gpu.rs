@@ -170,7 +170,13 @@ impl GpuContext {
             let surface = match instance.create_surface(window.clone()) {
                 Ok(surface) => surface,
                 Err(e) => {
-                    tried.push(format!("{}: no surface ({e})", backend_names(backends)));
+                    // wgpu ends this one with the (empty) map of backend errors.
+                    let reason = e.to_string();
+                    let reason = reason.trim_end_matches(": {}");
+                    tried.push(format!(
+                        "{}: no surface ({reason})",
+                        backend_names(backends)
+                    ));
                     continue;
                 }
             };
