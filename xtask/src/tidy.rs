@@ -57,9 +57,9 @@ mod tests {
             "sph-cli",
             &[
                 "sph-solver",
+                "sph-gpu",
                 "sph-render",
                 "sph-heart",
-                "sph-gpu",
                 "glam",
                 "rayon",
                 "image",

@@ -173,13 +173,14 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
             scenes::check_memory(&file)?;
             set_threads(file.run.threads)?;
             let for_build = file.clone();
-            // `auto` is decided (and explained) once; a reset rebuilds on that backend.
-            let backend = std::cell::Cell::new(file.run.backend);
-            crate::view::view(file, move || {
-                let sim = scenario_on(&for_build, backend.get())?;
-                backend.set(sim.backend());
-                Ok(sim)
-            })?;
+            // `run.backend` (or `--backend`) picks where the view simulates;
+            // the view decides `auto` itself (the GPU on the window's device).
+            let backend = match file.run.backend {
+                config::Backend::Cpu => crate::view::Backend::Cpu,
+                config::Backend::Gpu => crate::view::Backend::Gpu,
+                config::Backend::Auto => crate::view::Backend::Auto,
+            };
+            crate::view::view(file, backend, move || scenario(&for_build))?;
             Ok(ExitCode::SUCCESS)
         }
         Command::Scenes { show: Some(name) } => {

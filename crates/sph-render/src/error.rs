@@ -17,6 +17,17 @@ pub enum RenderError {
         /// The backends that were searched, as wgpu names them.
         backends: String,
     },
+    /// No adapter can present to the window ([`crate::GpuContext::for_window`]).
+    #[error(
+        "no GPU adapter can present to this window (tried {tried}). Install a driver that can: \
+         on Debian/Ubuntu `apt-get install -y mesa-vulkan-drivers` gives lavapipe (software \
+         Vulkan), which presents to X11 windows; with Mesa's EGL and GL (`libegl1 \
+         libgl1-mesa-dri`) try `WGPU_BACKEND=gl`. Check that DISPLAY names a running X server"
+    )]
+    NoPresenter {
+        /// Each set of backends tried and what it found.
+        tried: String,
+    },
     /// The adapter refused to create a device.
     #[error("the adapter `{adapter}` could not create a device: {reason}")]
     NoDevice {
@@ -74,6 +85,14 @@ pub enum RenderError {
     UnsupportedFormat {
         /// The format given, as wgpu prints it.
         format: String,
+    },
+    /// A device buffer given as particles ([`crate::DeviceParticles`]) cannot be drawn from.
+    #[error("the device particles' {what} buffer cannot be drawn from: {reason}")]
+    DeviceBuffer {
+        /// Which buffer (`state` or `fluid`).
+        what: &'static str,
+        /// What is wrong with it.
+        reason: String,
     },
     /// Reading the rendered image back from the GPU failed.
     #[error("reading the frame back from the GPU failed: {0}")]
