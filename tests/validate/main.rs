@@ -1,16 +1,23 @@
-//! `validate [--quick] [--out DIR] [--case NAME] [--skip NAME,…]`: runs every validation case (or one), prints the
-//! table, writes CSVs, plots and `results.md` under DIR (default
+//! `validate [--quick] [--out DIR] [--case NAME] [--skip NAME,…] [--backend cpu|gpu|both]`: runs every
+//! validation case (or one), prints the table, writes CSVs, plots and `results.md` under DIR (default
 //! `target/validation`), and exits non-zero when a metric fails.
+//!
+//! `--backend gpu` runs the cases the GPU backend can run (hydrostatic, dam_break, poiseuille,
+//! couette, taylor_green) on `sph-gpu`, `both` on both (rows `NAME` and `NAME [gpu]`, same metrics
+//! and tolerances); the others run on the CPU, said so under the table. `--skip NAME[gpu]` leaves out
+//! only the GPU run of NAME. Without an adapter the GPU runs are skipped, unless
+//! `SPH_RENDER_REQUIRE_GPU` is set (CI): then each is a failed row.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use sph_tests::validation::{Settings, markdown, run_all, table, write_atomic};
+use sph_tests::validation::{Backends, Settings, markdown, run_all, table, write_atomic};
 
 fn main() -> ExitCode {
     let mut quick = false;
     let mut only: Option<String> = None;
     let mut skip: Vec<String> = Vec::new();
+    let mut backends = Backends::Cpu;
     let mut out = PathBuf::from("target/validation");
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
@@ -39,15 +46,22 @@ fn main() -> ExitCode {
                     return ExitCode::from(2);
                 }
             },
+            "--backend" => match args.next().as_deref().and_then(Backends::parse) {
+                Some(b) => backends = b,
+                None => {
+                    eprintln!("validate: --backend needs cpu, gpu or both");
+                    return ExitCode::from(2);
+                }
+            },
             "-h" | "--help" => {
                 println!(
-                    "usage: validate [--quick] [--out DIR] [--case NAME] [--skip NAME[,NAME…]]"
+                    "usage: validate [--quick] [--out DIR] [--case NAME] [--skip NAME[,NAME…]] [--backend cpu|gpu|both]\n  --skip NAME[gpu] leaves out only the GPU run of NAME"
                 );
                 return ExitCode::SUCCESS;
             }
             other => {
                 eprintln!(
-                    "validate: unknown argument `{other}` (expected --quick, --out DIR or --case NAME)"
+                    "validate: unknown argument `{other}` (expected --quick, --out DIR, --case NAME, --skip NAMES or --backend cpu|gpu|both)"
                 );
                 return ExitCode::from(2);
             }
@@ -65,18 +79,29 @@ fn main() -> ExitCode {
         out: out.clone(),
         only,
         skip,
+        backends,
     };
     let start = std::time::Instant::now();
-    let rows = run_all(&settings);
-    let text = table(&rows);
+    let outcome = run_all(&settings);
+    let rows = &outcome.rows;
+    let text = table(rows);
     println!("{text}");
+    let notes: String = outcome.notes.iter().map(|n| format!("- {n}\n")).collect();
+    if !notes.is_empty() {
+        println!("{notes}");
+    }
     let failed = rows.iter().filter(|r| !r.pass).count();
     let mode = if quick { "quick" } else { "full" };
     let report = format!(
-        "Validation ({mode}), {:.0} s, {} metrics, {failed} failed.\n\n{}",
+        "Validation ({mode}), {:.0} s, {} metrics, {failed} failed.\n\n{}{}",
         start.elapsed().as_secs_f64(),
         rows.len(),
-        markdown(&rows)
+        markdown(rows),
+        if notes.is_empty() {
+            String::new()
+        } else {
+            format!("\n{notes}")
+        }
     );
     if let Err(e) = write_atomic(&out.join("results.md"), &report) {
         eprintln!("validate: cannot write results.md: {e}");

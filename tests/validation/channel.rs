@@ -4,10 +4,13 @@
 use std::f64::consts::PI;
 use std::fmt::Write as _;
 
-use sph_solver::{Solver, SolverError, scene};
+use sph_solver::scene;
 
 use super::plot::{Series, line_plot};
-use super::{Row, Settings, Tolerance, invariants, read_reference, rms, write_atomic};
+use super::{
+    Backend, CaseError, Row, Settings, Tolerance, invariants, read_reference, rms, simulation,
+    write_atomic,
+};
 
 const WIDTH: f64 = 1e-3;
 const NU: f64 = 1e-6;
@@ -44,8 +47,14 @@ fn couette_exact(y: f64, t: f64) -> f64 {
     steady + transient
 }
 
-fn run_channel(settings: &Settings, case: &str, couette: bool) -> Result<Vec<Row>, SolverError> {
-    let dir = settings.case_dir(case);
+fn run_channel(
+    settings: &Settings,
+    backend: Backend<'_>,
+    name: &str,
+    couette: bool,
+) -> Result<Vec<Row>, CaseError> {
+    let case = &backend.case(name);
+    let dir = settings.case_dir(&backend.folder(name));
     let exact: fn(f64, f64) -> f64 = if couette {
         couette_exact
     } else {
@@ -88,7 +97,7 @@ fn run_channel(settings: &Settings, case: &str, couette: bool) -> Result<Vec<Row
     } else {
         scene::poiseuille(dx)
     };
-    let mut solver = Solver::new(scene)?;
+    let mut solver = simulation(scene, backend)?;
     let (count, mass) = (solver.particles().len(), solver.total_mass());
     let mut csv = String::from(
         "# start-up channel flow: y (m), SPH u (m/s, row average), exact u (m/s)\nt,y,u_sph,u_exact\n",
@@ -98,12 +107,8 @@ fn run_channel(settings: &Settings, case: &str, couette: bool) -> Result<Vec<Row
         solver.run_until(t)?;
         // Row averages of u_x: the lattice rows sit at (k + 1/2) dx.
         let mut sums = vec![(0.0f64, 0.0f64, 0usize); rows_across];
-        for (x, v) in solver
-            .particles()
-            .positions()
-            .iter()
-            .zip(solver.particles().velocities())
-        {
+        let particles = solver.particles();
+        for (x, v) in particles.positions.iter().zip(particles.velocities) {
             let row = (f64::from(x.y) / f64::from(dx)).floor();
             if (0.0..rows_across as f64).contains(&row) {
                 let s = &mut sums[row as usize];
@@ -152,13 +157,14 @@ fn run_channel(settings: &Settings, case: &str, couette: bool) -> Result<Vec<Row
             .collect();
         plot.push(Series::line(format!("exact t = {t} s"), fine).colored(k));
     }
-    rows.extend(invariants(case, &solver, count, mass));
+    rows.extend(invariants(case, &*solver, count, mass));
     let _ = write_atomic(&dir.join("profiles.csv"), &csv);
     line_plot(
         &dir.join("profiles.png"),
         &format!(
-            "{} start-up, dx = L/{rows_across}",
-            if couette { "Couette" } else { "Poiseuille" }
+            "{} start-up, dx = L/{rows_across}{}",
+            if couette { "Couette" } else { "Poiseuille" },
+            if backend.is_gpu() { " (GPU)" } else { "" }
         ),
         "u / u_max",
         "y/L",
@@ -168,11 +174,17 @@ fn run_channel(settings: &Settings, case: &str, couette: bool) -> Result<Vec<Row
 }
 
 /// Poiseuille start-up.
-pub(super) fn run_poiseuille(settings: &Settings) -> Result<Vec<Row>, SolverError> {
-    run_channel(settings, "poiseuille", false)
+pub(super) fn run_poiseuille(
+    settings: &Settings,
+    backend: Backend<'_>,
+) -> Result<Vec<Row>, CaseError> {
+    run_channel(settings, backend, "poiseuille", false)
 }
 
 /// Couette start-up.
-pub(super) fn run_couette(settings: &Settings) -> Result<Vec<Row>, SolverError> {
-    run_channel(settings, "couette", true)
+pub(super) fn run_couette(
+    settings: &Settings,
+    backend: Backend<'_>,
+) -> Result<Vec<Row>, CaseError> {
+    run_channel(settings, backend, "couette", true)
 }

@@ -4,20 +4,25 @@
 use std::fmt::Write as _;
 
 use sph_solver::scene::hydrostatic_tank;
-use sph_solver::{FluidParameters, PressureForce, Scene, Solver, SolverError};
+use sph_solver::{FluidParameters, PressureForce, Scene};
 
 use super::plot::{Series, line_plot};
-use super::{Row, Settings, Tolerance, invariants, write_atomic};
+use super::{Backend, CaseError, Row, Settings, Sim, Tolerance, invariants, simulation, write_atomic};
 
 /// A probe: mean height (m), SPH pressure (Pa), reference pressure (Pa).
 type Probe = (f64, f64, f64);
 
-/// The settled solver, its probes, and the initial particle count and mass.
-type Settled = (Solver, Vec<Probe>, usize, f64);
+/// The settled simulation, its probes, and the initial particle count and mass.
+type Settled = (Sim, Vec<Probe>, usize, f64);
 
 /// Probe bins: `(y, p_sim, p_ref)` averaged over the last `window` seconds.
-fn settle_and_probe(scene: Scene, settle: f64, window: f64) -> Result<Settled, SolverError> {
-    let mut solver = Solver::new(scene)?;
+fn settle_and_probe(
+    scene: Scene,
+    backend: Backend<'_>,
+    settle: f64,
+    window: f64,
+) -> Result<Settled, CaseError> {
+    let mut solver = simulation(scene, backend)?;
     let (count, mass) = (solver.particles().len(), solver.total_mass());
     solver.run_until(settle)?;
     let p = *solver.parameters();
@@ -27,18 +32,20 @@ fn settle_and_probe(scene: Scene, settle: f64, window: f64) -> Result<Settled, S
         f64::from(p.rest_density),
         f64::from(-p.gravity.y),
     );
-    let width = f64::from(solver.boundaries().walls()[0].vertices()[1].x);
+    let walls = solver.walls();
+    let width = f64::from(walls[0].vertices[1].x);
     // Bins two lattice rows high, so that each holds whole rows.
     let bin_height = 2.0 * dx;
-    let bins =
-        (f64::from(solver.boundaries().walls()[0].vertices()[2].y) / bin_height).ceil() as usize;
+    let bins = (f64::from(walls[0].vertices[2].y) / bin_height).ceil() as usize;
     let mut sums = vec![(0.0f64, 0.0f64, 0usize); bins];
     let mut surface_sum = 0.0;
     let mut samples = 0usize;
     let end = settle + window;
     let mut next = settle;
     while solver.time() < end {
-        solver.step()?;
+        // Exactly the steps of a step-by-step loop that samples at the first
+        // step at or past `next` (the GPU in batches).
+        solver.step_until(next.min(end))?;
         if solver.time() < next {
             continue;
         }
@@ -46,12 +53,12 @@ fn settle_and_probe(scene: Scene, settle: f64, window: f64) -> Result<Settled, S
         let particles = solver.particles();
         // The free surface: mean height of the top row of particles plus dx/2.
         let top = particles
-            .positions()
+            .positions
             .iter()
             .map(|x| f64::from(x.y))
             .fold(f64::NEG_INFINITY, f64::max);
         let (row_sum, row_count) = particles
-            .positions()
+            .positions
             .iter()
             .map(|x| f64::from(x.y))
             .filter(|y| *y > top - 0.5 * dx)
@@ -59,7 +66,7 @@ fn settle_and_probe(scene: Scene, settle: f64, window: f64) -> Result<Settled, S
         let surface = row_sum / row_count as f64 + 0.5 * dx;
         surface_sum += surface;
         samples += 1;
-        for (x, pressure) in particles.positions().iter().zip(particles.pressures()) {
+        for (x, pressure) in particles.positions.iter().zip(particles.pressures) {
             let (x, y) = (f64::from(x.x), f64::from(x.y));
             if x < h || x > width - h || y < h || y > surface - h {
                 continue;
@@ -85,9 +92,9 @@ fn settle_and_probe(scene: Scene, settle: f64, window: f64) -> Result<Settled, S
 }
 
 /// Runs the hydrostatic case.
-pub(super) fn run(settings: &Settings) -> Result<Vec<Row>, SolverError> {
-    let case = "hydrostatic";
-    let dir = settings.case_dir(case);
+pub(super) fn run(settings: &Settings, backend: Backend<'_>) -> Result<Vec<Row>, CaseError> {
+    let case = &backend.case("hydrostatic");
+    let dir = settings.case_dir(&backend.folder("hydrostatic"));
     let (width, depth, dx, settle) = if settings.quick {
         (0.5, 0.5, 0.025, 6.0)
     } else {
@@ -96,7 +103,7 @@ pub(super) fn run(settings: &Settings) -> Result<Vec<Row>, SolverError> {
     let mut rows = Vec::new();
 
     let scene = hydrostatic_tank(width, depth, dx);
-    let (solver, probes, count, mass) = settle_and_probe(scene.clone(), settle, 1.0)?;
+    let (solver, probes, count, mass) = settle_and_probe(scene.clone(), backend, settle, 1.0)?;
     let p = *solver.parameters();
     let scale = f64::from(p.rest_density) * f64::from(-p.gravity.y) * f64::from(depth);
     let worst = probes
@@ -124,7 +131,7 @@ pub(super) fn run(settings: &Settings) -> Result<Vec<Row>, SolverError> {
         0.0,
         Tolerance::Report,
     ));
-    rows.extend(invariants(case, &solver, count, mass));
+    rows.extend(invariants(case, &*solver, count, mass));
 
     // The paper's force form (Eq. 12/17), everything else as the default,
     // so the difference is the force form alone.
@@ -136,7 +143,7 @@ pub(super) fn run(settings: &Settings) -> Result<Vec<Row>, SolverError> {
         ..scene
     };
     let (paper_solver, paper_probes, paper_count, paper_mass) =
-        settle_and_probe(paper, settle, 1.0)?;
+        settle_and_probe(paper, backend, settle, 1.0)?;
     // Pressure ratio in the lower half of the tank, where the hydrostatic part dominates.
     let ratios: Vec<f64> = paper_probes
         .iter()
@@ -152,7 +159,7 @@ pub(super) fn run(settings: &Settings) -> Result<Vec<Row>, SolverError> {
         Tolerance::Range(1.6, 2.5),
     ));
     rows.extend(
-        invariants("hydrostatic/paper", &paper_solver, paper_count, paper_mass)
+        invariants(case, &*paper_solver, paper_count, paper_mass)
             .into_iter()
             .map(|mut r| {
                 r.case = case.into();
@@ -182,7 +189,7 @@ pub(super) fn run(settings: &Settings) -> Result<Vec<Row>, SolverError> {
     let _ = write_atomic(&dir.join("profile.csv"), &csv);
     line_plot(
         &dir.join("profile.png"),
-        &format!("Hydrostatic tank, dx = {dx} m: pressure vs height"),
+        &format!("Hydrostatic tank, dx = {dx} m: pressure vs height{}", if backend.is_gpu() { " (GPU)" } else { "" }),
         "height y (m)",
         "pressure (Pa)",
         &[

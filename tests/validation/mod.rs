@@ -17,7 +17,8 @@ use std::fmt::Write as _;
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use sph_solver::{Solver, SolverError};
+use sph_gpu::{GpuContext, GpuError, GpuSolver};
+use sph_solver::{Scene, Simulation, Solver, SolverError, StepStats};
 
 /// How hard to run: `quick` for CI (coarse, minutes), full for the report.
 #[derive(Clone, Debug)]
@@ -30,6 +31,208 @@ pub struct Settings {
     pub only: Option<String>,
     /// Leave out the cases of these names.
     pub skip: Vec<String>,
+    /// Which backends run the cases the GPU backend can run.
+    pub backends: Backends,
+}
+
+/// Which backends `validate --backend` runs the GPU-capable cases on; the
+/// others (DFSPH, the heart) always run on the CPU.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Backends {
+    /// The CPU solver only (the default).
+    #[default]
+    Cpu,
+    /// The GPU solver only.
+    Gpu,
+    /// Both, the GPU rows after the CPU rows of each case.
+    Both,
+}
+
+impl Backends {
+    /// From its name on the command line.
+    pub fn parse(name: &str) -> Option<Self> {
+        match name {
+            "cpu" => Some(Self::Cpu),
+            "gpu" => Some(Self::Gpu),
+            "both" => Some(Self::Both),
+            _ => None,
+        }
+    }
+
+    fn cpu(self) -> bool {
+        self != Self::Gpu
+    }
+
+    fn gpu(self) -> bool {
+        self != Self::Cpu
+    }
+}
+
+/// The backend one run of a case steps on.
+#[derive(Clone, Copy, Debug)]
+pub enum Backend<'a> {
+    /// [`Solver`].
+    Cpu,
+    /// [`GpuSolver`] on this device.
+    Gpu(&'a GpuContext),
+}
+
+impl Backend<'_> {
+    /// The case's name in the table: `hydrostatic`, `hydrostatic [gpu]`.
+    pub fn case(self, case: &str) -> String {
+        match self {
+            Self::Cpu => case.into(),
+            Self::Gpu(_) => format!("{case} [gpu]"),
+        }
+    }
+
+    /// The output folder's name of a case: `hydrostatic`, `hydrostatic_gpu`.
+    pub fn folder(self, case: &str) -> String {
+        match self {
+            Self::Cpu => case.into(),
+            Self::Gpu(_) => format!("{case}_gpu"),
+        }
+    }
+
+    /// Whether this is the GPU.
+    pub fn is_gpu(self) -> bool {
+        matches!(self, Self::Gpu(_))
+    }
+}
+
+/// Why a case could not run.
+#[derive(Debug)]
+pub enum CaseError {
+    /// The scene or a step failed.
+    Solver(SolverError),
+    /// The GPU backend could not be set up.
+    Gpu(GpuError),
+}
+
+impl std::fmt::Display for CaseError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Solver(e) => e.fmt(f),
+            Self::Gpu(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for CaseError {}
+
+impl From<SolverError> for CaseError {
+    fn from(e: SolverError) -> Self {
+        Self::Solver(e)
+    }
+}
+
+impl From<GpuError> for CaseError {
+    fn from(e: GpuError) -> Self {
+        match e {
+            GpuError::Solver(e) => Self::Solver(e),
+            e => Self::Gpu(e),
+        }
+    }
+}
+
+/// A simulation on either backend, driven through [`Simulation`] (it
+/// dereferences to `dyn Simulation`), with batched stepping where the
+/// backend has it.
+pub struct Sim {
+    inner: Inner,
+}
+
+enum Inner {
+    Cpu(Box<Solver>),
+    Gpu(Box<GpuSolver>),
+}
+
+/// Builds `scene` on `backend`.
+///
+/// # Errors
+/// The scene's errors, or what the GPU backend lacks.
+pub fn simulation(scene: Scene, backend: Backend<'_>) -> Result<Sim, CaseError> {
+    Sim::from_solver(Solver::new(scene)?, backend)
+}
+
+impl Sim {
+    /// A built solver, on `backend` (copied to the device for the GPU).
+    ///
+    /// # Errors
+    /// What the GPU backend lacks, or a pipeline the device refuses.
+    pub fn from_solver(solver: Solver, backend: Backend<'_>) -> Result<Self, CaseError> {
+        let inner = match backend {
+            Backend::Cpu => Inner::Cpu(Box::new(solver)),
+            Backend::Gpu(ctx) => Inner::Gpu(Box::new(GpuSolver::from_solver(
+                solver,
+                ctx.clone(),
+            )?)),
+        };
+        Ok(Self { inner })
+    }
+
+    /// Steps while `time < end` (the CPU solver's `run_until`); the GPU in
+    /// batches sized so as not to pass `end`.
+    ///
+    /// # Errors
+    /// A failed step.
+    pub fn run_until(&mut self, end: f64) -> Result<Option<StepStats>, SolverError> {
+        if self.time() < end {
+            self.step_until(end).map(Some)
+        } else {
+            Ok(None)
+        }
+    }
+
+    /// One step, then more while `time < end`; returns the last step's stats.
+    /// The CPU steps one at a time (exactly `run_until`); the GPU runs
+    /// batches of up to [`sph_gpu::MAX_BATCH`] steps, each 90 % of the steps
+    /// the last step's dt says are left, then single steps, so it ends on the
+    /// same step a step-by-step loop would unless dt grows by more than 10 %
+    /// within a batch.
+    ///
+    /// # Errors
+    /// A failed step.
+    pub fn step_until(&mut self, end: f64) -> Result<StepStats, SolverError> {
+        match &mut self.inner {
+            Inner::Cpu(solver) => {
+                let mut last = solver.step()?;
+                while solver.time() < end {
+                    last = solver.step()?;
+                }
+                Ok(last)
+            }
+            Inner::Gpu(gpu) => {
+                let mut last = gpu.step()?;
+                while gpu.time() < end {
+                    let left = (end - gpu.time()) / f64::from(last.dt);
+                    let batch = (0.9 * left).floor().clamp(1.0, f64::from(sph_gpu::MAX_BATCH));
+                    last = gpu.advance(batch as u32)?;
+                }
+                Ok(last)
+            }
+        }
+    }
+}
+
+impl std::ops::Deref for Sim {
+    type Target = dyn Simulation;
+
+    fn deref(&self) -> &Self::Target {
+        match &self.inner {
+            Inner::Cpu(solver) => solver.as_ref(),
+            Inner::Gpu(gpu) => gpu.as_ref(),
+        }
+    }
+}
+
+impl std::ops::DerefMut for Sim {
+    fn deref_mut(&mut self) -> &mut Self::Target {
+        match &mut self.inner {
+            Inner::Cpu(solver) => solver.as_mut(),
+            Inner::Gpu(gpu) => gpu.as_mut(),
+        }
+    }
 }
 
 impl Settings {
@@ -131,15 +334,15 @@ impl Row {
 /// these scenes), nothing outside the domain (a step error otherwise), finite state.
 pub fn invariants(
     case: &str,
-    solver: &Solver,
+    solver: &dyn Simulation,
     initial_count: usize,
     initial_mass: f64,
 ) -> Vec<Row> {
     let p = solver.particles();
     let finite = p
-        .positions()
+        .positions
         .iter()
-        .chain(p.velocities())
+        .chain(p.velocities)
         .all(|v| v.is_finite());
     vec![
         Row::new(
@@ -167,54 +370,191 @@ pub fn invariants(
     ]
 }
 
-/// A validation case: settings in, table rows out.
-type CaseFn = fn(&Settings) -> Result<Vec<Row>, SolverError>;
+/// A validation case: settings and backend in, table rows out.
+type CaseFn = fn(&Settings, Backend<'_>) -> Result<Vec<Row>, CaseError>;
 
-/// Runs every case (or the one named in `settings.only`).
-pub fn run_all(settings: &Settings) -> Vec<Row> {
-    let cases: [(&str, CaseFn); 8] = [
-        ("hydrostatic", hydrostatic::run),
-        ("dam_break", dam_break::run),
-        ("poiseuille", channel::run_poiseuille),
-        ("couette", channel::run_couette),
-        ("taylor_green", taylor_green::run),
-        ("dfsph", dfsph::run),
-        ("heart", heart::run),
-        ("heart_sph", heart::run_sph),
-    ];
+/// A case that runs on the CPU only, and why.
+type CpuCaseFn = fn(&Settings) -> Result<Vec<Row>, SolverError>;
+
+/// What [`run_all`] ran: the table rows, and notes for under the table
+/// (the device, cases that ran on the CPU only, GPU runs skipped).
+#[derive(Clone, Debug, Default)]
+pub struct Outcome {
+    /// The table rows.
+    pub rows: Vec<Row>,
+    /// One line each.
+    pub notes: Vec<String>,
+}
+
+/// Whether a missing GPU adapter is a failure (CI) rather than a skip.
+pub fn gpu_required() -> bool {
+    ["SPH_RENDER_REQUIRE_GPU", "SPH_GPU_REQUIRE"]
+        .iter()
+        .any(|v| std::env::var_os(v).is_some_and(|s| !s.is_empty() && s != "0"))
+}
+
+/// The GPU-capable cases, in table order.
+const CASES: [(&str, CaseFn); 5] = [
+    ("hydrostatic", hydrostatic::run),
+    ("dam_break", dam_break::run),
+    ("poiseuille", channel::run_poiseuille),
+    ("couette", channel::run_couette),
+    ("taylor_green", taylor_green::run),
+];
+
+/// The cases the GPU backend cannot run, and why.
+const CPU_CASES: [(&str, CpuCaseFn, &str); 3] = [
+    ("dfsph", dfsph::run, "the GPU backend lacks DFSPH"),
+    (
+        "heart",
+        heart::run,
+        "the 0-D and cable models, no SPH step to run elsewhere",
+    ),
+    (
+        "heart_sph",
+        heart::run_sph,
+        "the GPU backend lacks openings, holds and moving walls",
+    ),
+];
+
+/// Whether the settings select the case `name` on `backend` (`--skip NAME`
+/// leaves out both, `--skip NAME[gpu]` only the GPU run).
+fn selected(settings: &Settings, name: &str, gpu: bool) -> bool {
+    let tagged = format!("{name}[gpu]");
+    settings.only.as_deref().is_none_or(|only| only == name)
+        && !settings
+            .skip
+            .iter()
+            .any(|s| s == name || (gpu && *s == tagged))
+}
+
+/// Runs one case on one backend, timed, its error a failed row.
+fn run_case(
+    settings: &Settings,
+    name: &str,
+    backend: Backend<'_>,
+    case: CaseFn,
+) -> Vec<Row> {
+    let label = backend.case(name);
+    let start = std::time::Instant::now();
+    eprintln!("validate: {label} …");
+    let rows = match case(settings, backend) {
+        Ok(rows) => rows,
+        Err(e) => vec![Row::failure(&label, &e.to_string())],
+    };
+    eprintln!(
+        "validate: {label} done in {:.1} s",
+        start.elapsed().as_secs_f64()
+    );
+    rows
+}
+
+/// The GPU rows after the CPU rows of the same metric, the rest after them.
+fn interleave(cpu: Vec<Row>, gpu: Vec<Row>) -> Vec<Row> {
+    let mut gpu: Vec<Option<Row>> = gpu.into_iter().map(Some).collect();
     let mut rows = Vec::new();
-    for (name, case) in cases {
-        if settings.only.as_deref().is_some_and(|only| only != name)
-            || settings.skip.iter().any(|s| s == name)
-        {
+    for row in cpu {
+        let twin = gpu
+            .iter_mut()
+            .find(|g| g.as_ref().is_some_and(|g| g.metric == row.metric))
+            .and_then(Option::take);
+        rows.push(row);
+        rows.extend(twin);
+    }
+    rows.extend(gpu.into_iter().flatten());
+    rows
+}
+
+/// Runs every case (or the one named in `settings.only`) on the backends of
+/// `settings.backends`.
+pub fn run_all(settings: &Settings) -> Outcome {
+    let mut out = Outcome::default();
+    let wants_gpu = settings.backends.gpu()
+        && CASES
+            .iter()
+            .any(|(name, _)| selected(settings, name, true));
+    let context = if wants_gpu {
+        match GpuContext::new() {
+            Ok(ctx) => {
+                out.notes.push(format!(
+                    "GPU rows ([gpu]) on {}{}",
+                    ctx.description(),
+                    if ctx.is_software() {
+                        ", a software adapter"
+                    } else {
+                        ""
+                    }
+                ));
+                Some(Ok(ctx))
+            }
+            Err(e) if gpu_required() => Some(Err(e.to_string())),
+            Err(e) => {
+                eprintln!("validate: GPU runs skipped: {e}");
+                out.notes
+                    .push(format!("GPU runs skipped (no adapter, not required): {e}"));
+                None
+            }
+        }
+    } else {
+        None
+    };
+    for (name, case) in CASES {
+        let mut rows = Vec::new();
+        if settings.backends.cpu() && selected(settings, name, false) {
+            rows = run_case(settings, name, Backend::Cpu, case);
+        }
+        if settings.backends.gpu() && selected(settings, name, true) {
+            let gpu_rows = match &context {
+                Some(Ok(ctx)) => run_case(settings, name, Backend::Gpu(ctx), case),
+                Some(Err(e)) => vec![Row::failure(
+                    &format!("{name} [gpu]"),
+                    &format!("no GPU adapter, and SPH_RENDER_REQUIRE_GPU is set: {e}"),
+                )],
+                None => Vec::new(),
+            };
+            rows = interleave(rows, gpu_rows);
+        }
+        out.rows.extend(rows);
+    }
+    for (name, case, why) in CPU_CASES {
+        if !selected(settings, name, false) {
             continue;
+        }
+        if settings.backends.gpu() {
+            out.notes
+                .push(format!("{name}: on the CPU only ({why})"));
         }
         let start = std::time::Instant::now();
         eprintln!("validate: {name} …");
         match case(settings) {
-            Ok(case_rows) => rows.extend(case_rows),
-            Err(e) => rows.push(Row::failure(name, &e.to_string())),
+            Ok(case_rows) => out.rows.extend(case_rows),
+            Err(e) => out.rows.push(Row::failure(name, &e.to_string())),
         }
         eprintln!(
             "validate: {name} done in {:.1} s",
             start.elapsed().as_secs_f64()
         );
     }
-    rows
+    out
 }
 
 /// The table as aligned text.
 pub fn table(rows: &[Row]) -> String {
     let mut out = String::new();
+    // 14 wide, wider for the GPU runs' names (`taylor_green [gpu]`).
+    let width = rows
+        .iter()
+        .map(|r| r.case.chars().count())
+        .fold(14, usize::max);
     let _ = writeln!(
         out,
-        "{:<14} {:<44} {:>12} {:>12} {:>12}  result",
+        "{:<width$} {:<44} {:>12} {:>12} {:>12}  result",
         "case", "metric", "value", "reference", "tolerance"
     );
     for r in rows {
         let _ = writeln!(
             out,
-            "{:<14} {:<44} {:>12.4e} {:>12.4e} {:>12}  {}",
+            "{:<width$} {:<44} {:>12.4e} {:>12.4e} {:>12}  {}",
             r.case,
             r.metric,
             r.value,

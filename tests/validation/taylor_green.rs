@@ -4,25 +4,31 @@
 use std::f64::consts::PI;
 use std::fmt::Write as _;
 
-use sph_solver::{Solver, SolverError, scene};
+use sph_solver::{Solver, scene};
 
 use super::plot::{Series, line_plot};
-use super::{Row, Settings, Tolerance, invariants, read_reference, slope, write_atomic};
+use super::{
+    Backend, CaseError, Row, Settings, Sim, Tolerance, invariants, read_reference, slope,
+    write_atomic,
+};
 
 const REYNOLDS: f64 = 100.0;
 
 /// Runs the Taylor–Green case.
-pub(super) fn run(settings: &Settings) -> Result<Vec<Row>, SolverError> {
-    let case = "taylor_green";
-    let dir = settings.case_dir(case);
+pub(super) fn run(settings: &Settings, backend: Backend<'_>) -> Result<Vec<Row>, CaseError> {
+    let case = &backend.case("taylor_green");
+    let dir = settings.case_dir(&backend.folder("taylor_green"));
     let n = if settings.quick { 40 } else { 80 };
-    let mut solver = Solver::new(scene::taylor_green(REYNOLDS as f32, n))?;
+    let built = Solver::new(scene::taylor_green(REYNOLDS as f32, n))?;
+    let e0 = built.energies().0;
+    let mut solver = Sim::from_solver(built, backend)?;
     let (count, mass) = (solver.particles().len(), solver.total_mass());
-    let e0 = solver.energies().0;
     let mut samples = vec![(0.0, 1.0, 1.0)];
-    let mut next = 0.02;
+    let mut next: f64 = 0.02;
     while solver.time() < 1.0 {
-        let stats = solver.step()?;
+        // The steps of a step-by-step loop that samples at the first step
+        // at or past `next` (the GPU in batches).
+        let stats = solver.step_until(next.min(1.0))?;
         if stats.time >= next {
             next += 0.02;
             samples.push((
@@ -59,7 +65,7 @@ pub(super) fn run(settings: &Settings) -> Result<Vec<Row>, SolverError> {
             Tolerance::Relative(0.10),
         ),
     ];
-    rows.extend(invariants(case, &solver, count, mass));
+    rows.extend(invariants(case, &*solver, count, mass));
 
     let (header, data) = read_reference("taylor_green_decay.csv");
     let column = header.iter().position(|h| h == "Ek_Re100").unwrap_or(5);
@@ -76,7 +82,10 @@ pub(super) fn run(settings: &Settings) -> Result<Vec<Row>, SolverError> {
     let _ = write_atomic(&dir.join("decay.csv"), &csv);
     line_plot(
         &dir.join("decay.png"),
-        &format!("Taylor–Green vortex, Re = 100, {n}×{n} particles"),
+        &format!(
+            "Taylor–Green vortex, Re = 100, {n}×{n} particles{}",
+            if backend.is_gpu() { " (GPU)" } else { "" }
+        ),
         "t (s)",
         "E/E0, u_max/U",
         &[
