@@ -5,8 +5,9 @@
 //! `--backend gpu` runs the cases the GPU backend can run (hydrostatic, dam_break, poiseuille,
 //! couette, taylor_green) on `sph-gpu`, `both` on both (rows `NAME` and `NAME [gpu]`, same metrics
 //! and tolerances); the others run on the CPU, said so under the table. `--skip NAME[gpu]` leaves out
-//! only the GPU run of NAME. Without an adapter the GPU runs are skipped, unless
-//! `SPH_RENDER_REQUIRE_GPU` is set (CI): then each is a failed row.
+//! only the GPU run of NAME; `--gpu-ci` sizes the GPU runs for CI's software adapter (the hydrostatic
+//! tank settled on the CPU and probed on the GPU, symmetric force only). Without an adapter the GPU
+//! runs are skipped, unless `SPH_RENDER_REQUIRE_GPU` is set (CI): then each is a failed row.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -18,11 +19,13 @@ fn main() -> ExitCode {
     let mut only: Option<String> = None;
     let mut skip: Vec<String> = Vec::new();
     let mut backends = Backends::Cpu;
+    let mut gpu_ci = false;
     let mut out = PathBuf::from("target/validation");
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
         match arg.as_str() {
             "--quick" => quick = true,
+            "--gpu-ci" => gpu_ci = true,
             "--out" => match args.next() {
                 Some(dir) => out = PathBuf::from(dir),
                 None => {
@@ -55,7 +58,7 @@ fn main() -> ExitCode {
             },
             "-h" | "--help" => {
                 println!(
-                    "usage: validate [--quick] [--out DIR] [--case NAME] [--skip NAME[,NAME…]] [--backend cpu|gpu|both]\n  --skip NAME[gpu] leaves out only the GPU run of NAME"
+                    "usage: validate [--quick] [--out DIR] [--case NAME] [--skip NAME[,NAME…]] [--backend cpu|gpu|both] [--gpu-ci]\n  --skip NAME[gpu] leaves out only the GPU run of NAME\n  --gpu-ci sizes the GPU runs for CI's software adapter (hydrostatic [gpu]: settled on the CPU, probed on the GPU, symmetric force only)"
                 );
                 return ExitCode::SUCCESS;
             }
@@ -80,6 +83,7 @@ fn main() -> ExitCode {
         only,
         skip,
         backends,
+        gpu_ci,
     };
     let start = std::time::Instant::now();
     let outcome = run_all(&settings);

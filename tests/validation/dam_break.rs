@@ -143,13 +143,8 @@ pub(super) fn run(settings: &Settings, backend: Backend<'_>) -> Result<Vec<Row>,
     let compare_t = COMPARE_SECONDS * time_scale();
     for &dx in resolutions {
         let (run, invariant_rows, cpu) = if backend.is_gpu() {
-            let (run, rows) = simulate(
-                case,
-                backend,
-                dx,
-                end_t.max(compare_t),
-                Some(GPU_SAMPLE_T),
-            )?;
+            let (run, rows) =
+                simulate(case, backend, dx, end_t.max(compare_t), Some(GPU_SAMPLE_T))?;
             let (cpu, _) = simulate(case, Backend::Cpu, dx, compare_t, None)?;
             (run, rows, Some(cpu))
         } else {
@@ -243,7 +238,10 @@ pub(super) fn run(settings: &Settings, backend: Backend<'_>) -> Result<Vec<Row>,
             let _ = writeln!(csv, "{:.4},{:.4}", run.times[k], run.fronts[k]);
         }
         series.push(Series::line(
-            format!("SPH{} dx = {dx} m", if backend.is_gpu() { " GPU" } else { "" }),
+            format!(
+                "SPH{} dx = {dx} m",
+                if backend.is_gpu() { " GPU" } else { "" }
+            ),
             run.times
                 .iter()
                 .copied()

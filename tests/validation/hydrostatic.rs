@@ -4,10 +4,12 @@
 use std::fmt::Write as _;
 
 use sph_solver::scene::hydrostatic_tank;
-use sph_solver::{FluidParameters, PressureForce, Scene};
+use sph_solver::{FluidParameters, PressureForce, Scene, Solver};
 
 use super::plot::{Series, line_plot};
-use super::{Backend, CaseError, Row, Settings, Sim, Tolerance, invariants, simulation, write_atomic};
+use super::{
+    Backend, CaseError, Row, Settings, Sim, Tolerance, invariants, simulation, write_atomic,
+};
 
 /// A probe: mean height (m), SPH pressure (Pa), reference pressure (Pa).
 type Probe = (f64, f64, f64);
@@ -16,15 +18,26 @@ type Probe = (f64, f64, f64);
 type Settled = (Sim, Vec<Probe>, usize, f64);
 
 /// Probe bins: `(y, p_sim, p_ref)` averaged over the last `window` seconds.
+/// `settle_on_cpu`: the settling runs on the CPU, and the probe window on
+/// `backend` from the CPU's settled state (CI's software GPU adapter).
 fn settle_and_probe(
     scene: Scene,
     backend: Backend<'_>,
     settle: f64,
     window: f64,
+    settle_on_cpu: bool,
 ) -> Result<Settled, CaseError> {
-    let mut solver = simulation(scene, backend)?;
-    let (count, mass) = (solver.particles().len(), solver.total_mass());
-    solver.run_until(settle)?;
+    let (mut solver, count, mass) = if settle_on_cpu {
+        let mut cpu = Solver::new(scene)?;
+        let (count, mass) = (cpu.particles().len(), cpu.total_mass());
+        cpu.run_until(settle)?;
+        (Sim::from_solver(cpu, backend)?, count, mass)
+    } else {
+        let mut solver = simulation(scene, backend)?;
+        let (count, mass) = (solver.particles().len(), solver.total_mass());
+        solver.run_until(settle)?;
+        (solver, count, mass)
+    };
     let p = *solver.parameters();
     let (dx, h, rho0, g) = (
         f64::from(p.particle_spacing),
@@ -101,9 +114,12 @@ pub(super) fn run(settings: &Settings, backend: Backend<'_>) -> Result<Vec<Row>,
         (1.0, 1.0, 0.02, 8.0)
     };
     let mut rows = Vec::new();
+    // CI on a software adapter: settle on the CPU, probe on the GPU.
+    let gpu_ci = settings.gpu_ci && backend.is_gpu();
 
     let scene = hydrostatic_tank(width, depth, dx);
-    let (solver, probes, count, mass) = settle_and_probe(scene.clone(), backend, settle, 1.0)?;
+    let (solver, probes, count, mass) =
+        settle_and_probe(scene.clone(), backend, settle, 1.0, gpu_ci)?;
     let p = *solver.parameters();
     let scale = f64::from(p.rest_density) * f64::from(-p.gravity.y) * f64::from(depth);
     let worst = probes
@@ -134,39 +150,43 @@ pub(super) fn run(settings: &Settings, backend: Backend<'_>) -> Result<Vec<Row>,
     rows.extend(invariants(case, &*solver, count, mass));
 
     // The paper's force form (Eq. 12/17), everything else as the default,
-    // so the difference is the force form alone.
-    let paper = Scene {
-        fluid: FluidParameters {
-            pressure_force: PressureForce::Muller2003,
-            ..p
-        },
-        ..scene
-    };
-    let (paper_solver, paper_probes, paper_count, paper_mass) =
-        settle_and_probe(paper, backend, settle, 1.0)?;
-    // Pressure ratio in the lower half of the tank, where the hydrostatic part dominates.
-    let ratios: Vec<f64> = paper_probes
-        .iter()
-        .filter(|(y, _, _)| *y < 0.5 * f64::from(depth))
-        .map(|(_, sim, reference)| sim / reference)
-        .collect();
-    let ratio = ratios.iter().sum::<f64>() / ratios.len().max(1) as f64;
-    rows.push(Row::new(
-        case,
-        "p_sim/p_ref, paper force (≈2 expected)",
-        ratio,
-        2.0,
-        Tolerance::Range(1.6, 2.5),
-    ));
-    rows.extend(
-        invariants(case, &*paper_solver, paper_count, paper_mass)
-            .into_iter()
-            .map(|mut r| {
-                r.case = case.into();
-                r.metric = format!("paper: {}", r.metric);
-                r
-            }),
-    );
+    // so the difference is the force form alone (`--skip
+    // hydrostatic/paper[gpu]` or `--gpu-ci` leave it out on the GPU).
+    let mut paper_probes = Vec::new();
+    if settings.runs("hydrostatic/paper", backend.is_gpu()) && !gpu_ci {
+        let paper = Scene {
+            fluid: FluidParameters {
+                pressure_force: PressureForce::Muller2003,
+                ..p
+            },
+            ..scene
+        };
+        let (paper_solver, probes, paper_count, paper_mass) =
+            settle_and_probe(paper, backend, settle, 1.0, false)?;
+        paper_probes = probes;
+        // Pressure ratio in the lower half of the tank, where the hydrostatic part dominates.
+        let ratios: Vec<f64> = paper_probes
+            .iter()
+            .filter(|(y, _, _)| *y < 0.5 * f64::from(depth))
+            .map(|(_, sim, reference)| sim / reference)
+            .collect();
+        let ratio = ratios.iter().sum::<f64>() / ratios.len().max(1) as f64;
+        rows.push(Row::new(
+            case,
+            "p_sim/p_ref, paper force (≈2 expected)",
+            ratio,
+            2.0,
+            Tolerance::Range(1.6, 2.5),
+        ));
+        rows.extend(
+            invariants(case, &*paper_solver, paper_count, paper_mass)
+                .into_iter()
+                .map(|mut r| {
+                    r.metric = format!("paper: {}", r.metric);
+                    r
+                }),
+        );
+    }
 
     let mut csv = String::from(
         "# hydrostatic tank: probe height (m), SPH pressure (Pa) symmetric and paper force, reference rho0 g (H - y) (Pa)\ny,p_symmetric,p_reference,y_paper,p_paper,p_reference_paper\n",
@@ -189,7 +209,10 @@ pub(super) fn run(settings: &Settings, backend: Backend<'_>) -> Result<Vec<Row>,
     let _ = write_atomic(&dir.join("profile.csv"), &csv);
     line_plot(
         &dir.join("profile.png"),
-        &format!("Hydrostatic tank, dx = {dx} m: pressure vs height{}", if backend.is_gpu() { " (GPU)" } else { "" }),
+        &format!(
+            "Hydrostatic tank, dx = {dx} m: pressure vs height{}",
+            if backend.is_gpu() { " (GPU)" } else { "" }
+        ),
         "height y (m)",
         "pressure (Pa)",
         &[

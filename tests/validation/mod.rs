@@ -33,6 +33,10 @@ pub struct Settings {
     pub skip: Vec<String>,
     /// Which backends run the cases the GPU backend can run.
     pub backends: Backends,
+    /// The GPU runs sized for CI's software adapter (`--gpu-ci`): the
+    /// hydrostatic tank settles on the CPU and only its probe window runs
+    /// on the GPU, with the symmetric force only.
+    pub gpu_ci: bool,
 }
 
 /// Which backends `validate --backend` runs the GPU-capable cases on; the
@@ -163,10 +167,7 @@ impl Sim {
     pub fn from_solver(solver: Solver, backend: Backend<'_>) -> Result<Self, CaseError> {
         let inner = match backend {
             Backend::Cpu => Inner::Cpu(Box::new(solver)),
-            Backend::Gpu(ctx) => Inner::Gpu(Box::new(GpuSolver::from_solver(
-                solver,
-                ctx.clone(),
-            )?)),
+            Backend::Gpu(ctx) => Inner::Gpu(Box::new(GpuSolver::from_solver(solver, ctx.clone())?)),
         };
         Ok(Self { inner })
     }
@@ -186,10 +187,10 @@ impl Sim {
 
     /// One step, then more while `time < end`; returns the last step's stats.
     /// The CPU steps one at a time (exactly `run_until`); the GPU runs
-    /// batches of up to [`sph_gpu::MAX_BATCH`] steps, each 90 % of the steps
-    /// the last step's dt says are left, then single steps, so it ends on the
-    /// same step a step-by-step loop would unless dt grows by more than 10 %
-    /// within a batch.
+    /// batches of up to [`sph_gpu::MAX_BATCH`] steps, each one step fewer
+    /// than the last step's dt says are left, then single steps, so it ends
+    /// on the step a step-by-step loop would (one later where dt grows within
+    /// a batch by more than the fraction of a step that was left over).
     ///
     /// # Errors
     /// A failed step.
@@ -206,7 +207,7 @@ impl Sim {
                 let mut last = gpu.step()?;
                 while gpu.time() < end {
                     let left = (end - gpu.time()) / f64::from(last.dt);
-                    let batch = (0.9 * left).floor().clamp(1.0, f64::from(sph_gpu::MAX_BATCH));
+                    let batch = (left.ceil() - 1.0).clamp(1.0, f64::from(sph_gpu::MAX_BATCH));
                     last = gpu.advance(batch as u32)?;
                 }
                 Ok(last)
@@ -236,6 +237,17 @@ impl std::ops::DerefMut for Sim {
 }
 
 impl Settings {
+    /// Whether the case or part `name` (`hydrostatic`, `hydrostatic/paper`)
+    /// runs on the GPU (`gpu`) or the CPU: `--case` selects by the case's
+    /// name, `--skip NAME` leaves it out on both backends, `--skip NAME[gpu]`
+    /// only on the GPU.
+    pub fn runs(&self, name: &str, gpu: bool) -> bool {
+        let case = name.split('/').next().unwrap_or(name);
+        let tagged = format!("{name}[gpu]");
+        self.only.as_deref().is_none_or(|only| only == case)
+            && !self.skip.iter().any(|s| s == name || (gpu && *s == tagged))
+    }
+
     /// The output folder of one case, created.
     pub fn case_dir(&self, case: &str) -> PathBuf {
         let dir = self.out.join(case);
@@ -417,24 +429,8 @@ const CPU_CASES: [(&str, CpuCaseFn, &str); 3] = [
     ),
 ];
 
-/// Whether the settings select the case `name` on `backend` (`--skip NAME`
-/// leaves out both, `--skip NAME[gpu]` only the GPU run).
-fn selected(settings: &Settings, name: &str, gpu: bool) -> bool {
-    let tagged = format!("{name}[gpu]");
-    settings.only.as_deref().is_none_or(|only| only == name)
-        && !settings
-            .skip
-            .iter()
-            .any(|s| s == name || (gpu && *s == tagged))
-}
-
 /// Runs one case on one backend, timed, its error a failed row.
-fn run_case(
-    settings: &Settings,
-    name: &str,
-    backend: Backend<'_>,
-    case: CaseFn,
-) -> Vec<Row> {
+fn run_case(settings: &Settings, name: &str, backend: Backend<'_>, case: CaseFn) -> Vec<Row> {
     let label = backend.case(name);
     let start = std::time::Instant::now();
     eprintln!("validate: {label} …");
@@ -469,10 +465,8 @@ fn interleave(cpu: Vec<Row>, gpu: Vec<Row>) -> Vec<Row> {
 /// `settings.backends`.
 pub fn run_all(settings: &Settings) -> Outcome {
     let mut out = Outcome::default();
-    let wants_gpu = settings.backends.gpu()
-        && CASES
-            .iter()
-            .any(|(name, _)| selected(settings, name, true));
+    let wants_gpu =
+        settings.backends.gpu() && CASES.iter().any(|(name, _)| settings.runs(name, true));
     let context = if wants_gpu {
         match GpuContext::new() {
             Ok(ctx) => {
@@ -500,10 +494,10 @@ pub fn run_all(settings: &Settings) -> Outcome {
     };
     for (name, case) in CASES {
         let mut rows = Vec::new();
-        if settings.backends.cpu() && selected(settings, name, false) {
+        if settings.backends.cpu() && settings.runs(name, false) {
             rows = run_case(settings, name, Backend::Cpu, case);
         }
-        if settings.backends.gpu() && selected(settings, name, true) {
+        if settings.backends.gpu() && settings.runs(name, true) {
             let gpu_rows = match &context {
                 Some(Ok(ctx)) => run_case(settings, name, Backend::Gpu(ctx), case),
                 Some(Err(e)) => vec![Row::failure(
@@ -516,13 +510,22 @@ pub fn run_all(settings: &Settings) -> Outcome {
         }
         out.rows.extend(rows);
     }
+    if settings.gpu_ci && context.as_ref().is_some_and(Result::is_ok) {
+        out.notes.push(
+            "--gpu-ci: hydrostatic [gpu] settled on the CPU, probed on the GPU (the window only), symmetric force only"
+                .into(),
+        );
+    }
+    if !settings.skip.is_empty() {
+        out.notes
+            .push(format!("left out (--skip): {}", settings.skip.join(", ")));
+    }
     for (name, case, why) in CPU_CASES {
-        if !selected(settings, name, false) {
+        if !settings.runs(name, false) {
             continue;
         }
         if settings.backends.gpu() {
-            out.notes
-                .push(format!("{name}: on the CPU only ({why})"));
+            out.notes.push(format!("{name}: on the CPU only ({why})"));
         }
         let start = std::time::Instant::now();
         eprintln!("validate: {name} …");
@@ -650,5 +653,128 @@ pub fn interpolate(x: &[f64], y: &[f64], at: f64) -> f64 {
             y[k - 1] + t * (y[k] - y[k - 1])
         }
         None => f64::NAN,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sph_solver::scene::DamBreak;
+
+    fn settings(only: Option<&str>, skip: &[&str]) -> Settings {
+        Settings {
+            quick: true,
+            out: PathBuf::from("unused"),
+            only: only.map(String::from),
+            skip: skip.iter().map(|s| String::from(*s)).collect(),
+            backends: Backends::Both,
+            gpu_ci: false,
+        }
+    }
+
+    fn scene() -> Scene {
+        DamBreak {
+            particle_spacing: 0.1,
+            ..DamBreak::default()
+        }
+        .build()
+    }
+
+    #[test]
+    fn backends_parse_and_select() {
+        assert_eq!(Backends::parse("cpu"), Some(Backends::Cpu));
+        assert_eq!(Backends::parse("gpu"), Some(Backends::Gpu));
+        assert_eq!(Backends::parse("both"), Some(Backends::Both));
+        assert_eq!(Backends::parse("GPU"), None);
+        assert!(Backends::Cpu.cpu() && !Backends::Cpu.gpu());
+        assert!(!Backends::Gpu.cpu() && Backends::Gpu.gpu());
+        assert!(Backends::Both.cpu() && Backends::Both.gpu());
+        assert_eq!(Backends::default(), Backends::Cpu);
+    }
+
+    #[test]
+    fn skip_by_name_or_by_gpu_run() {
+        let s = settings(None, &["dfsph", "couette[gpu]", "hydrostatic/paper[gpu]"]);
+        assert!(!s.runs("dfsph", false) && !s.runs("dfsph", true));
+        assert!(s.runs("couette", false) && !s.runs("couette", true));
+        assert!(s.runs("hydrostatic", true) && s.runs("hydrostatic/paper", false));
+        assert!(!s.runs("hydrostatic/paper", true));
+        let only = settings(Some("hydrostatic"), &[]);
+        assert!(only.runs("hydrostatic", true) && only.runs("hydrostatic/paper", true));
+        assert!(!only.runs("couette", false));
+    }
+
+    #[test]
+    fn gpu_rows_follow_the_cpu_rows_of_the_same_metric() {
+        let row = |case: &str, metric: &str| Row::new(case, metric, 1.0, 0.0, Tolerance::Report);
+        let rows = interleave(
+            vec![row("a", "x"), row("a", "y")],
+            vec![
+                row("a [gpu]", "y"),
+                row("a [gpu]", "z"),
+                row("a [gpu]", "x"),
+            ],
+        );
+        let names: Vec<String> = rows
+            .iter()
+            .map(|r| format!("{}:{}", r.case, r.metric))
+            .collect();
+        assert_eq!(names, ["a:x", "a [gpu]:x", "a:y", "a [gpu]:y", "a [gpu]:z"]);
+        // The case column widens for the longer names, and only then.
+        let narrow = table(&[row("hydrostatic", "x")]);
+        assert!(narrow.starts_with(&format!("{:<14} ", "case")));
+        let wide = table(&[row("taylor_green [gpu]", "x")]);
+        assert!(wide.starts_with(&format!("{:<18} ", "case")));
+    }
+
+    /// On the CPU `step_until` and `run_until` take exactly the solver's
+    /// steps: the same state as stepping the solver itself.
+    #[test]
+    fn the_cpu_sim_takes_the_solvers_steps() {
+        let mut solver = Solver::new(scene()).expect("valid");
+        let mut sim = simulation(scene(), Backend::Cpu).expect("valid");
+        solver.run_until(0.01).expect("steps");
+        sim.run_until(0.01).expect("steps");
+        assert_eq!(sim.step_count(), solver.step_count());
+        let mut next = 0.0;
+        while solver.time() < 0.03 {
+            next += 0.002;
+            let a = sim.step_until(next).expect("steps");
+            let mut b = solver.step().expect("steps");
+            while solver.time() < next {
+                b = solver.step().expect("steps");
+            }
+            assert_eq!(a, b);
+        }
+        assert_eq!(sim.snapshot(), solver.snapshot());
+        assert!(sim.run_until(0.0).expect("nothing to do").is_none());
+    }
+
+    /// On the GPU the batches of `step_until` end on the step a
+    /// step-by-step loop ends on, with the same state (batched and single
+    /// steps give the same bits). No adapter: a skip, or a failure where
+    /// one is required (CI).
+    #[test]
+    fn the_gpu_batches_end_where_single_steps_end() {
+        let ctx = match GpuContext::new() {
+            Ok(ctx) => ctx,
+            Err(e) => {
+                assert!(!gpu_required(), "no GPU adapter, and one is required: {e}");
+                eprintln!("skipped: {e}");
+                return;
+            }
+        };
+        let mut batched = simulation(scene(), Backend::Gpu(&ctx)).expect("supported");
+        let mut single = simulation(scene(), Backend::Gpu(&ctx)).expect("supported");
+        for end in [0.02, 0.05] {
+            batched.step_until(end).expect("steps");
+            single.step().expect("steps");
+            while single.time() < end {
+                single.step().expect("steps");
+            }
+            assert_eq!(batched.step_count(), single.step_count());
+            assert_eq!(batched.time().to_bits(), single.time().to_bits());
+        }
+        assert_eq!(batched.particles(), single.particles());
     }
 }

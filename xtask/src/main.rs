@@ -116,7 +116,10 @@ fn ci() -> Result<(), String> {
     // The quick validation suite, built with the test profile (opt-level 2,
     // the test build's artifacts). `heart_sph` is left out: its quick run
     // (dx = 2 mm) misses the density target, which the full run at the
-    // scene's 1 mm meets; `cargo xtask validate` runs it.
+    // scene's 1 mm meets; `cargo xtask validate` runs it. The GPU-capable
+    // cases also run on sph-gpu (rows `NAME [gpu]`), sized for the software
+    // adapter (`--gpu-ci`: the hydrostatic tank settled on the CPU; no
+    // Taylor–Green), about 2 minutes on lavapipe; no adapter is a failure.
     let mut validation = cargo();
     validation
         .args([
@@ -130,11 +133,15 @@ fn ci() -> Result<(), String> {
             "validate",
             "--",
             "--quick",
+            "--backend",
+            "both",
+            "--gpu-ci",
             "--skip",
-            "heart_sph",
+            "heart_sph,taylor_green[gpu]",
             "--out",
         ])
-        .arg(root().join("target").join("validation-quick"));
+        .arg(root().join("target").join("validation-quick"))
+        .env("SPH_RENDER_REQUIRE_GPU", "1");
     step("validate --quick", validation)?;
 
     let mut bench = cargo();
