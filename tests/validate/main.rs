@@ -1,6 +1,9 @@
-//! `validate [--quick] [--out DIR] [--case NAME] [--skip NAME,…] [--backend cpu|gpu|both]`: runs every
+//! `validate [--quick] [--out DIR] [--case NAME] [--skip NAME,…] [--backend cpu|gpu|both] [--scheme wcsph|dfsph|both]`: runs every
 //! validation case (or one), prints the table, writes CSVs, plots and `results.md` under DIR (default
 //! `target/validation`), and exits non-zero when a metric fails.
+//!
+//! `--scheme both` runs the same five cases under DFSPH too (rows `NAME [dfsph]`, on the CPU, the
+//! same metrics and tolerances), `--scheme dfsph` under DFSPH only.
 //!
 //! `--backend gpu` runs the cases the GPU backend can run (hydrostatic, dam_break, poiseuille,
 //! couette, taylor_green) on `sph-gpu`, `both` on both (rows `NAME` and `NAME [gpu]`, same metrics
@@ -12,7 +15,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use sph_tests::validation::{Backends, Settings, markdown, run_all, table, write_atomic};
+use sph_tests::validation::{Backends, Schemes, Settings, markdown, run_all, table, write_atomic};
 
 fn main() -> ExitCode {
     let mut quick = false;
@@ -20,6 +23,7 @@ fn main() -> ExitCode {
     let mut skip: Vec<String> = Vec::new();
     let mut backends = Backends::Cpu;
     let mut gpu_ci = false;
+    let mut schemes = Schemes::Wcsph;
     let mut out = PathBuf::from("target/validation");
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
@@ -56,15 +60,22 @@ fn main() -> ExitCode {
                     return ExitCode::from(2);
                 }
             },
+            "--scheme" => match args.next().as_deref().and_then(Schemes::parse) {
+                Some(s) => schemes = s,
+                None => {
+                    eprintln!("validate: --scheme needs wcsph, dfsph or both");
+                    return ExitCode::from(2);
+                }
+            },
             "-h" | "--help" => {
                 println!(
-                    "usage: validate [--quick] [--out DIR] [--case NAME] [--skip NAME[,NAME…]] [--backend cpu|gpu|both] [--gpu-ci]\n  --skip NAME[gpu] leaves out only the GPU run of NAME\n  --gpu-ci sizes the GPU runs for CI's software adapter (hydrostatic [gpu]: settled on the CPU, probed on the GPU, symmetric force only)"
+                    "usage: validate [--quick] [--out DIR] [--case NAME] [--skip NAME[,NAME…]] [--backend cpu|gpu|both] [--scheme wcsph|dfsph|both] [--gpu-ci]\n  --scheme both runs hydrostatic, dam_break, poiseuille, couette and taylor_green under DFSPH too (rows NAME [dfsph], on the CPU, same metrics and tolerances)\n  --skip NAME[gpu] leaves out only the GPU run of NAME\n  --gpu-ci sizes the GPU runs for CI's software adapter (hydrostatic [gpu]: settled on the CPU, probed on the GPU, symmetric force only)"
                 );
                 return ExitCode::SUCCESS;
             }
             other => {
                 eprintln!(
-                    "validate: unknown argument `{other}` (expected --quick, --out DIR, --case NAME, --skip NAMES or --backend cpu|gpu|both)"
+                    "validate: unknown argument `{other}` (expected --quick, --out DIR, --case NAME, --skip NAMES, --backend cpu|gpu|both or --scheme wcsph|dfsph|both)"
                 );
                 return ExitCode::from(2);
             }
@@ -84,6 +95,7 @@ fn main() -> ExitCode {
         skip,
         backends,
         gpu_ci,
+        schemes,
     };
     let start = std::time::Instant::now();
     let outcome = run_all(&settings);

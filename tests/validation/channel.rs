@@ -164,7 +164,7 @@ fn run_channel(
         &format!(
             "{} start-up, dx = L/{rows_across}{}",
             if couette { "Couette" } else { "Poiseuille" },
-            if backend.is_gpu() { " (GPU)" } else { "" }
+            backend.plot_label()
         ),
         "u / u_max",
         "y/L",

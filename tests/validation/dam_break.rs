@@ -238,10 +238,7 @@ pub(super) fn run(settings: &Settings, backend: Backend<'_>) -> Result<Vec<Row>,
             let _ = writeln!(csv, "{:.4},{:.4}", run.times[k], run.fronts[k]);
         }
         series.push(Series::line(
-            format!(
-                "SPH{} dx = {dx} m",
-                if backend.is_gpu() { " GPU" } else { "" }
-            ),
+            format!("SPH{} dx = {dx} m", backend.plot_label()),
             run.times
                 .iter()
                 .copied()

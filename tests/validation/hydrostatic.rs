@@ -8,7 +8,8 @@ use sph_solver::{FluidParameters, PressureForce, Scene, Solver};
 
 use super::plot::{Series, line_plot};
 use super::{
-    Backend, CaseError, Row, Settings, Sim, Tolerance, invariants, simulation, write_atomic,
+    Backend, CaseError, Row, Settings, Sim, Tolerance, invariants, prepare, simulation,
+    write_atomic,
 };
 
 /// A probe: mean height (m), SPH pressure (Pa), reference pressure (Pa).
@@ -28,7 +29,7 @@ fn settle_and_probe(
     settle_on_cpu: bool,
 ) -> Result<Settled, CaseError> {
     let (mut solver, count, mass) = if settle_on_cpu {
-        let mut cpu = Solver::new(scene)?;
+        let mut cpu = Solver::new(prepare(scene, backend))?;
         let (count, mass) = (cpu.particles().len(), cpu.total_mass());
         cpu.run_until(settle)?;
         (Sim::from_solver(cpu, backend)?, count, mass)
@@ -211,7 +212,7 @@ pub(super) fn run(settings: &Settings, backend: Backend<'_>) -> Result<Vec<Row>,
         &dir.join("profile.png"),
         &format!(
             "Hydrostatic tank, dx = {dx} m: pressure vs height{}",
-            if backend.is_gpu() { " (GPU)" } else { "" }
+            backend.plot_label()
         ),
         "height y (m)",
         "pressure (Pa)",

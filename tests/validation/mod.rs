@@ -37,6 +37,41 @@ pub struct Settings {
     /// hydrostatic tank settles on the CPU and only its probe window runs
     /// on the GPU, with the symmetric force only.
     pub gpu_ci: bool,
+    /// Which pressure schemes run those cases (`--scheme`): DFSPH's rows
+    /// are `NAME [dfsph]`, on the CPU, with the same metrics and tolerances.
+    pub schemes: Schemes,
+}
+
+/// Which pressure schemes `validate --scheme` runs the cases of both on.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Schemes {
+    /// WCSPH only (the default).
+    #[default]
+    Wcsph,
+    /// DFSPH only.
+    Dfsph,
+    /// Both, the DFSPH rows after the WCSPH rows of each metric.
+    Both,
+}
+
+impl Schemes {
+    /// From its name on the command line.
+    pub fn parse(name: &str) -> Option<Self> {
+        match name {
+            "wcsph" => Some(Self::Wcsph),
+            "dfsph" => Some(Self::Dfsph),
+            "both" => Some(Self::Both),
+            _ => None,
+        }
+    }
+
+    fn wcsph(self) -> bool {
+        self != Self::Dfsph
+    }
+
+    fn dfsph(self) -> bool {
+        self != Self::Wcsph
+    }
 }
 
 /// Which backends `validate --backend` runs the GPU-capable cases on; the
@@ -77,8 +112,19 @@ impl Backends {
 pub enum Backend<'a> {
     /// [`Solver`].
     Cpu,
+    /// [`Solver`] with the scene's scheme set to DFSPH ([`prepare`]).
+    Dfsph,
     /// [`GpuSolver`] on this device.
     Gpu(&'a GpuContext),
+}
+
+/// The scene a run on `backend` starts from: as built, or with DFSPH as its
+/// pressure scheme for [`Backend::Dfsph`] (every other setting kept).
+pub fn prepare(mut scene: Scene, backend: Backend<'_>) -> Scene {
+    if let Backend::Dfsph = backend {
+        scene.fluid.scheme = sph_solver::FluidScheme::Dfsph;
+    }
+    scene
 }
 
 impl Backend<'_> {
@@ -86,6 +132,7 @@ impl Backend<'_> {
     pub fn case(self, case: &str) -> String {
         match self {
             Self::Cpu => case.into(),
+            Self::Dfsph => format!("{case} [dfsph]"),
             Self::Gpu(_) => format!("{case} [gpu]"),
         }
     }
@@ -94,7 +141,17 @@ impl Backend<'_> {
     pub fn folder(self, case: &str) -> String {
         match self {
             Self::Cpu => case.into(),
+            Self::Dfsph => format!("{case}_dfsph"),
             Self::Gpu(_) => format!("{case}_gpu"),
+        }
+    }
+
+    /// What a plot's title adds: ` (GPU)`, ` (DFSPH)`, or nothing.
+    pub fn plot_label(self) -> &'static str {
+        match self {
+            Self::Cpu => "",
+            Self::Dfsph => " (DFSPH)",
+            Self::Gpu(_) => " (GPU)",
         }
     }
 
@@ -156,7 +213,7 @@ enum Inner {
 /// # Errors
 /// The scene's errors, or what the GPU backend lacks.
 pub fn simulation(scene: Scene, backend: Backend<'_>) -> Result<Sim, CaseError> {
-    Sim::from_solver(Solver::new(scene)?, backend)
+    Sim::from_solver(Solver::new(prepare(scene, backend))?, backend)
 }
 
 impl Sim {
@@ -166,7 +223,7 @@ impl Sim {
     /// What the GPU backend lacks, or a pipeline the device refuses.
     pub fn from_solver(solver: Solver, backend: Backend<'_>) -> Result<Self, CaseError> {
         let inner = match backend {
-            Backend::Cpu => Inner::Cpu(Box::new(solver)),
+            Backend::Cpu | Backend::Dfsph => Inner::Cpu(Box::new(solver)),
             Backend::Gpu(ctx) => Inner::Gpu(Box::new(GpuSolver::from_solver(solver, ctx.clone())?)),
         };
         Ok(Self { inner })
@@ -494,8 +551,12 @@ pub fn run_all(settings: &Settings) -> Outcome {
     };
     for (name, case) in CASES {
         let mut rows = Vec::new();
-        if settings.backends.cpu() && settings.runs(name, false) {
+        if settings.backends.cpu() && settings.schemes.wcsph() && settings.runs(name, false) {
             rows = run_case(settings, name, Backend::Cpu, case);
+        }
+        if settings.schemes.dfsph() && settings.runs(name, false) {
+            let dfsph_rows = run_case(settings, name, Backend::Dfsph, case);
+            rows = interleave(rows, dfsph_rows);
         }
         if settings.backends.gpu() && settings.runs(name, true) {
             let gpu_rows = match &context {
@@ -669,6 +730,7 @@ mod tests {
             skip: skip.iter().map(|s| String::from(*s)).collect(),
             backends: Backends::Both,
             gpu_ci: false,
+            schemes: Schemes::Wcsph,
         }
     }
 

@@ -8,7 +8,7 @@ use sph_solver::{Solver, scene};
 
 use super::plot::{Series, line_plot};
 use super::{
-    Backend, CaseError, Row, Settings, Sim, Tolerance, invariants, read_reference, slope,
+    Backend, CaseError, Row, Settings, Sim, Tolerance, invariants, prepare, read_reference, slope,
     write_atomic,
 };
 
@@ -19,7 +19,7 @@ pub(super) fn run(settings: &Settings, backend: Backend<'_>) -> Result<Vec<Row>,
     let case = &backend.case("taylor_green");
     let dir = settings.case_dir(&backend.folder("taylor_green"));
     let n = if settings.quick { 40 } else { 80 };
-    let built = Solver::new(scene::taylor_green(REYNOLDS as f32, n))?;
+    let built = Solver::new(prepare(scene::taylor_green(REYNOLDS as f32, n), backend))?;
     let e0 = built.energies().0;
     let mut solver = Sim::from_solver(built, backend)?;
     let (count, mass) = (solver.particles().len(), solver.total_mass());
@@ -84,7 +84,7 @@ pub(super) fn run(settings: &Settings, backend: Backend<'_>) -> Result<Vec<Row>,
         &dir.join("decay.png"),
         &format!(
             "Taylor–Green vortex, Re = 100, {n}×{n} particles{}",
-            if backend.is_gpu() { " (GPU)" } else { "" }
+            backend.plot_label()
         ),
         "t (s)",
         "E/E0, u_max/U",
