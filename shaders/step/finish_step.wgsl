@@ -5,8 +5,6 @@
 @group(0) @binding(17) var<storage, read> partials: array<vec4f>;
 @group(0) @binding(18) var<storage, read_write> record: StepRecord;
 
-var<workgroup> sums: array<vec4f, 256>;
-
 @compute @workgroup_size(256)
 fn main(@builtin(local_invocation_id) lid: vec3u) {
     var m = vec4f(0.0);
@@ -14,20 +12,11 @@ fn main(@builtin(local_invocation_id) lid: vec3u) {
         let p = partials[g];
         m = vec4f(max(m.x, p.x), m.yzw + p.yzw);
     }
-    sums[lid.x] = m;
-    workgroupBarrier();
-    for (var half = 128u; half > 0u; half /= 2u) {
-        if lid.x < half {
-            let a = sums[lid.x];
-            let b = sums[lid.x + half];
-            sums[lid.x] = vec4f(max(a.x, b.x), a.yzw + b.yzw);
-        }
-        workgroupBarrier();
-    }
+    let sums = workgroup_max_sum(lid.x, m);
     if lid.x == 0u {
-        record.max_speed = sums[0].x;
-        record.kinetic = sums[0].y;
-        record.potential = sums[0].z;
-        record.contacts = u32(sums[0].w + 0.5);
+        record.max_speed = sums.x;
+        record.kinetic = sums.y;
+        record.potential = sums.z;
+        record.contacts = u32(sums.w + 0.5);
     }
 }

@@ -18,8 +18,6 @@
 @group(0) @binding(18) var<storage, read> record: StepRecord;
 @group(0) @binding(19) var<storage, read_write> errors: array<atomic<u32>>;
 
-var<workgroup> sums: array<vec4f, 256>;
-
 const MAX_CANDIDATES: u32 = 48u;
 
 fn normalize_or(v: vec2f, fallback: vec2f) -> vec2f {
@@ -216,17 +214,8 @@ fn main(@builtin(global_invocation_id) id: vec3u, @builtin(local_invocation_id) 
         state[i] = vec4f(x, v);
         mine = vec4f(length(v), dot(v, v), -dot(P.gravity, x), select(0.0, 1.0, contact));
     }
-    sums[lid.x] = mine;
-    workgroupBarrier();
-    for (var half = 128u; half > 0u; half /= 2u) {
-        if lid.x < half {
-            let a = sums[lid.x];
-            let b = sums[lid.x + half];
-            sums[lid.x] = vec4f(max(a.x, b.x), a.yzw + b.yzw);
-        }
-        workgroupBarrier();
-    }
+    let sums = workgroup_max_sum(lid.x, mine);
     if lid.x == 0u {
-        partials[wid.x] = sums[0];
+        partials[wid.x] = sums;
     }
 }

@@ -8,8 +8,6 @@
 @group(0) @binding(17) var<storage, read_write> partials: array<vec4f>;
 @group(0) @binding(18) var<storage, read> record: StepRecord;
 
-var<workgroup> sums: array<vec4f, 256>;
-
 @compute @workgroup_size(256)
 fn main(@builtin(global_invocation_id) id: vec3u, @builtin(local_invocation_id) lid: vec3u,
         @builtin(workgroup_id) wid: vec3u) {
@@ -21,18 +19,9 @@ fn main(@builtin(global_invocation_id) id: vec3u, @builtin(local_invocation_id) 
         state[i] = vec4f(s.xy, v);
         mine = vec4f(length(v), dot(v, v), -dot(P.gravity, s.xy), 0.0);
     }
-    sums[lid.x] = mine;
-    workgroupBarrier();
-    for (var half = 128u; half > 0u; half /= 2u) {
-        if lid.x < half {
-            let a = sums[lid.x];
-            let b = sums[lid.x + half];
-            sums[lid.x] = vec4f(max(a.x, b.x), a.yzw + b.yzw);
-        }
-        workgroupBarrier();
-    }
+    let sums = workgroup_max_sum(lid.x, mine);
     if lid.x == 0u {
         let contacts = partials[wid.x].w;
-        partials[wid.x] = vec4f(sums[0].xyz, contacts);
+        partials[wid.x] = vec4f(sums.xyz, contacts);
     }
 }

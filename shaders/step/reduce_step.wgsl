@@ -9,8 +9,6 @@
 @group(0) @binding(17) var<storage, read_write> partials: array<vec4f>;
 @group(0) @binding(19) var<storage, read_write> errors: array<atomic<u32>>;
 
-var<workgroup> best: array<vec4f, 256>;
-
 @compute @workgroup_size(256)
 fn main(@builtin(global_invocation_id) id: vec3u, @builtin(local_invocation_id) lid: vec3u,
         @builtin(workgroup_id) wid: vec3u) {
@@ -24,15 +22,8 @@ fn main(@builtin(global_invocation_id) id: vec3u, @builtin(local_invocation_id) 
             atomicMin(&errors[0], i);
         }
     }
-    best[lid.x] = m;
-    workgroupBarrier();
-    for (var half = 128u; half > 0u; half /= 2u) {
-        if lid.x < half {
-            best[lid.x] = max(best[lid.x], best[lid.x + half]);
-        }
-        workgroupBarrier();
-    }
+    let best = workgroup_max(lid.x, m);
     if lid.x == 0u {
-        partials[wid.x] = best[0];
+        partials[wid.x] = best;
     }
 }

@@ -6,8 +6,6 @@
 @group(0) @binding(14) var<storage, read> counts: array<u32>;
 @group(0) @binding(15) var<storage, read_write> block_sums: array<u32>;
 
-var<workgroup> partial: array<u32, 256>;
-
 @compute @workgroup_size(256)
 fn main(@builtin(local_invocation_id) lid: vec3u, @builtin(workgroup_id) wid: vec3u) {
     let base = wid.x * 1024u + lid.x * 4u;
@@ -19,19 +17,8 @@ fn main(@builtin(local_invocation_id) lid: vec3u, @builtin(workgroup_id) wid: ve
         }
         total += v[k];
     }
-    partial[lid.x] = total;
-    workgroupBarrier();
-    // Hillis–Steele inclusive scan of the 256 thread totals.
-    for (var offset = 1u; offset < 256u; offset *= 2u) {
-        var add = 0u;
-        if lid.x >= offset {
-            add = partial[lid.x - offset];
-        }
-        workgroupBarrier();
-        partial[lid.x] += add;
-        workgroupBarrier();
-    }
-    var running = partial[lid.x] - total;
+    let scan = workgroup_scan(lid.x, total);
+    var running = scan.x - total;
     for (var k = 0u; k < 4u; k++) {
         if base + k < P.n_cells {
             cells[base + k] = running;
@@ -39,6 +26,6 @@ fn main(@builtin(local_invocation_id) lid: vec3u, @builtin(workgroup_id) wid: ve
         running += v[k];
     }
     if lid.x == 255u {
-        block_sums[wid.x] = partial[255];
+        block_sums[wid.x] = scan.y;
     }
 }

@@ -5,8 +5,6 @@
 @group(0) @binding(0) var<uniform> P: Params;
 @group(0) @binding(15) var<storage, read_write> block_sums: array<u32>;
 
-var<workgroup> partial: array<u32, 256>;
-
 @compute @workgroup_size(256)
 fn main(@builtin(local_invocation_id) lid: vec3u) {
     let per = (P.n_blocks + 255u) / 256u;
@@ -17,18 +15,7 @@ fn main(@builtin(local_invocation_id) lid: vec3u) {
             total += block_sums[first + k];
         }
     }
-    partial[lid.x] = total;
-    workgroupBarrier();
-    for (var offset = 1u; offset < 256u; offset *= 2u) {
-        var add = 0u;
-        if lid.x >= offset {
-            add = partial[lid.x - offset];
-        }
-        workgroupBarrier();
-        partial[lid.x] += add;
-        workgroupBarrier();
-    }
-    var running = partial[lid.x] - total;
+    var running = workgroup_scan(lid.x, total).x - total;
     for (var k = 0u; k < per; k++) {
         if first + k < P.n_blocks {
             let v = block_sums[first + k];

@@ -7,25 +7,16 @@
 @group(0) @binding(17) var<storage, read> partials: array<vec4f>;
 @group(0) @binding(18) var<storage, read_write> record: StepRecord;
 
-var<workgroup> best: array<vec4f, 256>;
-
 @compute @workgroup_size(256)
 fn main(@builtin(local_invocation_id) lid: vec3u) {
     var m = vec4f(0.0);
     for (var g = lid.x; g < P.n_groups; g += 256u) {
         m = max(m, partials[g]);
     }
-    best[lid.x] = m;
-    workgroupBarrier();
-    for (var half = 128u; half > 0u; half /= 2u) {
-        if lid.x < half {
-            best[lid.x] = max(best[lid.x], best[lid.x + half]);
-        }
-        workgroupBarrier();
-    }
+    let best = workgroup_max(lid.x, m);
     if lid.x == 0u {
-        let max_speed = best[0].x;
-        let max_acceleration = best[0].y;
+        let max_speed = best.x;
+        let max_acceleration = best.y;
         var dt = P.courant * P.smoothing / (P.sound_speed + max_speed);
         var limit = 0u;
         if max_acceleration > 0.0 {
@@ -50,7 +41,7 @@ fn main(@builtin(local_invocation_id) lid: vec3u) {
         } else {
             record.dt = dt;
         }
-        record.max_density = best[0].z;
+        record.max_density = best.z;
         record.max_acceleration = max_acceleration;
     }
 }

@@ -29,11 +29,37 @@ macro_rules! neighbour_pass_source {
     };
 }
 
+/// The source of a pass that combines its workgroup's values: `common.wgsl`,
+/// `workgroup.wgsl`, then the pass's own file (and `neighbours.wgsl` for
+/// the integration, which needs both).
+macro_rules! workgroup_pass_source {
+    ($name:literal) => {
+        concat!(
+            include_str!("../../../shaders/step/common.wgsl"),
+            "\n",
+            include_str!("../../../shaders/step/workgroup.wgsl"),
+            "\n",
+            include_str!(concat!("../../../shaders/step/", $name, ".wgsl"))
+        )
+    };
+    ($name:literal, neighbours) => {
+        concat!(
+            include_str!("../../../shaders/step/common.wgsl"),
+            "\n",
+            include_str!("../../../shaders/step/workgroup.wgsl"),
+            "\n",
+            include_str!("../../../shaders/step/neighbours.wgsl"),
+            "\n",
+            include_str!(concat!("../../../shaders/step/", $name, ".wgsl"))
+        )
+    };
+}
+
 /// Every pass, in the order a step runs them: `(name, WGSL source)`.
 pub(crate) const SOURCES: [(&str, &str); 13] = [
     ("grid_count", pass_source!("grid_count")),
-    ("scan_blocks", pass_source!("scan_blocks")),
-    ("scan_totals", pass_source!("scan_totals")),
+    ("scan_blocks", workgroup_pass_source!("scan_blocks")),
+    ("scan_totals", workgroup_pass_source!("scan_totals")),
     ("scan_add", pass_source!("scan_add")),
     ("scatter", pass_source!("scatter")),
     ("cell_sort", pass_source!("cell_sort")),
@@ -41,19 +67,19 @@ pub(crate) const SOURCES: [(&str, &str); 13] = [
     ("density", neighbour_pass_source!("density")),
     ("wall_pressure", neighbour_pass_source!("wall_pressure")),
     ("forces", neighbour_pass_source!("forces")),
-    ("reduce_step", pass_source!("reduce_step")),
-    ("step_size", pass_source!("step_size")),
-    ("integrate", neighbour_pass_source!("integrate")),
+    ("reduce_step", workgroup_pass_source!("reduce_step")),
+    ("step_size", workgroup_pass_source!("step_size")),
+    ("integrate", workgroup_pass_source!("integrate", neighbours)),
 ];
 
 /// The report pass (after integration).
-pub(crate) const FINISH: (&str, &str) = ("finish_step", pass_source!("finish_step"));
+pub(crate) const FINISH: (&str, &str) = ("finish_step", workgroup_pass_source!("finish_step"));
 
 /// Velocity Verlet's second kick (after the forces at the new positions).
-pub(crate) const KICK: (&str, &str) = ("kick", pass_source!("kick"));
+pub(crate) const KICK: (&str, &str) = ("kick", workgroup_pass_source!("kick"));
 
 /// The `@binding(N)` numbers a pass declares in group 0 (its own file's
-/// declarations: `common.wgsl` and `neighbours.wgsl` declare none).
+/// declarations: the included files declare none).
 pub(crate) fn bindings(source: &str) -> Vec<u32> {
     let mut found: Vec<u32> = source
         .match_indices("@binding(")
