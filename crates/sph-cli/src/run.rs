@@ -85,15 +85,59 @@ pub trait Scenario {
     }
 }
 
+/// What a plain scene's frames and colours need besides its solver: the
+/// domain, the expected flow speed and the rest density.
+#[derive(Clone, Copy, Debug)]
+pub struct SceneMeta {
+    /// The domain (m).
+    pub domain: Domain,
+    /// The flow speed the scene expects (m/s; 0 if unknown).
+    pub expected_speed: f32,
+    /// Rest density (kg/m³).
+    pub rest_density: f32,
+}
+
+impl SceneMeta {
+    /// Of `scene`.
+    pub fn of(scene: &Scene) -> Self {
+        Self {
+            domain: scene.domain,
+            expected_speed: scene.expected_speed,
+            rest_density: scene.fluid.rest_density,
+        }
+    }
+
+    /// The domain with a margin of one particle spacing `spacing` (m).
+    pub fn world(&self, spacing: f32) -> Rect {
+        let margin = Vec2::splat(spacing);
+        Rect::new(self.domain.min - margin, self.domain.max + margin)
+    }
+
+    /// The colour range of `field`: speed up to the expected speed, density
+    /// within 3 % of rest, vorticity symmetric, the rest automatic.
+    pub fn range(&self, field: ColorBy) -> Range {
+        match field {
+            ColorBy::Speed if self.expected_speed > 0.0 => Range::Fixed {
+                min: 0.0,
+                max: self.expected_speed,
+            },
+            ColorBy::Density => Range::Fixed {
+                min: 0.97 * self.rest_density,
+                max: 1.03 * self.rest_density,
+            },
+            ColorBy::Vorticity => Range::Symmetric,
+            ColorBy::Speed | ColorBy::Pressure | ColorBy::None => Range::Auto,
+        }
+    }
+}
+
 /// A plain solver scene.
 pub struct Plain {
     simulation: Box<dyn Simulation>,
     backend: Backend,
     adapter: Option<String>,
     contacts: Vec<[f32; 3]>,
-    domain: Domain,
-    expected_speed: f32,
-    rest_density: f32,
+    meta: SceneMeta,
 }
 
 impl Plain {
@@ -106,9 +150,7 @@ impl Plain {
     /// Builds the solver for `scene` on `backend` ([`crate::backend::build`]:
     /// `auto` resolved, saying so on stderr when it falls back to the CPU).
     pub fn on(scene: Scene, backend: Backend) -> anyhow::Result<Self> {
-        let domain = scene.domain;
-        let expected_speed = scene.expected_speed;
-        let rest_density = scene.fluid.rest_density;
+        let meta = SceneMeta::of(&scene);
         let contacts = scene
             .walls
             .iter()
@@ -120,9 +162,7 @@ impl Plain {
             backend: built.backend,
             adapter: built.adapter,
             contacts,
-            domain,
-            expected_speed,
-            rest_density,
+            meta,
         })
     }
 }
@@ -152,25 +192,14 @@ impl Scenario for Plain {
             .map_err(|e| input_error(scenes::solver_message(&e)))
     }
     fn world(&self) -> Rect {
-        let margin = Vec2::splat(self.simulation.parameters().particle_spacing);
-        Rect::new(self.domain.min - margin, self.domain.max + margin)
+        self.meta
+            .world(self.simulation.parameters().particle_spacing)
     }
     fn domain(&self) -> (Vec2, Vec2) {
-        (self.domain.min, self.domain.max)
+        (self.meta.domain.min, self.meta.domain.max)
     }
     fn range(&self, field: ColorBy) -> Range {
-        match field {
-            ColorBy::Speed if self.expected_speed > 0.0 => Range::Fixed {
-                min: 0.0,
-                max: self.expected_speed,
-            },
-            ColorBy::Density => Range::Fixed {
-                min: 0.97 * self.rest_density,
-                max: 1.03 * self.rest_density,
-            },
-            ColorBy::Vorticity => Range::Symmetric,
-            ColorBy::Speed | ColorBy::Pressure | ColorBy::None => Range::Auto,
-        }
+        self.meta.range(field)
     }
 }
 

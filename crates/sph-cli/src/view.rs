@@ -43,7 +43,7 @@ use winit::keyboard::{Key, NamedKey};
 use winit::window::{Window, WindowId};
 
 use crate::config::{self, ColorBy, ColormapName, DrawMode, SceneFile, SceneKind, input_error};
-use crate::run::{Scenario, scalar_field};
+use crate::run::{Scenario, SceneMeta, scalar_field};
 use crate::scenes;
 
 /// Where `sph view` simulates (`--backend`).
@@ -254,50 +254,11 @@ pub fn pick_format(formats: &[wgpu::TextureFormat]) -> Option<wgpu::TextureForma
     })
 }
 
-/// What the view needs of a plain scene besides its solver, as
-/// [`crate::run::Plain`] keeps it (the frame and the colour ranges).
-#[derive(Clone, Copy, Debug)]
-struct SceneMeta {
-    min: Vec2,
-    max: Vec2,
-    expected_speed: f32,
-    rest_density: f32,
-}
-
-impl SceneMeta {
-    /// The domain with a margin of one particle spacing, as `Plain::world`.
-    fn world(&self, spacing: f32) -> Rect {
-        let margin = Vec2::splat(spacing);
-        Rect::new(self.min - margin, self.max + margin)
-    }
-
-    /// The colour ranges of `Plain::range`.
-    fn range(&self, field: ColorBy) -> Range {
-        match field {
-            ColorBy::Speed if self.expected_speed > 0.0 => Range::Fixed {
-                min: 0.0,
-                max: self.expected_speed,
-            },
-            ColorBy::Density => Range::Fixed {
-                min: 0.97 * self.rest_density,
-                max: 1.03 * self.rest_density,
-            },
-            ColorBy::Vorticity => Range::Symmetric,
-            ColorBy::Speed | ColorBy::Pressure | ColorBy::None => Range::Auto,
-        }
-    }
-}
-
 /// The CPU solver of a plain scene, for `sph-gpu` to copy (its errors as
 /// `Plain::new`'s: input errors named by their scene-file paths).
 fn plain_solver(file: &SceneFile) -> anyhow::Result<(Solver, SceneMeta)> {
     let scene = scenes::build(file)?;
-    let meta = SceneMeta {
-        min: scene.domain.min,
-        max: scene.domain.max,
-        expected_speed: scene.expected_speed,
-        rest_density: scene.fluid.rest_density,
-    };
+    let meta = SceneMeta::of(&scene);
     let solver = Solver::new(scene)
         .map_err(|e| input_error(format!("invalid scene: {}", scenes::solver_message(&e))))?;
     Ok((solver, meta))
