@@ -154,7 +154,11 @@ pub(super) fn run(settings: &Settings, backend: Backend<'_>) -> Result<Vec<Row>,
     // so the difference is the force form alone (`--skip
     // hydrostatic/paper[gpu]` or `--gpu-ci` leave it out on the GPU).
     let mut paper_probes = Vec::new();
-    if settings.runs("hydrostatic/paper", backend.is_gpu()) && !gpu_ci {
+    // The paper's force gives about half the pressure gradient, which the
+    // equation of state doubles back: a WCSPH property, not DFSPH's (its
+    // pressure comes from the solve, whatever the force form).
+    let paper = !gpu_ci && !matches!(backend, Backend::Dfsph);
+    if settings.runs("hydrostatic/paper", backend.is_gpu()) && paper {
         let paper = Scene {
             fluid: FluidParameters {
                 pressure_force: PressureForce::Muller2003,

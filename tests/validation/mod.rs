@@ -119,10 +119,13 @@ pub enum Backend<'a> {
 }
 
 /// The scene a run on `backend` starts from: as built, or with DFSPH as its
-/// pressure scheme for [`Backend::Dfsph`] (every other setting kept).
+/// pressure scheme for [`Backend::Dfsph`] (every other setting kept, but
+/// the transport velocity, which DFSPH does not have: Taylor–Green runs
+/// without it there).
 pub fn prepare(mut scene: Scene, backend: Backend<'_>) -> Scene {
     if let Backend::Dfsph = backend {
         scene.fluid.scheme = sph_solver::FluidScheme::Dfsph;
+        scene.fluid.transport_pressure = 0.0;
     }
     scene
 }

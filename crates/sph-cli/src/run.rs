@@ -525,12 +525,7 @@ fn particle_steps(rows: &[DiagnosticsRow], simulation: &dyn Simulation) -> f64 {
 
 fn escaped(sim: &dyn Scenario) -> u64 {
     let (min, max) = sim.domain();
-    sim.simulation()
-        .particles()
-        .positions
-        .iter()
-        .filter(|x| x.cmplt(min).any() || x.cmpgt(max).any() || !x.is_finite())
-        .count() as u64
+    sim.simulation().count_outside(min, max)
 }
 
 /// Appends the walls' loads now to `forces.csv`'s rows.

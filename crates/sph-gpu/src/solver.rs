@@ -1074,6 +1074,20 @@ impl Simulation for GpuSolver {
     fn wall_particle_count(&self) -> usize {
         self.params.n_wall as usize
     }
+    fn count_outside(&self, min: Vec2, max: Vec2) -> u64 {
+        let scene = self.host.backend_scene();
+        if self.cache.get().is_none() && min == scene.domain_min && max == scene.domain_max {
+            // Every step checks its particles against this domain on the
+            // device (a particle outside it, or not finite, fails the step):
+            // no readback.
+            return 0;
+        }
+        let p = self.cached();
+        p.positions()
+            .iter()
+            .filter(|x| x.cmplt(min).any() || x.cmpgt(max).any() || !x.is_finite())
+            .count() as u64
+    }
     fn wall_loads(&self) -> Vec<sph_solver::WallLoad> {
         let particles = self.cached();
         if !self.dummy_walls {

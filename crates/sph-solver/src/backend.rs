@@ -135,6 +135,16 @@ pub trait Simulation {
     /// Adds `delta_v` to the velocity of every particle within `radius` of
     /// `center` (the viewer's drag); returns how many it pushed.
     fn push_particles(&mut self, center: Vec2, radius: f32, delta_v: Vec2) -> usize;
+    /// How many particles lie outside `min`–`max` (or are not finite) now.
+    /// A backend that checks its domain on the device every step may answer
+    /// without reading the particles back.
+    fn count_outside(&self, min: Vec2, max: Vec2) -> u64 {
+        self.particles()
+            .positions
+            .iter()
+            .filter(|x| x.cmplt(min).any() || x.cmpgt(max).any() || !x.is_finite())
+            .count() as u64
+    }
     /// The force and torque the fluid exerts on each wall now, in
     /// [`Simulation::walls`] order (empty where the backend cannot say).
     fn wall_loads(&self) -> Vec<crate::WallLoad> {
