@@ -2,6 +2,7 @@
 //!
 //! - `cargo xtask ci`: every check CI runs (fmt, clippy, tests, docs, integrals, quick validation, benches compile).
 //! - `cargo xtask integrals`: the kernel moment table, then the kernel property tests at 4096 cases.
+//! - `cargo xtask gpu-bench`: the GPU step per pass and in all (100k; 1M, 4M on a real GPU) against the bars, and the CPU step.
 
 use std::env;
 use std::path::{Path, PathBuf};
@@ -25,6 +26,11 @@ commands:
               [--quick] [--out DIR] [--case NAME] [--skip NAME,...]
   golden      sph-render golden images, GPU and CPU, FLIP-compared with
               tests/golden/*.png [--bless: rewrite them] [--require-gpu]
+  gpu-bench   the GPU step on the dam break: adapter, per-pass device times,
+              the full step and particle-steps/s at 100k (and 1M, 4M on a
+              real GPU), the bars, the CPU step at 100k for the ratio; within
+              a time budget (under 5 minutes)
+              [--large] [--sizes N,N,...] [--no-cpu] [--budget SECS] [--total SECS]
 ";
 
 /// Property-test case count for `integrals` (the issue asks for at least 4096).
@@ -37,6 +43,7 @@ fn main() -> ExitCode {
         Some("integrals") => integrals(),
         Some("validate") => validate(&args[1..]),
         Some("golden") => golden::run(&args[1..]),
+        Some("gpu-bench") => gpu_bench(&args[1..]),
         Some("-h" | "--help" | "help") | None => {
             print!("{USAGE}");
             return ExitCode::SUCCESS;
@@ -167,6 +174,24 @@ fn validate(args: &[String]) -> Result<(), String> {
     ])
     .args(args);
     step("validate", run)
+}
+
+/// Runs the GPU benchmark (the `gpu_bench` example of `sph-gpu`) in
+/// release; xtask itself stays free of wgpu, it only spawns cargo.
+fn gpu_bench(args: &[String]) -> Result<(), String> {
+    let mut run = cargo();
+    run.args([
+        "run",
+        "--release",
+        "--quiet",
+        "-p",
+        "sph-gpu",
+        "--example",
+        "gpu_bench",
+        "--",
+    ])
+    .args(args);
+    step("gpu-bench", run)
 }
 
 fn integrals() -> Result<(), String> {
