@@ -24,7 +24,7 @@ use sph_gpu::{GpuContext, GpuSolver, MAX_BATCH};
 use sph_solver::{Solver, scene::DamBreak};
 
 /// Host time one timed batch aims at (fewer steps where a step is slower).
-const BATCH_TARGET: Duration = Duration::from_millis(200);
+const BATCH_TARGET: Duration = Duration::from_secs(1);
 /// Most steps timed per size (a real GPU reaches it in seconds).
 const MAX_TIMED_STEPS: u64 = 4000;
 /// Most steps of the timestamp-query pass split.
