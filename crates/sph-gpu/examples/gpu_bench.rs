@@ -130,22 +130,36 @@ fn run_size(ctx: &GpuContext, requested: usize, deadline: Instant) -> Result<Mea
     let step_error = |e: sph_solver::SolverError| e.to_string();
     let left = |now: Instant| deadline.saturating_duration_since(now);
 
-    // Warm-up: one step (first submission), then one more for an estimate.
-    gpu.advance(1).map_err(step_error)?;
+    // Warm-up: one step (the first submission), then, where it fits, one
+    // more for an estimate and a few more in one batch for a better one.
     let t = Instant::now();
     gpu.advance(1).map_err(step_error)?;
     let mut estimate = t.elapsed();
-    // A few more, in one batch, for a better estimate where they fit.
-    let warm = (left(Instant::now()).as_secs_f64() * 0.1 / estimate.as_secs_f64()).floor() as u32;
-    let warm = warm.min(16);
-    if warm >= 2 {
+    let mut warm = 1;
+    if Instant::now() + 2 * estimate > deadline {
+        println!(
+            "first step: {:.3} ms; no time left in this size's budget for more",
+            ms(estimate)
+        );
+        return Ok(Measured {
+            particles: n,
+            step: None,
+        });
+    }
+    let t = Instant::now();
+    gpu.advance(1).map_err(step_error)?;
+    estimate = t.elapsed();
+    warm += 1;
+    let more = (left(Instant::now()).as_secs_f64() * 0.1 / estimate.as_secs_f64()).floor() as u32;
+    let more = more.min(16);
+    if more >= 2 {
         let t = Instant::now();
-        gpu.advance(warm).map_err(step_error)?;
-        estimate = t.elapsed() / warm;
+        gpu.advance(more).map_err(step_error)?;
+        estimate = t.elapsed() / more;
+        warm += more;
     }
     println!(
-        "warm-up: {} steps, about {:.3} ms per step",
-        2 + if warm >= 2 { warm } else { 0 },
+        "warm-up: {warm} steps, about {:.3} ms per step",
         ms(estimate)
     );
 
