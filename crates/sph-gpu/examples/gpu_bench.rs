@@ -224,7 +224,8 @@ fn run_size(ctx: &GpuContext, requested: usize, deadline: Instant) -> Result<Mea
     let step = (steps > 0).then(|| (spent / steps as u32, steps));
     match step {
         Some((per_step, steps)) => println!(
-            "full step (host wall clock, {steps} steps in batches of up to {batch}): {:.3} ms per step, {:.3e} particle-steps/s",
+            "full step (host wall clock, {steps} step{} in batches of up to {batch}): {:.3} ms per step, {:.3e} particle-steps/s",
+            if steps == 1 { "" } else { "s" },
             ms(per_step),
             n as f64 / per_step.as_secs_f64()
         ),
@@ -344,9 +345,10 @@ fn main() -> ExitCode {
     for (requested, m) in &results {
         if let Some((per_step, steps)) = m.step {
             println!(
-                "   {} particles: {:.3} ms per step ({steps} steps), {:.3e} particle-steps/s",
+                "   {} particles: {:.3} ms per step ({steps} step{}), {:.3e} particle-steps/s",
                 m.particles,
                 ms(per_step),
+                if steps == 1 { "" } else { "s" },
                 m.particles as f64 / per_step.as_secs_f64()
             );
         } else {
@@ -361,7 +363,15 @@ fn main() -> ExitCode {
         .find(|(r, _)| *r == requested)
         .and_then(|(_, m)| m.step)
     {
-        Some((per_step, _)) => println!("{label}: {:.3} ms per step ({limit})", ms(per_step)),
+        Some((per_step, _)) => println!(
+            "{label}: {:.3} ms per step ({limit}){}",
+            ms(per_step),
+            if software {
+                "; on a software adapter, not a GPU"
+            } else {
+                ""
+            }
+        ),
         None => println!(
             "{label}: not measured ({limit}){}",
             if software && !options.large {
