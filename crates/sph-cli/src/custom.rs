@@ -832,6 +832,52 @@ fn self_crossing(points: &[Vec2], closed: bool) -> Option<(usize, usize, Vec2)> 
     None
 }
 
+/// The first edges of two different walls that lie on top of each other at
+/// their rest positions: parallel (within 1e-3 rad), less than dx/4 apart,
+/// and overlapping along their length by more than dx/2. Returns the walls,
+/// the edges and where the overlap starts and ends.
+fn coincident_edges(walls: &[Wall], dx: f32) -> Option<(usize, usize, usize, usize, Vec2, Vec2)> {
+    let edges = |w: &Wall| -> Vec<(Vec2, Vec2)> {
+        let v = w.rest_vertices();
+        let n = v.len();
+        let count = if w.is_closed() {
+            n
+        } else {
+            n.saturating_sub(1)
+        };
+        (0..count).map(|e| (v[e], v[(e + 1) % n])).collect()
+    };
+    let all: Vec<Vec<(Vec2, Vec2)>> = walls.iter().map(edges).collect();
+    for (i, a_edges) in all.iter().enumerate() {
+        for (j, b_edges) in all.iter().enumerate().skip(i + 1) {
+            for (e, &(a, b)) in a_edges.iter().enumerate() {
+                let length = a.distance(b);
+                if length <= 0.0 {
+                    continue;
+                }
+                let t = (b - a) / length;
+                for (f, &(c, d)) in b_edges.iter().enumerate() {
+                    let other = c.distance(d);
+                    if other <= 0.0 || t.perp_dot((d - c) / other).abs() > 1e-3 {
+                        continue;
+                    }
+                    // Both ends of c–d within dx/4 of the line through a–b.
+                    if t.perp_dot(c - a).abs() >= 0.25 * dx || t.perp_dot(d - a).abs() >= 0.25 * dx
+                    {
+                        continue;
+                    }
+                    let (u, w) = (t.dot(c - a), t.dot(d - a));
+                    let (lo, hi) = (u.min(w).max(0.0), u.max(w).min(length));
+                    if hi - lo > 0.5 * dx {
+                        return Some((i, e, j, f, a + lo * t, a + hi * t));
+                    }
+                }
+            }
+        }
+    }
+    None
+}
+
 /// The distance between segments a–b and c–d (0 if they cross or touch).
 fn segment_distance(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> f32 {
     let orient = |p: Vec2, q: Vec2, r: Vec2| (q - p).perp_dot(r - p);
@@ -1511,6 +1557,14 @@ pub fn build(custom: &CustomScene, file: &SceneFile, dx: f32) -> anyhow::Result<
         .map(|w| w.wall(dx, &file.boundary))
         .collect();
     let walls = scene.walls.clone();
+    if let Some((i, e, j, f, from, to)) = coincident_edges(&walls, dx) {
+        return Err(error(
+            &format!("wall[{j}].points"),
+            format!(
+                "edge {f} lies on edge {e} of wall[{i}] from {from} to {to}: two walls' solids there would stand for the same solid twice (their wall particles overlap and the liquid next to them is pushed twice as hard); move one wall off the other (by at least dx = {dx} m) or join them into one outline"
+            ),
+        ));
+    }
     let in_domain = |x: Vec2| x.cmpge(domain.min).all() && x.cmple(domain.max).all();
     let mut block_speed = 0.0f32;
     let mut heights: Option<(f32, f32)> = None;

@@ -197,6 +197,17 @@ fn bad_geometry_gets_exit_code_2_and_names_the_element() {
             &["`wall[1].points`", "crosses itself"],
         ),
         (
+            "rock_on_the_floor",
+            format!(
+                "{head}{tank}[[wall]]\nshape = \"polygon\"\npoints = [[0.6, 0], [0.9, 0], [0.75, 0.2]]\nsolid = \"inside\"\n{water}"
+            ),
+            &[
+                "`wall[1].points`",
+                "lies on edge 0 of wall[0]",
+                "same solid twice",
+            ],
+        ),
+        (
             "not_finite",
             format!(
                 "{head}[[wall]]\nshape = \"polygon\"\npoints = [[0, 0], [nan, 1], [1, 0]]\n{water}"
