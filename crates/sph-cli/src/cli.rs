@@ -220,7 +220,7 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
             } else {
                 print!("{}", crate::fields::text());
                 println!(
-                    "Not listed: [scene] (each kind's geometry: `sph scenes --show KIND`), [heart], and a custom scene's elements (docs/custom_scenes.md)."
+                    "Not listed: [scene] (each kind's geometry: `sph scenes --show KIND`) and a custom scene's elements (docs/custom_scenes.md)."
                 );
             }
             Ok(ExitCode::SUCCESS)

@@ -4,8 +4,9 @@
 //! (config.rs calls it), and `sph fields` and README's field table print it,
 //! so the documented ranges are the checked ones.
 //!
-//! Not covered: `[scene]` (each kind's geometry, checked in config.rs),
-//! `[heart]`, and a custom scene's `[domain]`, `[[wall]]`, `[[fluid_block]]`,
+//! The `[heart]` fields are listed after them, from the heart's own range
+//! table (checked by sph-heart). Not covered: `[scene]` (each kind's
+//! geometry, checked in config.rs), and a custom scene's `[domain]`, `[[wall]]`, `[[fluid_block]]`,
 //! `[[inflow]]`, `[[outflow]]` (checked element by element in custom.rs;
 //! docs/custom_scenes.md). The solver checks the fluid again when it is
 //! built, with the same ranges; `fluid.sound_speed` must also be at least
@@ -585,7 +586,49 @@ pub fn check(file: &SceneFile) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The table as aligned text (`sph fields`).
+/// The `[heart]` fields (a heart scene's): `beats`, `warmup_beats`, the
+/// physiology from the heart's own range table ([`sph_heart::Physiology::ranges`],
+/// the ranges it checks) and the blood's viscosity.
+fn heart_rows() -> Vec<[String; 4]> {
+    let mut rows = vec![
+        [
+            "heart.beats".into(),
+            String::new(),
+            "1".into(),
+            "≥ 1, ≤ 100 (beats with SPH blood)".into(),
+        ],
+        [
+            "heart.warmup_beats".into(),
+            String::new(),
+            "5".into(),
+            "≥ 0, ≤ 100 (beats of the 0-D model first)".into(),
+        ],
+    ];
+    rows.extend(
+        sph_heart::Physiology::default()
+            .ranges()
+            .into_iter()
+            .map(|b| {
+                [
+                    format!("heart.{}", b.path),
+                    b.unit.to_string(),
+                    format!("{}", b.value),
+                    format!("≥ {}, ≤ {}", b.lo, b.hi),
+                ]
+            }),
+    );
+    let (lo, hi) = crate::config::HEART_VISCOSITY_RANGE;
+    rows.push([
+        "heart.blood.viscosity".into(),
+        "m²/s".into(),
+        format!("{}", crate::config::HeartBlood::default().viscosity),
+        format!("≥ {lo}, ≤ {hi}"),
+    ]);
+    rows
+}
+
+/// The table as aligned text (`sph fields`): every field of the table, then
+/// a heart scene's `[heart]` fields.
 pub fn text() -> String {
     let rows: Vec<[String; 4]> = FIELDS
         .iter()
@@ -597,6 +640,7 @@ pub fn text() -> String {
                 f.allowed.short(),
             ]
         })
+        .chain(heart_rows())
         .collect();
     let header = ["field", "unit", "default", "allowed"].map(String::from);
     let mut widths = [0; 3];
@@ -632,6 +676,9 @@ pub fn markdown() -> String {
             (f.default)(),
             f.allowed.short()
         ));
+    }
+    for [path, unit, default, allowed] in heart_rows() {
+        out.push_str(&format!("| `{path}` | {unit} | {default} | {allowed} |\n"));
     }
     out
 }
