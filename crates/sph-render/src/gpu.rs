@@ -1653,6 +1653,59 @@ pub(crate) fn padded_bytes_per_row(width: u32) -> u32 {
     unpadded.div_ceil(align) * align
 }
 
+/// Reads an 8-bit RGBA or BGRA texture (one with `COPY_SRC` usage: a
+/// window-like target, a test's) back from the device as an RGBA image, the
+/// BGRA channels swapped into place.
+///
+/// # Errors
+/// [`RenderError::Readback`] when the copy cannot be mapped, or the texture
+/// is not 8-bit RGBA/BGRA.
+pub fn read_texture(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    texture: &wgpu::Texture,
+) -> Result<RgbaImage, RenderError> {
+    use wgpu::TextureFormat as F;
+    let bgra = match texture.format() {
+        F::Rgba8Unorm | F::Rgba8UnormSrgb => false,
+        F::Bgra8Unorm | F::Bgra8UnormSrgb => true,
+        other => {
+            return Err(RenderError::Readback(format!(
+                "a {other:?} texture (8-bit RGBA or BGRA only)"
+            )));
+        }
+    };
+    let (width, height) = (texture.width(), texture.height());
+    let padded = padded_bytes_per_row(width);
+    let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("texture readback"),
+        size: u64::from(padded) * u64::from(height),
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let mut encoder = device.create_command_encoder(&Default::default());
+    encoder.copy_texture_to_buffer(
+        texture.as_image_copy(),
+        wgpu::TexelCopyBufferInfo {
+            buffer: &buffer,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(padded),
+                rows_per_image: Some(height),
+            },
+        },
+        texture.size(),
+    );
+    queue.submit([encoder.finish()]);
+    let mut image = read_image(device, &buffer, width, height)?;
+    if bgra {
+        for p in image.pixels_mut() {
+            p.0.swap(0, 2);
+        }
+    }
+    Ok(image)
+}
+
 fn read_image(
     device: &wgpu::Device,
     buffer: &wgpu::Buffer,

@@ -80,7 +80,7 @@ pub use error::RenderError;
 pub use frame::Camera;
 pub use gpu::{
     AdapterCandidate, DeviceParticles, DeviceScalar, GpuContext, GpuOptions, GpuRenderer,
-    choose_presenter, present_plan,
+    choose_presenter, present_plan, read_texture,
 };
 pub use image;
 pub use scene::{Color, ColorBarSource, Mode, Rect, Scene, Style, SurfaceStyle, Wall};

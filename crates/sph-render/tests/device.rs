@@ -335,41 +335,7 @@ fn unusable_device_buffers_are_refused_by_name() {
         .expect("an empty frame renders");
 }
 
-/// Reads an `Rgba8Unorm` texture back (test-side readback).
+/// Reads an `Rgba8Unorm` texture back.
 fn read_texture(context: &GpuContext, texture: &wgpu::Texture) -> RgbaImage {
-    let (width, height) = (texture.width(), texture.height());
-    let padded = (4 * width).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
-        * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-    let buffer = context.device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("test readback"),
-        size: u64::from(padded * height),
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
-    let mut encoder = context.device.create_command_encoder(&Default::default());
-    encoder.copy_texture_to_buffer(
-        texture.as_image_copy(),
-        wgpu::TexelCopyBufferInfo {
-            buffer: &buffer,
-            layout: wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(padded),
-                rows_per_image: Some(height),
-            },
-        },
-        texture.size(),
-    );
-    context.queue.submit([encoder.finish()]);
-    buffer
-        .slice(..)
-        .map_async(wgpu::MapMode::Read, |r| r.expect("maps"));
-    context
-        .device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .expect("device polls");
-    let mapped = buffer.slice(..).get_mapped_range().expect("mapped");
-    RgbaImage::from_fn(width, height, |x, y| {
-        let i = (y * padded + 4 * x) as usize;
-        image::Rgba([mapped[i], mapped[i + 1], mapped[i + 2], mapped[i + 3]])
-    })
+    sph_render::read_texture(&context.device, &context.queue, texture).expect("reads back")
 }

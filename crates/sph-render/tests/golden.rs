@@ -416,48 +416,15 @@ fn gpu_renders_match_the_golden_images_and_the_cpu() {
     );
 }
 
-/// Reads an `Rgba8*`/`Bgra8*` texture back as RGBA (test-side readback).
+/// Reads an `Rgba8*`/`Bgra8*` texture back as RGBA (`bgra`: the texture is
+/// BGRA, which the readback swaps into place).
 fn read_texture(context: &GpuContext, texture: &wgpu::Texture, bgra: bool) -> RgbaImage {
-    let (width, height) = (texture.width(), texture.height());
-    let padded = (4 * width).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
-        * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-    let buffer = context.device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("test readback"),
-        size: u64::from(padded * height),
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
-    let mut encoder = context.device.create_command_encoder(&Default::default());
-    encoder.copy_texture_to_buffer(
-        texture.as_image_copy(),
-        wgpu::TexelCopyBufferInfo {
-            buffer: &buffer,
-            layout: wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(padded),
-                rows_per_image: Some(height),
-            },
-        },
-        texture.size(),
+    let bgra_format = matches!(
+        texture.format(),
+        wgpu::TextureFormat::Bgra8Unorm | wgpu::TextureFormat::Bgra8UnormSrgb
     );
-    context.queue.submit([encoder.finish()]);
-    buffer
-        .slice(..)
-        .map_async(wgpu::MapMode::Read, |r| r.expect("maps"));
-    context
-        .device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .expect("device polls");
-    let mapped = buffer.slice(..).get_mapped_range().expect("mapped");
-    RgbaImage::from_fn(width, height, |x, y| {
-        let i = (y * padded + 4 * x) as usize;
-        let p = &mapped[i..i + 4];
-        if bgra {
-            image::Rgba([p[2], p[1], p[0], p[3]])
-        } else {
-            image::Rgba([p[0], p[1], p[2], p[3]])
-        }
-    })
+    assert_eq!(bgra, bgra_format, "the texture's channel order");
+    sph_render::read_texture(&context.device, &context.queue, texture).expect("reads back")
 }
 
 /// `render_to_view` (the window path) draws the headless picture into
