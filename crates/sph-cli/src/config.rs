@@ -528,6 +528,12 @@ pub struct HeartBlood {
     pub viscosity: f64,
 }
 
+/// The range of `heart.beats`.
+pub const HEART_BEATS_RANGE: (f64, f64) = (1.0, 100.0);
+
+/// The range of `heart.warmup_beats`.
+pub const HEART_WARMUP_RANGE: (f64, f64) = (0.0, 100.0);
+
 /// The range of `heart.blood.viscosity` (m²/s).
 pub const HEART_VISCOSITY_RANGE: (f64, f64) = (1e-5, 4e-5);
 
@@ -1073,8 +1079,10 @@ fn check(file: &SceneFile) -> anyhow::Result<()> {
         }
         SceneKind::TaylorGreen(s) => within("scene.reynolds", s.reynolds.into(), 1.0, 1e5)?,
         SceneKind::Heart(s) => {
-            within("heart.beats", s.beats as f64, 1.0, 100.0)?;
-            within("heart.warmup_beats", s.warmup_beats as f64, 0.0, 100.0)?;
+            let (lo, hi) = HEART_BEATS_RANGE;
+            within("heart.beats", s.beats as f64, lo, hi)?;
+            let (lo, hi) = HEART_WARMUP_RANGE;
+            within("heart.warmup_beats", s.warmup_beats as f64, lo, hi)?;
             let physiology = s.physiology();
             for bound in physiology.ranges() {
                 in_unit(

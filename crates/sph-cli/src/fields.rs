@@ -590,18 +590,21 @@ pub fn check(file: &SceneFile) -> anyhow::Result<()> {
 /// physiology from the heart's own range table ([`sph_heart::Physiology::ranges`],
 /// the ranges it checks) and the blood's viscosity.
 fn heart_rows() -> Vec<[String; 4]> {
+    let heart = crate::config::HeartScene::default();
+    let (beats_lo, beats_hi) = crate::config::HEART_BEATS_RANGE;
+    let (warm_lo, warm_hi) = crate::config::HEART_WARMUP_RANGE;
     let mut rows = vec![
         [
             "heart.beats".into(),
             String::new(),
-            "1".into(),
-            "≥ 1, ≤ 100 (beats with SPH blood)".into(),
+            heart.beats.to_string(),
+            format!("≥ {beats_lo}, ≤ {beats_hi} (beats with SPH blood)"),
         ],
         [
             "heart.warmup_beats".into(),
             String::new(),
-            "5".into(),
-            "≥ 0, ≤ 100 (beats of the 0-D model first)".into(),
+            heart.warmup_beats.to_string(),
+            format!("≥ {warm_lo}, ≤ {warm_hi} (beats of the 0-D model first)"),
         ],
     ];
     rows.extend(
