@@ -207,7 +207,7 @@ impl GpuSolver {
         });
         let history = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("step records"),
-            size: RECORD_BYTES * u64::from(MAX_BATCH) + ERROR_BYTES,
+            size: RECORD_BYTES * u64::from(MAX_BATCH),
             usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC,
             mapped_at_creation: false,
         });
@@ -480,23 +480,27 @@ impl GpuSolver {
             valid = self.verlet;
         }
         self.accelerations_valid = valid;
+        // Only this batch's records come back, the failure flags after them.
+        let records_bytes = u64::from(count) * RECORD_BYTES;
+        encoder.copy_buffer_to_buffer(&self.history, 0, &self.readback, 0, records_bytes);
         encoder.copy_buffer_to_buffer(
             &self.buffers[slot::ERRORS],
             0,
-            &self.history,
-            u64::from(MAX_BATCH) * RECORD_BYTES,
+            &self.readback,
+            records_bytes,
             ERROR_BYTES,
         );
-        let bytes = u64::from(MAX_BATCH) * RECORD_BYTES + ERROR_BYTES;
-        encoder.copy_buffer_to_buffer(&self.history, 0, &self.readback, 0, bytes);
+        let bytes = records_bytes + ERROR_BYTES;
         self.ctx.queue.submit([encoder.finish()]);
         let data = read(&self.ctx.device, &self.readback, bytes).map_err(device_error)?;
-        let records: &[StepRecord] =
-            bytemuck::cast_slice(&data[..(RECORD_BYTES * u64::from(MAX_BATCH)) as usize]);
-        let errors: [u32; 8] = bytemuck::pod_read_unaligned(&data[data.len() - 32..]);
+        let records: Vec<StepRecord> = data[..records_bytes as usize]
+            .chunks_exact(RECORD_BYTES as usize)
+            .map(bytemuck::pod_read_unaligned)
+            .collect();
+        let errors: [u32; 8] = bytemuck::pod_read_unaligned(&data[records_bytes as usize..]);
         self.cache = OnceCell::new();
         let mut last = None;
-        for record in &records[..count as usize] {
+        for record in &records {
             self.time += f64::from(record.dt);
             self.steps += 1;
             self.max_density_error = (record.max_density / self.params.rest_density - 1.0).max(0.0);
@@ -555,19 +559,18 @@ impl GpuSolver {
         encoder.copy_buffer_to_buffer(
             &self.buffers[slot::RECORD],
             0,
-            &self.history,
+            &self.readback,
             0,
             RECORD_BYTES,
         );
         encoder.copy_buffer_to_buffer(
             &self.buffers[slot::ERRORS],
             0,
-            &self.history,
+            &self.readback,
             RECORD_BYTES,
             ERROR_BYTES,
         );
         let bytes = RECORD_BYTES + ERROR_BYTES;
-        encoder.copy_buffer_to_buffer(&self.history, 0, &self.readback, 0, bytes);
         self.ctx.queue.submit([encoder.finish()]);
         let data = read(&self.ctx.device, &self.readback, bytes).map_err(device_error)?;
         Ok((
@@ -733,6 +736,8 @@ impl GpuSolver {
         self.record(&mut encoder, 0..self.split(), None);
         self.ctx.queue.submit([encoder.finish()]);
         self.cache = OnceCell::new();
+        // Its wall-pressure pass ran in the walls' current order.
+        self.wall_state_order.clone_from(&self.wall_order);
         self.read_evaluation()
     }
 
@@ -766,6 +771,8 @@ impl GpuSolver {
         }
         self.ctx.queue.submit([encoder.finish()]);
         self.cache = OnceCell::new();
+        // Its wall-pressure pass ran in the walls' current order.
+        self.wall_state_order.clone_from(&self.wall_order);
         self.read_evaluation()
     }
 
@@ -841,23 +848,17 @@ impl GpuSolver {
     }
 
     fn read_evaluation(&self) -> Result<Evaluation, GpuError> {
-        let particles = self.read_particles()?;
+        let (particles, accel) = self.read_state()?;
         let n = particles.len();
-        let accel = self.read_buffer(slot::ACCEL, ACCELERATION_BYTES * n as u64)?;
-        let accel: &[[f32; 8]] = bytemuck::cast_slice(&accel);
         let flags = self.read_buffer(slot::FLAGS, 4 * n as u64)?;
         let flags: &[u32] = bytemuck::cast_slice(&flags);
         let n_wall = self.params.n_wall as usize;
-        let mut wall_pressures = vec![0.0; n_wall];
-        let mut wall_densities = vec![self.params.rest_density; n_wall];
-        if self.dummy_walls {
-            let state = self.read_buffer(slot::WALL_STATE, 16 * n_wall as u64)?;
-            let state: &[[f32; 4]] = bytemuck::cast_slice(&state);
-            for (s, &k) in state.iter().zip(&self.wall_order) {
-                wall_pressures[k as usize] = s[0];
-                wall_densities[k as usize] = s[1];
-            }
-        }
+        let (wall_pressures, wall_densities) = if self.dummy_walls {
+            let (p, rho, _) = self.read_wall_state()?;
+            (p, rho)
+        } else {
+            (vec![0.0; n_wall], vec![self.params.rest_density; n_wall])
+        };
         Ok(Evaluation {
             particles,
             drift: accel.iter().map(|a| Vec2::new(a[2], a[3])).collect(),
@@ -953,6 +954,12 @@ impl GpuSolver {
     }
 
     fn read_particles(&self) -> Result<Particles, GpuError> {
+        Ok(self.read_state()?.0)
+    }
+
+    /// The particles and the whole force output (acceleration, XSPH drift,
+    /// transport shift), each buffer read once.
+    fn read_state(&self) -> Result<(Particles, Vec<[f32; 8]>), GpuError> {
         let n = self.params.n as usize;
         let state = self.read_buffer(slot::STATE, 16 * n as u64)?;
         let state: &[[f32; 4]] = bytemuck::cast_slice(&state);
@@ -960,8 +967,8 @@ impl GpuSolver {
         let fluid = self.read_buffer(slot::FLUID, 16 * n as u64)?;
         let fluid: &[[f32; 4]] = bytemuck::cast_slice(&fluid);
         let accel = self.read_buffer(slot::ACCEL, ACCELERATION_BYTES * n as u64)?;
-        let accel: &[[f32; 8]] = bytemuck::cast_slice(&accel);
-        Particles::from_fields(
+        let accel: Vec<[f32; 8]> = bytemuck::cast_slice(&accel).to_vec();
+        let particles = Particles::from_fields(
             state.iter().map(|s| Vec2::new(s[0], s[1])).collect(),
             state.iter().map(|s| Vec2::new(s[2], s[3])).collect(),
             accel.iter().map(|a| Vec2::new(a[0], a[1])).collect(),
@@ -969,7 +976,8 @@ impl GpuSolver {
             fluid.iter().map(|f| f[1]).collect(),
             bytemuck::cast_slice(&ids).to_vec(),
         )
-        .ok_or_else(|| GpuError::Device("read-back particle fields of different lengths".into()))
+        .ok_or_else(|| GpuError::Device("read-back particle fields of different lengths".into()))?;
+        Ok((particles, accel))
     }
 
     /// The dummy walls' pressures, densities and ghost velocities of the
@@ -1076,7 +1084,7 @@ impl Simulation for GpuSolver {
     }
     fn count_outside(&self, min: Vec2, max: Vec2) -> u64 {
         let scene = self.host.backend_scene();
-        if self.cache.get().is_none() && min == scene.domain_min && max == scene.domain_max {
+        if min == scene.domain_min && max == scene.domain_max {
             // Every step checks its particles against this domain on the
             // device (a particle outside it, or not finite, fails the step):
             // no readback.
