@@ -16,7 +16,8 @@
 //!    drive the predicted compression `max(ρ/ρ0 + dt Dρ/Dt/ρ0 − 1, 0)` to zero;
 //! 6. wall motion, `x += dt v*` with the collision layer, openings, checks.
 //!
-//! Both solves are Jacobi iterations on a stiffness κ per particle: an
+//! With a free surface or walls, both solves are Jacobi iterations on a
+//! stiffness κ per particle: an
 //! iteration computes each particle's source from its neighbours' velocities
 //! (one gather), turns it into `Δκ_i = b_i α_i / s²`, and moves every free
 //! particle by `Δv_i = −s (V Σ_j (Δκ_i + Δκ_j) ∇W_ij + 2 Δκ_i Σ_b V_b ∇W_ib)`
@@ -28,6 +29,18 @@
 //! count. Held particles ([`Hold`](crate::Hold), inflow buffers) keep their
 //! prescribed velocity and have no κ of their own: the fluid next to them
 //! sees them as it sees a wall.
+//!
+//! A liquid that fills a periodic domain with no wall and may pull
+//! (`clamp_negative_pressure = false`) solves the two-sided problem instead
+//! (sources not clamped), and drives their deviation from the mean to zero:
+//! a uniform compression (a sheared lattice's summation density drifts so)
+//! is out of reach of any pressure there, and chasing it made κ grow without
+//! bound. Jacobi sweeps diverge on that problem, so it is solved by
+//! conjugate gradients ([`Dfsph::conjugate_gradient`]).
+//!
+//! The transport velocity (`transport_pressure` > 0) shifts the particles
+//! as under WCSPH: `x += dt (v + dt δa)`, with `δa` from the background
+//! pressure; the velocity itself is the solves'.
 
 use std::time::Instant;
 
@@ -120,6 +133,18 @@ struct Scratch {
     free: Vec<bool>,
     /// The velocity at the start of the step.
     start: Vec<Vec2>,
+    /// The transport-velocity shift acceleration (zero drift beside it),
+    /// when `transport_pressure` is on; empty otherwise.
+    drift: Vec<Vec2>,
+    shift: Vec<Vec2>,
+    /// Conjugate gradients (enclosed liquids): the residual, the
+    /// preconditioned residual, the operator applied to the direction (the
+    /// direction itself is `k`) and the direction's velocity change.
+    residual: Vec<f32>,
+    preconditioned: Vec<f32>,
+    product: Vec<f32>,
+    dvx: Vec<f32>,
+    dvy: Vec<f32>,
 }
 
 /// How often each solve stopped at its iteration cap, and where its warning is.
@@ -218,7 +243,7 @@ impl Scheme for Dfsph {
 
         let start = Instant::now();
         // The velocity is final: no kick, no advection correction.
-        let contacts = world.integrate(dt, 0.0, &[], &[])?;
+        let contacts = world.integrate(dt, 0.0, &self.scratch.drift, &self.scratch.shift)?;
         self.store_accelerations(world, dt);
         world.phase_times.integrate += start.elapsed();
 
@@ -402,10 +427,20 @@ impl Dfsph {
             Solve::Divergence => (settings.divergence_tolerance, 1.0, 0.5),
             Solve::Density => (settings.density_tolerance, dt, 1.0),
         };
+        // A liquid enclosed without walls (periodic, tension allowed) solves
+        // the two-sided problem by conjugate gradients; every other the
+        // one-sided one (the liquid only pushes) by Jacobi sweeps.
+        let enclosed =
+            !world.parameters.clamp_negative_pressure && world.boundaries.walls().is_empty();
+        let sources = if enclosed {
+            Self::sources::<false>
+        } else {
+            Self::sources::<true>
+        };
         let free_count = self.scratch.free.iter().filter(|f| **f).count();
-        let mut error = self.sources(world, solve, dt, free_count);
+        let mut error = sources(self, world, solve, dt, free_count);
 
-        // Warm start: last step's κ where the source is positive.
+        // Warm start: last step's κ (one-sided: where the source is positive).
         let sc = &mut self.scratch;
         let kappas = match solve {
             Solve::Divergence => &mut world.particles.divergence_kappas,
@@ -417,20 +452,27 @@ impl Dfsph {
             .zip(sc.source.par_iter())
             .zip(sc.free.par_iter())
             .map(|(((k, kappa), b), free)| {
-                *kappa = if *free && *b > 0.0 {
+                *kappa = if !*free {
+                    0.0
+                } else if enclosed {
+                    warm_factor * *kappa
+                } else if *b > 0.0 {
                     warm_factor * kappa.max(0.0)
                 } else {
                     0.0
                 };
                 *k = *kappa;
-                *kappa > 0.0
+                *kappa != 0.0
             })
             .reduce(|| false, |a, b| a || b);
         if any {
             self.apply(world, scale);
-            error = self.sources(world, solve, dt, free_count);
+            error = sources(self, world, solve, dt, free_count);
         }
 
+        if enclosed {
+            return self.conjugate_gradient(world, solve, dt, error, free_count);
+        }
         let mut iterations = 0u32;
         let mut growing = 0u32;
         let first = error;
@@ -463,7 +505,7 @@ impl Dfsph {
                 });
             self.apply(world, scale);
             iterations += 1;
-            let next = self.sources(world, solve, dt, free_count);
+            let next = sources(self, world, solve, dt, free_count);
             growing = if next > error { growing + 1 } else { 0 };
             error = next;
             if growing >= GROWING_ITERATIONS && error > DIVERGED_GROWTH * first {
@@ -473,9 +515,183 @@ impl Dfsph {
         Ok(Outcome { iterations, error })
     }
 
+    /// The solve of a liquid enclosed without walls (periodic axes, negative
+    /// pressure allowed, as the Taylor–Green vortex): the two-sided,
+    /// zero-mean problem `B κ = b` with `B` the map from a κ field
+    /// to the change of the sources it causes (symmetric and positive on
+    /// zero-mean fields: `B = s² D Dᵀ`), by conjugate gradients with the
+    /// diagonal `1/α` as preconditioner. Jacobi sweeps, which suit the
+    /// one-sided problem of a free surface, diverge here: every particle is
+    /// active and the operator's largest eigenvalues exceed twice its
+    /// diagonal. Each iteration costs the two gathers of a Jacobi sweep; the
+    /// dot products are summed in fixed chunks (deterministic).
+    fn conjugate_gradient(
+        &mut self,
+        world: &mut World,
+        solve: Solve,
+        dt: f32,
+        mut error: f32,
+        free_count: usize,
+    ) -> Result<Outcome, SolverError> {
+        let settings = self.settings;
+        let (tolerance, scale) = match solve {
+            Solve::Divergence => (settings.divergence_tolerance, 1.0),
+            Solve::Density => (settings.density_tolerance, dt),
+        };
+        let n = world.particles.len();
+        let inv_s2 = 1.0 / (scale * scale);
+        let sc = &mut self.scratch;
+        // r = the sources (zero mean), z = M⁻¹ r, p = z.
+        sc.residual.clear();
+        sc.residual.extend_from_slice(&sc.source[..n]);
+        sc.preconditioned.resize(n, 0.0);
+        sc.product.resize(n, 0.0);
+        sc.dvx.resize(n + SLOT_PADDING, 0.0);
+        sc.dvy.resize(n + SLOT_PADDING, 0.0);
+        precondition(&sc.residual, &sc.alpha, inv_s2, &mut sc.preconditioned);
+        sc.k[..n].copy_from_slice(&sc.preconditioned);
+        let mut rz = dot(&sc.residual, &sc.preconditioned);
+        let mut iterations = 0u32;
+        loop {
+            if !error.is_finite() || !rz.is_finite() {
+                return Err(diverged(world, solve, iterations, error));
+            }
+            if iterations >= settings.min_iterations && error <= tolerance {
+                break;
+            }
+            if iterations >= settings.max_iterations {
+                self.note_cap(world, solve, error, tolerance);
+                break;
+            }
+            if rz <= 0.0 {
+                // The residual is zero to rounding: nothing left to solve.
+                break;
+            }
+            // Δv = −s G p and B p = −(change of the sources by Δv), zero mean.
+            self.direction(world, scale);
+            self.operator(world, solve, dt, free_count);
+            let sc = &mut self.scratch;
+            let p_bp = dot(&sc.k[..n], &sc.product);
+            if p_bp.is_nan() || p_bp <= 0.0 {
+                return Err(diverged(world, solve, iterations, error));
+            }
+            let step = (rz / p_bp) as f32;
+            let kappas = match solve {
+                Solve::Divergence => &mut world.particles.divergence_kappas,
+                Solve::Density => &mut world.particles.kappas,
+            };
+            kappas
+                .par_iter_mut()
+                .zip(sc.k[..n].par_iter())
+                .for_each(|(kappa, p)| *kappa += step * p);
+            sc.vx[..n]
+                .par_iter_mut()
+                .zip(sc.vy[..n].par_iter_mut())
+                .zip(sc.dvx[..n].par_iter().zip(sc.dvy[..n].par_iter()))
+                .for_each(|((vx, vy), (dvx, dvy))| {
+                    *vx += step * dvx;
+                    *vy += step * dvy;
+                });
+            sc.residual
+                .par_iter_mut()
+                .zip(sc.product.par_iter())
+                .for_each(|(r, bp)| *r -= step * bp);
+            precondition(&sc.residual, &sc.alpha, inv_s2, &mut sc.preconditioned);
+            let next = dot(&sc.residual, &sc.preconditioned);
+            let beta = (next / rz) as f32;
+            rz = next;
+            sc.k[..n]
+                .par_iter_mut()
+                .zip(sc.preconditioned.par_iter())
+                .for_each(|(p, z)| *p = z + beta * *p);
+            iterations += 1;
+            error = mean_magnitude(&sc.residual, free_count);
+        }
+        Ok(Outcome { iterations, error })
+    }
+
+    /// `Δv_i = −s (V Σ_j (p_i + p_j) ∇W_ij + 2 p_i Σ_b V_b ∇W_ib)` of the
+    /// direction `p` (the scratch `k`) into `dvx`, `dvy`; zero for a held
+    /// particle.
+    fn direction(&mut self, world: &World, scale: f32) {
+        let sc = &mut self.scratch;
+        let (grid, c, kappa) = (&world.grid, &self.pair_constants, self.passes.kappa);
+        let volume = world.mass / world.parameters.rest_density;
+        let n = world.particles.len();
+        let (k, wall_gradient, free) = (&sc.k, &sc.wall_gradient, &sc.free);
+        sc.dvx[..n]
+            .par_chunks_mut(CHUNK)
+            .zip(sc.dvy[..n].par_chunks_mut(CHUNK))
+            .zip(sc.sums.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(chunk, ((dvx, dvy), sums))| {
+                let first = chunk * CHUNK;
+                kappa(grid, c, k, first, sums);
+                for (s, sum) in sums.iter().enumerate() {
+                    let i = first + s;
+                    let dv = if free[i] {
+                        -scale * (volume * *sum + (MIRROR * k[i]) * wall_gradient[i])
+                    } else {
+                        Vec2::ZERO
+                    };
+                    (dvx[s], dvy[s]) = (dv.x, dv.y);
+                }
+            });
+    }
+
+    /// `B p`: minus the change of the sources by the velocity change in
+    /// `dvx`, `dvy` (the walls' own velocities do not change), its mean over
+    /// the free particles removed, into `product`.
+    fn operator(&mut self, world: &World, solve: Solve, dt: f32, free_count: usize) {
+        let sc = &mut self.scratch;
+        let (grid, c, divergence) = (&world.grid, &self.pair_constants, self.passes.divergence);
+        let volume = world.mass / world.parameters.rest_density;
+        let factor = match solve {
+            Solve::Divergence => 1.0,
+            Solve::Density => dt,
+        };
+        let (dvx, dvy, wall_gradient, free) = (&sc.dvx, &sc.dvy, &sc.wall_gradient, &sc.free);
+        let sums: Vec<f64> = sc
+            .product
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .map(|(chunk, out)| {
+                let first = chunk * CHUNK;
+                divergence(grid, c, dvx, dvy, first, out);
+                let mut sum = 0.0f64;
+                for (k, b) in out.iter_mut().enumerate() {
+                    let i = first + k;
+                    *b = if free[i] {
+                        let dv = Vec2::new(dvx[i], dvy[i]);
+                        -factor * (volume * *b + dv.dot(wall_gradient[i]))
+                    } else {
+                        0.0
+                    };
+                    sum += f64::from(*b);
+                }
+                sum
+            })
+            .collect();
+        let mean = (sums.iter().sum::<f64>() / free_count.max(1) as f64) as f32;
+        sc.product
+            .par_iter_mut()
+            .zip(sc.free.par_iter())
+            .for_each(|(b, free)| {
+                if *free {
+                    *b -= mean;
+                }
+            });
+    }
+
     /// The sources `b_i` of `solve` from the scratch velocities, and their
     /// mean over the free particles (summed in fixed chunks: deterministic).
-    fn sources(&mut self, world: &World, solve: Solve, dt: f32, free_count: usize) -> f32 {
+    fn sources<const CLAMP: bool>(
+        &mut self,
+        world: &World,
+        solve: Solve,
+        dt: f32,
+        free_count: usize,
+    ) -> f32 {
         let sc = &mut self.scratch;
         let (grid, c, divergence) = (&world.grid, &self.pair_constants, self.passes.divergence);
         let volume = world.mass / world.parameters.rest_density;
@@ -499,11 +715,37 @@ impl Dfsph {
                     // Dρ̂/Dt = V Σ_j (v_i − v_j)·∇W_ij + Σ_b V_b (v_i − v_b)·∇W_ib.
                     let vi = Vec2::new(vx[i], vy[i]);
                     let rate = volume * *b + vi.dot(wall_gradient[i]) - wall_flux[i];
-                    *b = match solve {
-                        Solve::Divergence => rate.max(0.0),
-                        Solve::Density => (ratio[i] + dt * rate - 1.0).max(0.0),
+                    let b_i = match solve {
+                        Solve::Divergence => rate,
+                        Solve::Density => ratio[i] + dt * rate - 1.0,
                     };
+                    *b = if CLAMP { b_i.max(0.0) } else { b_i };
                     sum += f64::from(*b);
+                }
+                sum
+            })
+            .collect();
+        let total: f64 = sums.iter().sum();
+        let mean = (total / free_count.max(1) as f64) as f32;
+        if CLAMP {
+            return mean;
+        }
+        // Enclosed liquid: a uniform compression is out of reach of any
+        // pressure (a uniform κ exerts no force), so the solve drives the
+        // deviations from the mean source to zero, and its error is their
+        // mean magnitude.
+        let sums: Vec<f64> = sc
+            .source
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .map(|(chunk, out)| {
+                let first = chunk * CHUNK;
+                let mut sum = 0.0f64;
+                for (k, b) in out.iter_mut().enumerate() {
+                    if free[first + k] {
+                        *b -= mean;
+                        sum += f64::from(b.abs());
+                    }
                 }
                 sum
             })
@@ -598,8 +840,16 @@ impl Dfsph {
     /// extrapolated from the fluid's velocities after the divergence solve).
     fn non_pressure_forces(&mut self, world: &mut World) {
         let p = world.parameters;
-        let sc = &self.scratch;
         let n = world.particles.len();
+        let tvf = p.transport_pressure > 0.0;
+        let sc = &mut self.scratch;
+        for v in [&mut sc.drift, &mut sc.shift] {
+            v.clear();
+            if tvf {
+                v.resize(n, Vec2::ZERO);
+            }
+        }
+        let sc = &mut self.scratch;
         if world.boundaries.model() == WallModel::Dummy {
             let (grid, particles) = (&world.grid, &world.particles);
             let h = p.support_radius();
@@ -630,7 +880,7 @@ impl Dfsph {
             viscosity: p.dynamic_viscosity * world.viscosity_calibration,
             artificial: p.artificial_viscosity * p.sound_speed,
             xsph: 0.0,
-            background: 0.0,
+            background: p.transport_pressure,
         };
         let walls = WallInputs {
             boundaries: &world.boundaries,
@@ -641,35 +891,43 @@ impl Dfsph {
             viscous_scale: world.boundaries.viscous_scale(),
         };
         let (force_pass, wall_pass) = (self.force_pass, self.wall_pass);
-        world
-            .particles
-            .accelerations
-            .par_chunks_mut(CHUNK)
-            .enumerate()
-            .for_each(|(chunk, a)| {
-                let first = chunk * CHUNK;
-                force_pass(
-                    &inputs,
-                    &coefficients,
-                    first,
-                    FluidOutputs {
-                        acceleration: &mut *a,
-                        drift: &mut [],
-                        shift: &mut [],
-                    },
-                );
-                wall_pass(
-                    &inputs,
-                    &walls,
-                    &coefficients,
-                    first,
-                    FluidOutputs {
-                        acceleration: a,
-                        drift: &mut [],
-                        shift: &mut [],
-                    },
-                );
-            });
+        let run = |chunk: usize, a: &mut [Vec2], s: &mut [Vec2]| {
+            let first = chunk * CHUNK;
+            force_pass(
+                &inputs,
+                &coefficients,
+                first,
+                FluidOutputs {
+                    acceleration: &mut *a,
+                    drift: &mut [],
+                    shift: &mut *s,
+                },
+            );
+            wall_pass(
+                &inputs,
+                &walls,
+                &coefficients,
+                first,
+                FluidOutputs {
+                    acceleration: a,
+                    drift: &mut [],
+                    shift: s,
+                },
+            );
+        };
+        let accelerations = &mut world.particles.accelerations;
+        if tvf {
+            accelerations
+                .par_chunks_mut(CHUNK)
+                .zip(sc.shift.par_chunks_mut(CHUNK))
+                .enumerate()
+                .for_each(|(chunk, (a, s))| run(chunk, a, s));
+        } else {
+            accelerations
+                .par_chunks_mut(CHUNK)
+                .enumerate()
+                .for_each(|(chunk, a)| run(chunk, a, &mut []));
+        }
     }
 
     /// `v* = v + dt a` for the free particles (scratch and particles).
@@ -771,4 +1029,35 @@ fn time_step(
         },
         max_acceleration,
     )
+}
+
+/// `z_i = r_i α_i / s²`: the inverse diagonal of the solve's operator.
+fn precondition(residual: &[f32], alpha: &[f32], inv_s2: f32, out: &mut [f32]) {
+    out.par_iter_mut()
+        .zip(residual.par_iter().zip(alpha.par_iter()))
+        .for_each(|(z, (r, alpha))| *z = r * alpha * inv_s2);
+}
+
+/// `Σ a_i b_i`, in f64 over fixed chunks (the same bits for any thread count).
+fn dot(a: &[f32], b: &[f32]) -> f64 {
+    let sums: Vec<f64> = a
+        .par_chunks(CHUNK)
+        .zip(b.par_chunks(CHUNK))
+        .map(|(a, b)| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| f64::from(*x) * f64::from(*y))
+                .sum()
+        })
+        .collect();
+    sums.iter().sum()
+}
+
+/// `⟨|r|⟩` over `count` particles (the held ones carry 0), in fixed chunks.
+fn mean_magnitude(residual: &[f32], count: usize) -> f32 {
+    let sums: Vec<f64> = residual
+        .par_chunks(CHUNK)
+        .map(|r| r.iter().map(|x| f64::from(x.abs())).sum())
+        .collect();
+    (sums.iter().sum::<f64>() / count.max(1) as f64) as f32
 }

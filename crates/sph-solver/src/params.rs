@@ -572,13 +572,6 @@ impl FluidParameters {
                 format!("0 with `scheme` = {dfsph}"),
             ));
         }
-        if self.transport_pressure != 0.0 {
-            return Err(invalid_field(
-                Field::fluid("transport_pressure"),
-                self.transport_pressure,
-                format!("0 with `scheme` = {dfsph}"),
-            ));
-        }
         Ok(())
     }
 

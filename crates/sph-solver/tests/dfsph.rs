@@ -335,7 +335,7 @@ type Edit = fn(&mut Scene);
 /// Bad settings name their field.
 #[test]
 fn invalid_dfsph_parameters_are_rejected_naming_the_field() {
-    let cases: [(Edit, &str); 7] = [
+    let cases: [(Edit, &str); 6] = [
         (
             |s| s.fluid.dfsph.density_tolerance = 0.0,
             "dfsph.density_tolerance",
@@ -360,7 +360,6 @@ fn invalid_dfsph_parameters_are_rejected_naming_the_field() {
             "integrator",
         ),
         (|s| s.fluid.xsph = 0.1, "xsph"),
-        (|s| s.fluid.transport_pressure = 1e3, "transport_pressure"),
     ];
     for (edit, field) in cases {
         let mut scene = small_dam_break();
@@ -391,4 +390,88 @@ fn a_solve_at_its_cap_warns_once_with_a_count() {
         .collect();
     assert!(!warnings.is_empty() && warnings.len() <= 2, "{warnings:?}");
     assert!(warnings.iter().all(|w| w.contains("step(s) so far")));
+}
+
+/// The Taylor–Green vortex under DFSPH (`n × n`, Re = 100, no walls, tension
+/// allowed: the two-sided solve by conjugate gradients).
+fn taylor_green(n: usize) -> Scene {
+    let mut scene = dfsph(scene::taylor_green(100.0, n));
+    scene.fluid.transport_pressure = 0.0;
+    scene
+}
+
+/// A liquid that fills a periodic box cannot relieve a uniform compression;
+/// the one-sided Jacobi solve chased it and blew up at t ≈ 0.05 s. The
+/// two-sided, zero-mean solve follows the exact decay while the particles
+/// are still ordered.
+#[test]
+fn taylor_green_follows_the_exact_energy_decay_over_its_first_fifth_of_a_second() {
+    let mut solver = Solver::new(taylor_green(40)).unwrap();
+    let e0 = solver.energies().0;
+    let mut worst = 0.0f64;
+    while solver.time() < 0.2 {
+        let stats = solver.step().unwrap_or_else(|e| panic!("{e}"));
+        let exact = (-16.0 * std::f64::consts::PI.powi(2) / 100.0 * stats.time).exp();
+        worst = worst.max((stats.kinetic_energy / e0 / exact - 1.0).abs());
+        // Measured: 0.1 % at 0.1 s, 1.4 % at the last step (0.21 s), the
+        // energy falling ever faster below the exact decay as the particles
+        // lose their order; reference exp(−16π² t/Re).
+        assert!(
+            worst < 0.02,
+            "t = {:.3} s: E/E0 off the exact decay by {worst:.4}",
+            stats.time
+        );
+    }
+}
+
+/// The conjugate-gradient solve's dot products are summed in fixed chunks:
+/// 1 and 2 threads give the same bits (2500 particles: two chunks).
+#[test]
+fn the_enclosed_solve_is_bit_identical_for_1_and_2_threads() {
+    let run_with = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut solver = Solver::new(taylor_green(50)).unwrap();
+            let mut iterations = Vec::new();
+            for _ in 0..12 {
+                let s = solver.step().unwrap();
+                assert!(s.divergence_iterations >= 2);
+                iterations.push((
+                    s.divergence_iterations,
+                    s.divergence_error.to_bits(),
+                    s.density_iterations,
+                    s.density_error.to_bits(),
+                ));
+            }
+            (state_bits(&solver), iterations)
+        })
+    };
+    let (one, two) = (run_with(1), run_with(2));
+    assert!(one == two, "1 and 2 threads differ");
+}
+
+/// The transport velocity shifts DFSPH's particles too (a positions-only
+/// correction): the same vortex with a background pressure ends elsewhere,
+/// and stays finite.
+#[test]
+fn the_transport_velocity_shifts_dfsph_particles() {
+    let run = |background: f32| {
+        let mut scene = taylor_green(20);
+        scene.fluid.transport_pressure = background;
+        let mut solver = Solver::new(scene).unwrap();
+        for _ in 0..10 {
+            solver.step().unwrap_or_else(|e| panic!("{e}"));
+        }
+        solver.particles().positions().to_vec()
+    };
+    let (plain, shifted) = (run(0.0), run(1e3));
+    let moved = plain
+        .iter()
+        .zip(&shifted)
+        .map(|(a, b)| a.distance(*b))
+        .fold(0.0f32, f32::max);
+    assert!(moved > 0.0 && moved.is_finite(), "largest shift {moved}");
 }
