@@ -59,11 +59,14 @@ enum Command {
         #[arg(long, value_name = "NAME")]
         show: Option<String>,
     },
-    /// Print every field of [fluid], [fluid.time_step], [boundary], [run] and [output]: unit, default, allowed range.
+    /// Print every scene-file field: unit, default, allowed range ([fluid], [boundary], [run], [output], [[gauge]], each kind's [scene], [heart], a custom scene's elements).
     Fields {
-        /// As the Markdown table of README.md.
+        /// As the Markdown tables of README.md.
         #[arg(long)]
         markdown: bool,
+        /// Only this scene kind's fields ([scene]; the heart's [heart]; a custom scene's elements).
+        #[arg(long, value_name = "KIND", value_parser = names::<config::Kind>())]
+        kind: Option<String>,
     },
     /// Check a scene file (and overrides) without running it.
     Check {
@@ -214,14 +217,25 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
             );
             Ok(ExitCode::SUCCESS)
         }
-        Command::Fields { markdown } => {
+        Command::Fields { markdown, kind } => {
+            let kind = match kind {
+                None => None,
+                Some(name) => Some(
+                    <config::Kind as serde::Deserialize>::deserialize(toml::Value::String(
+                        name.clone(),
+                    ))
+                    .map_err(|_| {
+                        input_error(format!(
+                            "no scene kind `{name}`; the kinds are: {}",
+                            config::kinds().join(", ")
+                        ))
+                    })?,
+                ),
+            };
             if markdown {
-                print!("{}", crate::fields::markdown());
+                print!("{}", crate::fields::markdown(kind));
             } else {
-                print!("{}", crate::fields::text());
-                println!(
-                    "Not listed: [scene] (each kind's geometry: `sph scenes --show KIND`) and a custom scene's elements (docs/custom_scenes.md)."
-                );
+                print!("{}", crate::fields::text(kind));
             }
             Ok(ExitCode::SUCCESS)
         }
@@ -638,7 +652,7 @@ fn after_help() -> String {
         ".\n  Each built-in kind is a commented file in scenes/ (`sph scenes --show NAME`); `custom` builds a scene element by element.\n",
     );
     text.push_str(
-        "Scene format: README.md, section \"Scene format\" (and \"Your own scene\"); docs/custom_scenes.md for `kind = \"custom\"`; `sph fields` lists every [fluid], [boundary], [run] and [output] field with unit, default and range.\n",
+        "Scene format: README.md, section \"Scene format\" (and \"Your own scene\"); docs/custom_scenes.md for `kind = \"custom\"`; `sph fields` lists every field (each kind's [scene], a custom scene's elements too) with unit, default and range.\n",
     );
     text.push_str("\nA run writes into its directory (default out/<scene>/):\n");
     text.push_str(&format!(

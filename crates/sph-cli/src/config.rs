@@ -24,6 +24,8 @@ use sph_solver::{
 };
 use toml::{Table, Value};
 
+use crate::fields::{Allowed, POSITIVE, Ty, range};
+
 /// A user-input error: exit code 2, message shown as is.
 #[derive(Debug)]
 pub struct InputError(pub String);
@@ -140,6 +142,60 @@ impl SceneKind {
             Self::Custom(custom) => &custom.name,
             other => other.name(),
         }
+    }
+
+    /// The `[scene]` fields of a built-in kind with their values (none for
+    /// the heart, whose `[scene]` takes only `kind`, and a custom scene,
+    /// read by [`crate::custom`]).
+    pub fn fields(&self) -> Vec<SceneField> {
+        match self {
+            Self::DamBreak(s) => s.fields(),
+            Self::HydrostaticTank(s) => s.fields(),
+            Self::DropIntoPool(s) => s.fields(),
+            Self::Sloshing(s) => s.fields(),
+            Self::Piston(s) => s.fields(),
+            Self::Poiseuille(s) => s.fields(),
+            Self::Couette(s) => s.fields(),
+            Self::TaylorGreen(s) => s.fields(),
+            Self::Heart(_) | Self::Custom(_) => Vec::new(),
+        }
+    }
+
+    /// What the `[scene]` fields must satisfy together, besides each its range.
+    pub fn rule(&self) -> Option<&'static str> {
+        match self {
+            Self::DamBreak(_) => Some(DamBreakScene::RULE),
+            Self::DropIntoPool(_) => Some(DropScene::RULE),
+            Self::Piston(_) => Some(PistonScene::RULE),
+            _ => None,
+        }
+    }
+}
+
+impl Kind {
+    /// Every kind, in declaration order.
+    pub fn all() -> Vec<Self> {
+        kinds()
+            .iter()
+            .filter_map(|k| Self::deserialize(Value::String((*k).into())).ok())
+            .collect()
+    }
+
+    /// The scene of this kind with every default (`None` for `custom`,
+    /// which has no default scene).
+    pub fn default_scene(self) -> Option<SceneKind> {
+        Some(match self {
+            Self::DamBreak => SceneKind::DamBreak(Default::default()),
+            Self::HydrostaticTank => SceneKind::HydrostaticTank(Default::default()),
+            Self::DropIntoPool => SceneKind::DropIntoPool(Default::default()),
+            Self::Sloshing => SceneKind::Sloshing(Default::default()),
+            Self::Piston => SceneKind::Piston(Default::default()),
+            Self::Poiseuille => SceneKind::Poiseuille(Default::default()),
+            Self::Couette => SceneKind::Couette(Default::default()),
+            Self::TaylorGreen => SceneKind::TaylorGreen(Default::default()),
+            Self::Heart => SceneKind::Heart(Default::default()),
+            Self::Custom => return None,
+        })
     }
 }
 
@@ -309,6 +365,21 @@ impl Default for DamBreakScene {
     }
 }
 
+impl DamBreakScene {
+    /// What the sizes must satisfy besides their ranges.
+    pub const RULE: &str = "column_width ≤ tank_width and column_height ≤ tank_height";
+
+    /// Its `[scene]` fields ([`SceneField`]).
+    pub fn fields(&self) -> Vec<SceneField> {
+        vec![
+            SceneField::length("column_width", self.column_width),
+            SceneField::length("column_height", self.column_height),
+            SceneField::length("tank_width", self.tank_width),
+            SceneField::length("tank_height", self.tank_height),
+        ]
+    }
+}
+
 /// `kind = "hydrostatic_tank"`.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
@@ -325,6 +396,16 @@ impl Default for TankScene {
             width: 1.0,
             depth: 0.5,
         }
+    }
+}
+
+impl TankScene {
+    /// Its `[scene]` fields ([`SceneField`]).
+    pub fn fields(&self) -> Vec<SceneField> {
+        vec![
+            SceneField::length("width", self.width),
+            SceneField::length("depth", self.depth),
+        ]
     }
 }
 
@@ -350,6 +431,22 @@ impl Default for DropScene {
             radius: 0.1,
             height: 0.8,
         }
+    }
+}
+
+impl DropScene {
+    /// What the sizes must satisfy besides their ranges.
+    pub const RULE: &str =
+        "2 radius < width and height − radius > depth (the drop inside the tank, above the pool)";
+
+    /// Its `[scene]` fields ([`SceneField`]).
+    pub fn fields(&self) -> Vec<SceneField> {
+        vec![
+            SceneField::length("width", self.width),
+            SceneField::length("depth", self.depth),
+            SceneField::length("radius", self.radius),
+            SceneField::length("height", self.height),
+        ]
     }
 }
 
@@ -384,6 +481,20 @@ impl Default for SloshingScene {
     }
 }
 
+impl SloshingScene {
+    /// Its `[scene]` fields ([`SceneField`]).
+    pub fn fields(&self) -> Vec<SceneField> {
+        vec![
+            SceneField::choice("container", &self.container),
+            SceneField::count("sides", self.sides, range(3.0, 64.0)),
+            SceneField::length("radius", self.radius),
+            SceneField::number("fill", "", self.fill, range(0.01, 0.95)),
+            SceneField::number("amplitude", "m", self.amplitude, range(0.0, 10.0)),
+            SceneField::number("frequency", "Hz", self.frequency, range(0.0, 100.0)),
+        ]
+    }
+}
+
 /// `kind = "piston"`.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
@@ -412,6 +523,22 @@ impl Default for PistonScene {
     }
 }
 
+impl PistonScene {
+    /// What the sizes must satisfy besides their ranges.
+    pub const RULE: &str = "stroke < water_length < length (the piston starts at the water and stops before the far wall)";
+
+    /// Its `[scene]` fields ([`SceneField`]).
+    pub fn fields(&self) -> Vec<SceneField> {
+        vec![
+            SceneField::length("length", self.length),
+            SceneField::length("height", self.height),
+            SceneField::length("water_length", self.water_length),
+            SceneField::number("speed", "m/s", self.speed, POSITIVE),
+            SceneField::length("stroke", self.stroke),
+        ]
+    }
+}
+
 /// `kind = "poiseuille"`.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
@@ -428,6 +555,16 @@ impl Default for PoiseuilleScene {
             width: 1e-3,
             body_force: 2e-4,
         }
+    }
+}
+
+impl PoiseuilleScene {
+    /// Its `[scene]` fields ([`SceneField`]).
+    pub fn fields(&self) -> Vec<SceneField> {
+        vec![
+            SceneField::length("width", self.width),
+            SceneField::number("body_force", "m/s²", self.body_force, range(-1e3, 1e3)),
+        ]
     }
 }
 
@@ -450,6 +587,16 @@ impl Default for CouetteScene {
     }
 }
 
+impl CouetteScene {
+    /// Its `[scene]` fields ([`SceneField`]).
+    pub fn fields(&self) -> Vec<SceneField> {
+        vec![
+            SceneField::length("width", self.width),
+            SceneField::number("lid_speed", "m/s", self.lid_speed, range(-1e3, 1e3)),
+        ]
+    }
+}
+
 /// `kind = "taylor_green"`: the periodic unit square; `fluid.dx` sets the
 /// particle count (1/dx per side).
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
@@ -465,10 +612,105 @@ impl Default for TaylorGreenScene {
     }
 }
 
+impl TaylorGreenScene {
+    /// Its `[scene]` fields ([`SceneField`]).
+    pub fn fields(&self) -> Vec<SceneField> {
+        vec![SceneField::number(
+            "reynolds",
+            "",
+            self.reynolds,
+            range(1.0, 1e5),
+        )]
+    }
+}
+
 /// A `[scene]` table that takes nothing but `kind`.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct NoFields {}
+
+/// One `[scene]` field of a built-in kind: its key, unit, type, value and
+/// what is allowed. A kind's `fields()` is the one table of its `[scene]`
+/// fields: [`load`] range-checks every number in it, and `sph fields` lists
+/// the default scene's (its values are the defaults).
+#[derive(Clone, Copy, Debug)]
+pub struct SceneField {
+    /// The key under `[scene]`, e.g. `tank_width`.
+    pub key: &'static str,
+    /// SI unit ("" for none).
+    pub unit: &'static str,
+    /// Its TOML type.
+    pub ty: Ty,
+    /// The value (of the default scene: the default).
+    pub value: SceneValue,
+    /// What is allowed.
+    pub allowed: Allowed,
+}
+
+/// The value of a [`SceneField`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SceneValue {
+    /// A number (an f32 or an integer field, as f64).
+    Number(f64),
+    /// One of [`Allowed::Names`].
+    Name(&'static str),
+}
+
+impl SceneField {
+    /// A length (m), > 0.
+    fn length(key: &'static str, value: f32) -> Self {
+        Self::number(key, "m", value, POSITIVE)
+    }
+
+    /// An f32 field.
+    fn number(key: &'static str, unit: &'static str, value: f32, allowed: Allowed) -> Self {
+        Self {
+            key,
+            unit,
+            ty: Ty::F32,
+            value: SceneValue::Number(value.into()),
+            allowed,
+        }
+    }
+
+    /// A non-negative integer field.
+    fn count(key: &'static str, value: u32, allowed: Allowed) -> Self {
+        Self {
+            key,
+            unit: "",
+            ty: Ty::Int,
+            value: SceneValue::Number(value.into()),
+            allowed,
+        }
+    }
+
+    /// One of the names of the enum `T`.
+    fn choice<T: Serialize + DeserializeOwned>(key: &'static str, value: &T) -> Self {
+        Self {
+            key,
+            unit: "",
+            ty: Ty::Name,
+            value: SceneValue::Name(name(value)),
+            allowed: Allowed::Names(variant_names::<T>),
+        }
+    }
+
+    /// An error if the value is a number that [`Self::allowed`] refuses,
+    /// naming `scene.KEY`, the value and what is allowed.
+    pub fn check(&self) -> anyhow::Result<()> {
+        match self.value {
+            SceneValue::Number(value) => crate::fields::check_number(
+                &format!("scene.{}", self.key),
+                self.ty,
+                self.allowed,
+                self.unit,
+                value,
+            ),
+            // serde read it, refusing any other name.
+            SceneValue::Name(_) => Ok(()),
+        }
+    }
+}
 
 /// `[heart]` (with `kind = "heart"`): the ventricle of docs/heart.md with SPH blood.
 ///
@@ -1020,64 +1262,46 @@ pub(crate) fn positive(path: &str, value: f64) -> anyhow::Result<()> {
 
 /// Range checks the solver does not do itself (it checks the fluid).
 fn check(file: &SceneFile) -> anyhow::Result<()> {
+    // [scene] of a built-in kind: its one table, then what it must satisfy together.
+    for field in file.kind.fields() {
+        field.check()?;
+    }
     match &file.kind {
         SceneKind::DamBreak(s) => {
-            positive("scene.column_width", s.column_width.into())?;
-            positive("scene.column_height", s.column_height.into())?;
-            positive("scene.tank_width", s.tank_width.into())?;
-            positive("scene.tank_height", s.tank_height.into())?;
             if s.column_width > s.tank_width || s.column_height > s.tank_height {
                 return Err(input_error(format!(
-                    "the water column ({} × {} m, `scene.column_width` × `scene.column_height`) does not fit in the tank ({} × {} m): particles would be placed outside the walls",
-                    s.column_width, s.column_height, s.tank_width, s.tank_height
+                    "the water column ({} × {} m, `scene.column_width` × `scene.column_height`) does not fit in the tank ({} × {} m): particles would be placed outside the walls; allowed {}",
+                    s.column_width,
+                    s.column_height,
+                    s.tank_width,
+                    s.tank_height,
+                    DamBreakScene::RULE
                 )));
             }
-        }
-        SceneKind::HydrostaticTank(s) => {
-            positive("scene.width", s.width.into())?;
-            positive("scene.depth", s.depth.into())?;
         }
         SceneKind::DropIntoPool(s) => {
-            positive("scene.width", s.width.into())?;
-            positive("scene.depth", s.depth.into())?;
-            positive("scene.radius", s.radius.into())?;
-            positive("scene.height", s.height.into())?;
             if 2.0 * s.radius >= s.width || s.height - s.radius <= s.depth {
                 return Err(input_error(format!(
-                    "the drop (radius {} m at height {} m) must lie above the pool (depth {} m) and inside the tank (width {} m)",
-                    s.radius, s.height, s.depth, s.width
+                    "the drop (`scene.radius` {} m at `scene.height` {} m) must lie above the pool (`scene.depth` {} m) and inside the tank (`scene.width` {} m): allowed {}",
+                    s.radius,
+                    s.height,
+                    s.depth,
+                    s.width,
+                    DropScene::RULE
                 )));
             }
-        }
-        SceneKind::Sloshing(s) => {
-            within("scene.sides", s.sides.into(), 3.0, 64.0)?;
-            positive("scene.radius", s.radius.into())?;
-            within("scene.fill", s.fill.into(), 0.01, 0.95)?;
-            within("scene.amplitude", s.amplitude.into(), 0.0, 10.0)?;
-            within("scene.frequency", s.frequency.into(), 0.0, 100.0)?;
         }
         SceneKind::Piston(s) => {
-            positive("scene.length", s.length.into())?;
-            positive("scene.height", s.height.into())?;
-            positive("scene.water_length", s.water_length.into())?;
-            positive("scene.speed", s.speed.into())?;
-            positive("scene.stroke", s.stroke.into())?;
             if s.water_length >= s.length || s.stroke >= s.water_length {
                 return Err(input_error(format!(
-                    "need `scene.stroke` ({}) < `scene.water_length` ({}) < `scene.length` ({}): the piston starts at the water and must stop before the far wall",
-                    s.stroke, s.water_length, s.length
+                    "`scene.stroke` = {}, `scene.water_length` = {}, `scene.length` = {}: allowed {}",
+                    s.stroke,
+                    s.water_length,
+                    s.length,
+                    PistonScene::RULE
                 )));
             }
         }
-        SceneKind::Poiseuille(s) => {
-            positive("scene.width", s.width.into())?;
-            within("scene.body_force", s.body_force.into(), -1e3, 1e3)?;
-        }
-        SceneKind::Couette(s) => {
-            positive("scene.width", s.width.into())?;
-            within("scene.lid_speed", s.lid_speed.into(), -1e3, 1e3)?;
-        }
-        SceneKind::TaylorGreen(s) => within("scene.reynolds", s.reynolds.into(), 1.0, 1e5)?,
         SceneKind::Heart(s) => {
             let (lo, hi) = HEART_BEATS_RANGE;
             within("heart.beats", s.beats as f64, lo, hi)?;
@@ -1099,6 +1323,12 @@ fn check(file: &SceneFile) -> anyhow::Result<()> {
             let (lo, hi) = HEART_VISCOSITY_RANGE;
             in_unit("heart.blood.viscosity", s.blood.viscosity, lo, hi, "m²/s")?;
         }
+        // No rule across their fields.
+        SceneKind::HydrostaticTank(_)
+        | SceneKind::Sloshing(_)
+        | SceneKind::Poiseuille(_)
+        | SceneKind::Couette(_)
+        | SceneKind::TaylorGreen(_) => {}
         // Checked element by element as it was read.
         SceneKind::Custom(_) => {}
     }

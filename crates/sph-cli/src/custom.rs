@@ -39,8 +39,9 @@ use sph_solver::scene::IMPACT_ARTIFICIAL_VISCOSITY;
 use sph_solver::{Domain, FluidParameters, Inflow, Outflow, Periodic, Scene};
 use toml::{Table, Value};
 
-use crate::config::{BoundarySection, Context, SceneFile, input_error, section};
+use crate::config::{BoundarySection, Context, Kind, SceneFile, input_error, section};
 use crate::expr::Expr;
+use crate::fields::{Allowed, NON_NEGATIVE, POSITIVE, Row, Section, Ty, range};
 
 /// The top-level tables of a custom scene (besides the common ones).
 pub const SECTIONS: [&str; 5] = ["domain", "wall", "fluid_block", "inflow", "outflow"];
@@ -51,6 +52,18 @@ pub const MAX_POINTS: usize = 20_000;
 
 /// The particle spacing of a custom scene without `fluid.dx` (m).
 pub const DEFAULT_SPACING: f32 = 0.02;
+
+/// A wall's `restitution`, `friction` and `no_slip`.
+pub const CONTACT: Allowed = range(0.0, 1.0);
+
+/// The pieces each curve of an SVG outline is sampled in: `curve_segments`.
+pub const CURVE_SEGMENTS: Allowed = range(1.0, 1000.0);
+
+/// `curve_segments` when absent.
+pub const DEFAULT_CURVE_SEGMENTS: u32 = 16;
+
+/// `frequency` of an oscillating wall (Hz).
+pub const FREQUENCY: Allowed = NON_NEGATIVE;
 
 /// A custom scene, every element read and checked.
 #[derive(Clone, Debug, PartialEq)]
@@ -362,41 +375,121 @@ struct WallEntry {
     #[serde(default)]
     no_slip: Option<f32>,
     #[serde(default)]
-    motion: Option<MotionEntry>,
+    motion: Option<Value>,
+}
+
+/// `wall[k].motion.law`; the rest of the motion table is that law's entry.
+#[derive(Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+enum Law {
+    Oscillate,
+    Translate,
+    Slide,
+    Rotate,
+    Table,
 }
 
 #[derive(Deserialize)]
-#[serde(tag = "law", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(deny_unknown_fields)]
+struct OscillateEntry {
+    amplitude: [f32; 2],
+    frequency: f32,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TranslateEntry {
+    velocity: [f32; 2],
+    #[serde(default)]
+    start: f32,
+    stop: f32,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SlideEntry {
+    velocity: [f32; 2],
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RotateEntry {
+    center: [f32; 2],
+    angular_velocity: f32,
+    #[serde(default)]
+    start: f32,
+    #[serde(default)]
+    stop: Option<f32>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TableEntry {
+    #[serde(default)]
+    times: Option<Vec<f32>>,
+    #[serde(default)]
+    offsets: Option<Vec<[f32; 2]>>,
+    #[serde(default)]
+    file: Option<String>,
+}
+
+/// A motion table read by its law.
 enum MotionEntry {
-    Oscillate {
-        amplitude: [f32; 2],
-        frequency: f32,
-    },
-    Translate {
-        velocity: [f32; 2],
-        #[serde(default)]
-        start: f32,
-        stop: f32,
-    },
-    Slide {
-        velocity: [f32; 2],
-    },
-    Rotate {
-        center: [f32; 2],
-        angular_velocity: f32,
-        #[serde(default)]
-        start: f32,
-        #[serde(default)]
-        stop: Option<f32>,
-    },
-    Table {
-        #[serde(default)]
-        times: Option<Vec<f32>>,
-        #[serde(default)]
-        offsets: Option<Vec<[f32; 2]>>,
-        #[serde(default)]
-        file: Option<String>,
-    },
+    Oscillate(OscillateEntry),
+    Translate(TranslateEntry),
+    Slide(SlideEntry),
+    Rotate(RotateEntry),
+    Table(TableEntry),
+}
+
+/// Reads `wall[k].motion` (at `path`): its `law`, then the rest as that law's fields.
+fn motion_entry(value: &Value, path: &str, context: &Context<'_>) -> anyhow::Result<MotionEntry> {
+    let laws = || {
+        sph_solver::variant_names::<Law>()
+            .iter()
+            .map(|n| format!("`{n}`"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let Value::Table(table) = value else {
+        return Err(context.error(
+            path,
+            format!(
+                "expected an inline table `{{ law = …, … }}`, found {}",
+                value.type_str()
+            ),
+        ));
+    };
+    let mut rest = table.clone();
+    let law_path = format!("{path}.law");
+    let law = match rest.remove("law") {
+        None => {
+            return Err(context.error(path, format!("missing `law`: one of {}", laws())));
+        }
+        Some(law @ Value::String(_)) => Law::deserialize(law).map_err(|e| {
+            let message = e.to_string();
+            context.error(&law_path, message.trim_end())
+        })?,
+        Some(other) => {
+            return Err(context.error(
+                &law_path,
+                format!(
+                    "expected a string, one of {}; found {}",
+                    laws(),
+                    other.type_str()
+                ),
+            ));
+        }
+    };
+    let rest = Value::Table(rest);
+    let rest = Some(&rest);
+    Ok(match law {
+        Law::Oscillate => MotionEntry::Oscillate(section(rest, path, context)?),
+        Law::Translate => MotionEntry::Translate(section(rest, path, context)?),
+        Law::Slide => MotionEntry::Slide(section(rest, path, context)?),
+        Law::Rotate => MotionEntry::Rotate(section(rest, path, context)?),
+        Law::Table => MotionEntry::Table(section(rest, path, context)?),
+    })
 }
 
 #[derive(Deserialize)]
@@ -446,6 +539,365 @@ struct OutflowEntry {
     max: [f32; 2],
 }
 
+// --- The listing of `sph fields` ---------------------------------------------
+
+/// `"a" / "b"` for the names serde takes for `T`.
+fn names_of<T: serde::de::DeserializeOwned>() -> String {
+    Allowed::Names(sph_solver::variant_names::<T>).short()
+}
+
+/// The outline fields of a wall or a fluid block (`prefix`: `wall[]`,
+/// `fluid_block[]`), as [`outline`] reads and checks them; `points_shapes`
+/// names the shapes drawn through points.
+fn outline_rows(prefix: &str, points_shapes: &str, wall: bool) -> Vec<Row> {
+    let path = |key: &str| format!("{prefix}.{key}");
+    let point = "[x, y], finite";
+    let mut rows = vec![
+        Row::said(path("min"), "m", Ty::Pair, "(required)", point).of("box"),
+        Row::said(
+            path("max"),
+            "m",
+            Ty::Pair,
+            "(required)",
+            "[x, y], finite; > min on both axes",
+        )
+        .of("box"),
+        Row::said(path("center"), "m", Ty::Pair, "(required)", point).of("circle"),
+        Row::new(path("radius"), "m", Ty::F32, "(required)", POSITIVE).of("circle"),
+    ];
+    if wall {
+        rows.push(
+            Row::new(path("max_edge"), "m", Ty::F32, "dx/2", POSITIVE)
+                .of("circle")
+                .note(format!(
+                    "the circle is a regular polygon of at most {MAX_POINTS} edges this long"
+                )),
+        );
+    }
+    let needed = if wall {
+        "at least 3 (a polygon) or 2 (a polyline)"
+    } else {
+        "at least 3"
+    };
+    rows.extend([
+        Row::said(
+            path("points"),
+            "m",
+            Ty::List,
+            "(required, or `file`)",
+            format!(
+                "[[x, y], …], finite: {needed}, at most {MAX_POINTS}; no edge of zero length; not crossing itself"
+            ),
+        )
+        .of(points_shapes),
+        Row::said(
+            path("file"),
+            "",
+            Ty::Text,
+            "(or `points`)",
+            "a `.csv` of x, y rows or an `.svg` with a <path>, relative to the scene file; not with `points`",
+        )
+        .of(points_shapes),
+        Row::new(path("scale"), "", Ty::F32, "1", POSITIVE)
+            .of(points_shapes)
+            .note("a point (x, y) is placed at offset + scale (x, y); SVG: (x, −y)"),
+        Row::said(path("offset"), "m", Ty::Pair, "[0, 0]", point).of(points_shapes),
+        Row::new(
+            path("curve_segments"),
+            "",
+            Ty::Int,
+            DEFAULT_CURVE_SEGMENTS.to_string(),
+            CURVE_SEGMENTS,
+        )
+        .of(points_shapes)
+        .note("pieces per SVG curve"),
+        Row::said(
+            path("path_id"),
+            "",
+            Ty::Text,
+            "the first <path>",
+            "the `id` of the SVG <path> to read",
+        )
+        .of(points_shapes),
+    ]);
+    rows
+}
+
+/// A custom scene's tables for `sph fields`, from the constants and names
+/// the reader checks with: `[scene]`, `[domain]`, `[[wall]]` and its
+/// `motion`, `[[fluid_block]]`, `[[inflow]]` and `[[outflow]]`.
+pub(crate) fn listing() -> Vec<Section> {
+    let kind = Some(Kind::Custom);
+    let point = "[x, y], finite";
+    let section = |title: &str, rows: Vec<Row>| Section {
+        kind,
+        title: title.into(),
+        rows,
+    };
+    let scene = vec![
+        Row::said(
+            "scene.name",
+            "",
+            Ty::Text,
+            "custom",
+            "letters, digits, `_`, `-` (the output directory out/<name>/)",
+        )
+        .of("custom"),
+        Row::new(
+            "scene.expected_speed",
+            "m/s",
+            Ty::F32,
+            "estimated (docs/custom_scenes.md)",
+            POSITIVE,
+        )
+        .of("custom")
+        .note("the largest flow speed; the default sound speed is 10 × it"),
+        Row::said(
+            "scene.body_force",
+            "m/s²",
+            Ty::Pair,
+            "[0, 0]",
+            "[x, y], finite; added to gravity",
+        )
+        .of("custom"),
+    ];
+    let domain = vec![
+        Row::said(
+            "domain.min",
+            "m",
+            Ty::Pair,
+            "the elements' box − 2 dx",
+            "[x, y], finite; with `max`",
+        ),
+        Row::said(
+            "domain.max",
+            "m",
+            Ty::Pair,
+            "the elements' box + 2 dx",
+            "[x, y], finite; > min on both axes; with `min`",
+        ),
+        Row::said(
+            "domain.periodic",
+            "",
+            Ty::List,
+            "[]",
+            format!(
+                "a list of {} (then `min` and `max` are needed: one period)",
+                names_of::<Axis>()
+            ),
+        ),
+    ];
+    let defaults = Wall::rectangle(Vec2::ZERO, Vec2::ONE, FluidSide::Inside);
+    let contact = |key: &str, value: f32| {
+        Row::new(
+            format!("wall[].{key}"),
+            "",
+            Ty::F32,
+            format!("`[boundary]`'s, else {value}"),
+            CONTACT,
+        )
+    };
+    let mut wall = vec![
+        Row::new(
+            "wall[].shape",
+            "",
+            Ty::Name,
+            "(required)",
+            Allowed::Names(sph_solver::variant_names::<WallShape>),
+        )
+        .note("polyline: open, the others closed"),
+    ];
+    wall.extend(outline_rows("wall[]", "polygon, polyline", true));
+    wall.extend([
+        Row::new(
+            "wall[].solid",
+            "",
+            Ty::Name,
+            "outside (closed), none (open)",
+            Allowed::Names(sph_solver::variant_names::<Solid>),
+        )
+        .note("closed: outside (a container) or inside (an obstacle); open: left or right (walking from the first point) or none (a plate)"),
+        contact("restitution", defaults.restitution),
+        contact("friction", defaults.friction),
+        contact("no_slip", defaults.no_slip),
+        Row::said(
+            "wall[].motion",
+            "",
+            Ty::Text,
+            "none (standing still)",
+            "an inline table: `law` and that law's fields",
+        ),
+    ]);
+    let law = |law: &str, key: &str, unit: &str, ty: Ty, default: &str, note: &str| {
+        Row::said(format!("wall[].motion.{key}"), unit, ty, default, note).of(law)
+    };
+    let motion = vec![
+        Row::new(
+            "wall[].motion.law",
+            "",
+            Ty::Name,
+            "(required)",
+            Allowed::Names(sph_solver::variant_names::<Law>),
+        ),
+        law(
+            "oscillate",
+            "amplitude",
+            "m",
+            Ty::Pair,
+            "(required)",
+            "[x, y], finite; moves by A sin(2π f t)",
+        ),
+        Row::new(
+            "wall[].motion.frequency",
+            "Hz",
+            Ty::F32,
+            "(required)",
+            FREQUENCY,
+        )
+        .of("oscillate"),
+        law(
+            "translate",
+            "velocity",
+            "m/s",
+            Ty::Pair,
+            "(required)",
+            point,
+        ),
+        law("translate", "start", "s", Ty::F32, "0", "finite"),
+        law(
+            "translate",
+            "stop",
+            "s",
+            Ty::F32,
+            "(required)",
+            "finite, ≥ start",
+        ),
+        law(
+            "slide",
+            "velocity",
+            "m/s",
+            Ty::Pair,
+            "(required)",
+            "[x, y], finite; the surface moves along itself, the wall stays",
+        ),
+        law("rotate", "center", "m", Ty::Pair, "(required)", point),
+        law(
+            "rotate",
+            "angular_velocity",
+            "rad/s",
+            Ty::F32,
+            "(required)",
+            "finite; counter-clockwise",
+        ),
+        law("rotate", "start", "s", Ty::F32, "0", "finite"),
+        law("rotate", "stop", "s", Ty::F32, "never", "finite, ≥ start"),
+        law(
+            "table",
+            "times",
+            "s",
+            Ty::List,
+            "(with `offsets`, or `file`)",
+            "finite, strictly increasing",
+        ),
+        law(
+            "table",
+            "offsets",
+            "m",
+            Ty::List,
+            "(with `times`)",
+            "[[x, y], …], finite, one per time; linear in between",
+        ),
+        law(
+            "table",
+            "file",
+            "",
+            Ty::Text,
+            "(or `times` and `offsets`)",
+            "a CSV of t, x, y rows, relative to the scene file",
+        ),
+    ];
+    let expression = "numbers or expressions of x, y in quotes (docs/custom_scenes.md)";
+    let mut block = vec![Row::new(
+        "fluid_block[].shape",
+        "",
+        Ty::Name,
+        "(required)",
+        Allowed::Names(sph_solver::variant_names::<BlockShape>),
+    )];
+    block.extend(outline_rows("fluid_block[]", "polygon", false));
+    block.extend([
+        Row::said(
+            "fluid_block[].velocity",
+            "m/s",
+            Ty::Pair,
+            "[0, 0]",
+            format!("[vx, vy], {expression}"),
+        ),
+        Row::said(
+            "fluid_block[].shift",
+            "m",
+            Ty::Pair,
+            "none",
+            format!("[sx, sy], {expression}: each particle's displacement"),
+        ),
+        Row::said(
+            "fluid_block[].clip",
+            "",
+            Ty::Bool,
+            "false",
+            "true/false; true keeps only the particles at least dx/2 on the fluid side of every wall",
+        ),
+    ]);
+    let openings = vec![
+        Row::said(
+            "inflow[].start",
+            "m",
+            Ty::Pair,
+            "(required)",
+            "[x, y], finite; the segment in an opening of the walls, in the domain",
+        ),
+        Row::said(
+            "inflow[].end",
+            "m",
+            Ty::Pair,
+            "(required)",
+            "[x, y], finite; ≠ start",
+        ),
+        Row::said(
+            "inflow[].velocity",
+            "m/s",
+            Ty::Pair,
+            "(required)",
+            "[x, y], finite; crossing the segment",
+        ),
+        Row::said("outflow[].min", "m", Ty::Pair, "(required)", point),
+        Row::said(
+            "outflow[].max",
+            "m",
+            Ty::Pair,
+            "(required)",
+            "[x, y], finite; > min on both axes",
+        ),
+    ];
+    vec![
+        section(
+            "`[scene]` of `kind = \"custom\"`: a scene element by element (docs/custom_scenes.md)",
+            scene,
+        ),
+        section("`[domain]` (custom)", domain),
+        section("`[[wall]]` (custom), one table per wall", wall),
+        section("`wall[].motion` (custom): `law` and its fields", motion),
+        section(
+            "`[[fluid_block]]` (custom), one table per block; a scene needs a block or an inflow",
+            block,
+        ),
+        section(
+            "`[[inflow]]`, `[[outflow]]` (custom), one table each",
+            openings,
+        ),
+    ]
+}
+
 // --- Reading -----------------------------------------------------------------
 
 /// The entries of the array of tables `name` (`[[wall]]`), each with its path.
@@ -490,13 +942,15 @@ pub(crate) fn parse(
             format!("`{name}` is not a plain name: allowed letters, digits, `_` and `-`"),
         ));
     }
-    if let Some(speed) = header.expected_speed
-        && !(speed.is_finite() && speed > 0.0)
-    {
-        return Err(context.error(
+    if let Some(speed) = header.expected_speed {
+        admitted(
+            speed,
+            Ty::F32,
+            POSITIVE,
+            "m/s",
             "scene.expected_speed",
-            format!("{speed} is out of range: it must be a finite number > 0 (m/s)"),
-        ));
+            context,
+        )?;
     }
     let body_force = point(
         header.body_force.unwrap_or_default(),
@@ -630,15 +1084,31 @@ fn point(p: [f32; 2], path: &str, context: &Context<'_>) -> anyhow::Result<Vec2>
     }
 }
 
-fn positive(value: f32, path: &str, context: &Context<'_>) -> anyhow::Result<f32> {
-    if value.is_finite() && value > 0.0 {
-        Ok(value)
-    } else {
-        Err(context.error(
-            path,
-            format!("{value} is out of range: it must be a finite number > 0"),
-        ))
+/// `value` (a `ty`) if `allowed` admits it, else an error naming `path`,
+/// the value and what is allowed (in `unit`).
+fn admitted<T: Copy + Into<f64> + std::fmt::Display>(
+    value: T,
+    ty: Ty,
+    allowed: Allowed,
+    unit: &str,
+    path: &str,
+    context: &Context<'_>,
+) -> anyhow::Result<T> {
+    if allowed.admits(ty, value.into()) {
+        return Ok(value);
     }
+    let unit = if unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {unit}")
+    };
+    Err(context.error(
+        path,
+        format!(
+            "{value} is out of range: allowed {}{unit}",
+            allowed.describe(path)
+        ),
+    ))
 }
 
 fn required<T>(
@@ -688,11 +1158,27 @@ fn outline(
             )?;
             Ok(Outline::Circle {
                 center: point(center, &field("center"), context)?,
-                radius: positive(radius, &field("radius"), context)?,
+                radius: admitted(radius, Ty::F32, POSITIVE, "m", &field("radius"), context)?,
                 max_edge: None,
             })
         }
         _ => {
+            let scale = admitted(
+                g.scale.unwrap_or(1.0),
+                Ty::F32,
+                POSITIVE,
+                "",
+                &field("scale"),
+                context,
+            )?;
+            let segments = admitted(
+                g.curve_segments.unwrap_or(DEFAULT_CURVE_SEGMENTS),
+                Ty::Int,
+                CURVE_SEGMENTS,
+                "",
+                &field("curve_segments"),
+                context,
+            )? as usize;
             let points = match (g.points, g.file) {
                 (Some(points), None) => {
                     let mut out = Vec::with_capacity(points.len());
@@ -709,14 +1195,11 @@ fn outline(
                         }
                         out.push(v);
                     }
-                    let scale = g.scale.unwrap_or(1.0);
                     let offset = Vec2::from(g.offset.unwrap_or_default());
                     out.iter().map(|p| *p * scale + offset).collect::<Vec<_>>()
                 }
                 (None, Some(file)) => {
-                    let scale = positive(g.scale.unwrap_or(1.0), &field("scale"), context)?;
                     let offset = point(g.offset.unwrap_or_default(), &field("offset"), context)?;
-                    let segments = g.curve_segments.unwrap_or(16).clamp(1, 1000) as usize;
                     let mut points = read_outline(
                         Path::new(&file),
                         g.path_id.as_deref(),
@@ -929,7 +1412,7 @@ fn wall(entry: WallEntry, path: &str, context: &Context<'_>) -> anyhow::Result<W
         Some(edge),
     ) = (&mut outline, entry.max_edge)
     {
-        let edge = positive(edge, &field("max_edge"), context)?;
+        let edge = admitted(edge, Ty::F32, POSITIVE, "m", &field("max_edge"), context)?;
         if std::f32::consts::TAU * *radius / edge > MAX_POINTS as f32 {
             return Err(context.error(
                 &field("max_edge"),
@@ -970,18 +1453,16 @@ fn wall(entry: WallEntry, path: &str, context: &Context<'_>) -> anyhow::Result<W
         ("friction", entry.friction),
         ("no_slip", entry.no_slip),
     ] {
-        if let Some(v) = value
-            && !(0.0..=1.0).contains(&v)
-        {
-            return Err(context.error(
-                &field(name),
-                format!("{v} is out of range: allowed 0 ≤ {path}.{name} ≤ 1"),
-            ));
+        if let Some(v) = value {
+            admitted(v, Ty::F32, CONTACT, "", &field(name), context)?;
         }
     }
-    let motion = match entry.motion {
+    let motion = match &entry.motion {
         None => WallMotion::Static,
-        Some(motion) => wall_motion(motion, &field("motion"), context)?,
+        Some(motion) => {
+            let entry = motion_entry(motion, &field("motion"), context)?;
+            wall_motion(entry, &field("motion"), context)?
+        }
     };
     Ok(WallSpec {
         outline,
@@ -1022,27 +1503,29 @@ fn wall_motion(
         Ok(())
     };
     Ok(match entry {
-        MotionEntry::Oscillate {
+        MotionEntry::Oscillate(OscillateEntry {
             amplitude,
             frequency,
-        } => {
+        }) => {
             let amplitude = point(amplitude, &field("amplitude"), context)?;
-            if !(frequency.is_finite() && frequency >= 0.0) {
-                return Err(context.error(
-                    &field("frequency"),
-                    format!("{frequency} is out of range: allowed a finite number ≥ 0 (Hz)"),
-                ));
-            }
+            admitted(
+                frequency,
+                Ty::F32,
+                FREQUENCY,
+                "Hz",
+                &field("frequency"),
+                context,
+            )?;
             WallMotion::Oscillate {
                 amplitude,
                 frequency,
             }
         }
-        MotionEntry::Translate {
+        MotionEntry::Translate(TranslateEntry {
             velocity,
             start,
             stop,
-        } => {
+        }) => {
             let velocity = point(velocity, &field("velocity"), context)?;
             window(start, stop)?;
             WallMotion::Translate {
@@ -1051,15 +1534,15 @@ fn wall_motion(
                 stop,
             }
         }
-        MotionEntry::Slide { velocity } => WallMotion::Slide {
+        MotionEntry::Slide(SlideEntry { velocity }) => WallMotion::Slide {
             velocity: point(velocity, &field("velocity"), context)?,
         },
-        MotionEntry::Rotate {
+        MotionEntry::Rotate(RotateEntry {
             center,
             angular_velocity,
             start,
             stop,
-        } => {
+        }) => {
             let stop = stop.unwrap_or(f32::MAX);
             window(start, stop)?;
             WallMotion::Rotate {
@@ -1069,11 +1552,11 @@ fn wall_motion(
                 stop,
             }
         }
-        MotionEntry::Table {
+        MotionEntry::Table(TableEntry {
             times,
             offsets,
             file,
-        } => {
+        }) => {
             let rows: Vec<(f32, Vec2)> = match (times, offsets, file) {
                 (Some(times), Some(offsets), None) => {
                     if times.len() != offsets.len() {
@@ -1923,6 +2406,89 @@ mod tests {
         // Folding back on the previous edge.
         let folded = [Vec2::ZERO, Vec2::new(2.0, 0.0), Vec2::X];
         assert!(self_crossing(&folded, false).is_some());
+    }
+
+    /// Every field the custom reader takes (each table's struct, each
+    /// motion law's) is listed by `sph fields` under its path, and every
+    /// listed one is a field it takes.
+    #[test]
+    fn every_field_of_a_custom_scene_is_listed_and_every_listed_one_is_read() {
+        use crate::fields::tests::field_names;
+        let rows: Vec<Row> = listing().into_iter().flat_map(|s| s.rows).collect();
+        let mut fields: Vec<(String, String)> = Vec::new();
+        for (prefix, names) in [
+            ("scene", field_names::<Header>()),
+            ("domain", field_names::<DomainEntry>()),
+            ("wall[]", field_names::<WallEntry>()),
+            ("fluid_block[]", field_names::<BlockEntry>()),
+            ("inflow[]", field_names::<InflowEntry>()),
+            ("outflow[]", field_names::<OutflowEntry>()),
+        ] {
+            assert!(!names.is_empty(), "{prefix}");
+            fields.extend(
+                names
+                    .iter()
+                    .map(|n| (format!("{prefix}.{n}"), String::new())),
+            );
+        }
+        fields.push(("wall[].motion.law".into(), String::new()));
+        for law in sph_solver::variant_names::<Law>() {
+            let parsed = Law::deserialize(Value::String((*law).into())).expect("a law");
+            let names = match parsed {
+                Law::Oscillate => field_names::<OscillateEntry>(),
+                Law::Translate => field_names::<TranslateEntry>(),
+                Law::Slide => field_names::<SlideEntry>(),
+                Law::Rotate => field_names::<RotateEntry>(),
+                Law::Table => field_names::<TableEntry>(),
+            };
+            assert!(!names.is_empty(), "{law}");
+            fields.extend(
+                names
+                    .iter()
+                    .map(|n| (format!("wall[].motion.{n}"), law.to_string())),
+            );
+        }
+        // A row of a law names it; other rows may name the shapes they are for.
+        let of_law = |row: &Row| {
+            if row.path.starts_with("wall[].motion.") && row.path != "wall[].motion.law" {
+                row.of.clone()
+            } else {
+                String::new()
+            }
+        };
+        for (path, law) in &fields {
+            assert!(
+                rows.iter().any(|r| &r.path == path && &of_law(r) == law),
+                "{path} ({law}) is read but not listed"
+            );
+        }
+        for row in &rows {
+            let key = (row.path.clone(), of_law(row));
+            assert!(
+                fields.contains(&key),
+                "{} ({}) is listed but not read",
+                row.path,
+                row.of
+            );
+        }
+        // Each shape a row is for is a shape of its table.
+        for row in rows
+            .iter()
+            .filter(|r| !r.path.starts_with("wall[].motion."))
+        {
+            for shape in row
+                .of
+                .split(", ")
+                .filter(|s| !s.is_empty() && *s != "custom")
+            {
+                let shapes = if row.path.starts_with("wall[]") {
+                    sph_solver::variant_names::<WallShape>()
+                } else {
+                    sph_solver::variant_names::<BlockShape>()
+                };
+                assert!(shapes.contains(&shape), "{}: {shape}", row.path);
+            }
+        }
     }
 
     #[test]

@@ -1,16 +1,25 @@
-//! The scene-file fields of `[fluid]`, `[fluid.time_step]`, `[boundary]`,
-//! `[run]` and `[output]` as one table of descriptors: dotted path, unit,
-//! default and allowed range. [`check`] range-checks a loaded file from it
-//! (config.rs calls it), and `sph fields` and README's field table print it,
-//! so the documented ranges are the checked ones.
+//! Every scene-file field, listed from the tables its checks use: `sph
+//! fields` and README's field table print [`sections`], so the documented
+//! ranges are the checked ones.
 //!
-//! The `[heart]` fields are listed after them, from the heart's own range
-//! table (checked by sph-heart). Not covered: `[scene]` (each kind's
-//! geometry, checked in config.rs), and a custom scene's `[domain]`, `[[wall]]`, `[[fluid_block]]`,
-//! `[[inflow]]`, `[[outflow]]` (checked element by element in custom.rs;
-//! docs/custom_scenes.md). The solver checks the fluid again when it is
-//! built, with the same ranges; `fluid.sound_speed` must also be at least
-//! 3 × the scene's expected speed, which only the built scene knows.
+//! - `[fluid]`, `[fluid.time_step]`, `[fluid.dfsph]`, `[boundary]`, `[run]`
+//!   and `[output]`: [`FIELDS`], one table of descriptors (dotted path,
+//!   unit, default, allowed range); [`check`] range-checks a loaded file
+//!   from it (config.rs calls it). The solver checks the fluid again when it
+//!   is built, with the same ranges; `fluid.sound_speed` must also be at
+//!   least 3 × the scene's expected speed, which only the built scene knows.
+//! - `[[gauge]]` (any kind): [`crate::gauges::listing`], from the constants
+//!   its reader checks with.
+//! - `[scene]` of each built-in kind: the kind's `fields()` table
+//!   ([`crate::config::SceneField`]), which the loader checks, listed for the
+//!   default scene (its values are the defaults), with the kind's rule
+//!   across its fields.
+//! - `[heart]`: the heart's own range table (checked by sph-heart) and the
+//!   ranges of config.rs.
+//! - A custom scene's `[scene]`, `[domain]`, `[[wall]]` (and its `motion`),
+//!   `[[fluid_block]]`, `[[inflow]]`, `[[outflow]]`:
+//!   [`crate::custom::listing`], from the constants its element-by-element
+//!   checks use (docs/custom_scenes.md).
 
 use sph_solver::{
     DensityKernel, DfsphParameters, EquationOfStateKind, FluidParameters, FluidScheme, Integrator,
@@ -18,8 +27,8 @@ use sph_solver::{
 };
 
 use crate::config::{
-    Backend, ColorBy, ColormapName, DrawMode, OutputSection, ParticleData, RendererChoice,
-    RunSection, SceneFile, input_error,
+    Backend, ColorBy, ColormapName, DrawMode, Kind, OutputSection, ParticleData, RendererChoice,
+    RunSection, SceneFile, SceneValue, input_error,
 };
 
 /// What a field's TOML value is.
@@ -37,6 +46,10 @@ pub enum Ty {
     Pair,
     /// One of some names.
     Name,
+    /// A string (a name of one's own, a file).
+    Text,
+    /// A list (`[[x, y], …]`, `["x"]`).
+    List,
 }
 
 /// The values a field takes.
@@ -73,7 +86,8 @@ pub struct Field {
     pub value: fn(&SceneFile) -> Option<f64>,
 }
 
-const fn range(lo: f64, hi: f64) -> Allowed {
+/// `lo ≤ v ≤ hi`.
+pub(crate) const fn range(lo: f64, hi: f64) -> Allowed {
     Allowed::Range {
         lo,
         open_lo: false,
@@ -81,13 +95,15 @@ const fn range(lo: f64, hi: f64) -> Allowed {
     }
 }
 
-const POSITIVE: Allowed = Allowed::Range {
+/// `v > 0`.
+pub(crate) const POSITIVE: Allowed = Allowed::Range {
     lo: 0.0,
     open_lo: true,
     hi: f64::INFINITY,
 };
 
-const NON_NEGATIVE: Allowed = range(0.0, f64::INFINITY);
+/// `v ≥ 0`.
+pub(crate) const NON_NEGATIVE: Allowed = range(0.0, f64::INFINITY);
 
 /// A DFSPH tolerance: above 0 and below 10 %.
 const TOLERANCE: Allowed = Allowed::Range {
@@ -532,6 +548,21 @@ impl Allowed {
         }
     }
 
+    /// Whether a number `value` (a `ty`) is allowed: finite and in the
+    /// range (f32 fields compared at f32 precision: 1.01 as read). Names
+    /// and free values admit every number (serde checked them).
+    pub fn admits(&self, ty: Ty, value: f64) -> bool {
+        let Self::Range { lo, open_lo, hi } = *self else {
+            return true;
+        };
+        let (lo, hi) = if ty == Ty::F32 {
+            (f64::from(lo as f32), f64::from(hi as f32))
+        } else {
+            (lo, hi)
+        };
+        value.is_finite() && if open_lo { value > lo } else { value >= lo } && value <= hi
+    }
+
     /// The allowed values as text without the path (`sph fields`, README).
     pub fn short(&self) -> String {
         match *self {
@@ -561,99 +592,283 @@ pub fn field(path: &str) -> Option<&'static Field> {
 /// Range-checks every numeric field of [`FIELDS`] that `file` sets.
 pub fn check(file: &SceneFile) -> anyhow::Result<()> {
     for field in FIELDS {
-        let (Allowed::Range { lo, open_lo, hi }, Some(value)) =
-            (field.allowed, (field.value)(file))
-        else {
-            continue;
-        };
-        // f32 fields are compared at their own precision (1.01 as read).
-        let (lo_c, hi_c) = if field.ty == Ty::F32 {
-            (f64::from(lo as f32), f64::from(hi as f32))
-        } else {
-            (lo, hi)
-        };
-        let ok = value.is_finite()
-            && if open_lo { value > lo_c } else { value >= lo_c }
-            && value <= hi_c;
-        if !ok {
-            let path = field.path;
-            return Err(input_error(format!(
-                "`{path}` = {value} is out of range: allowed {}",
-                field.allowed.describe(path)
-            )));
+        if let Some(value) = (field.value)(file) {
+            check_number(field.path, field.ty, field.allowed, field.unit, value)?;
         }
     }
     Ok(())
 }
 
+/// An error unless `allowed` admits `value` (a `ty`), naming `path`, the
+/// value and what is allowed (in `unit`).
+pub fn check_number(
+    path: &str,
+    ty: Ty,
+    allowed: Allowed,
+    unit: &str,
+    value: f64,
+) -> anyhow::Result<()> {
+    if allowed.admits(ty, value) {
+        return Ok(());
+    }
+    let unit = if unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {unit}")
+    };
+    Err(input_error(format!(
+        "`{path}` = {} is out of range: allowed {}{unit}",
+        shown(ty, value),
+        allowed.describe(path)
+    )))
+}
+
+/// One row of `sph fields`: a field, the kind, shape or law it belongs to,
+/// its unit, default and what is allowed.
+#[derive(Clone, Debug)]
+pub struct Row {
+    /// Dotted path; `[]` for each table of an array (`wall[].radius`).
+    pub path: String,
+    /// What it belongs to ("" for none): a scene kind (`dam_break`), a
+    /// wall's shape (`circle`), a motion's law (`rotate`).
+    pub of: String,
+    /// SI unit ("" for none).
+    pub unit: String,
+    /// Its TOML type.
+    pub ty: Ty,
+    /// The default, as text.
+    pub default: String,
+    /// What is allowed (checked where it is a range).
+    pub allowed: Allowed,
+    /// What else is allowed or needed, after [`Self::allowed`] ("" for nothing).
+    pub note: String,
+}
+
+impl Row {
+    /// A row of `path`.
+    pub fn new(
+        path: impl Into<String>,
+        unit: &str,
+        ty: Ty,
+        default: impl Into<String>,
+        allowed: Allowed,
+    ) -> Self {
+        Self {
+            path: path.into(),
+            of: String::new(),
+            unit: unit.into(),
+            ty,
+            default: default.into(),
+            allowed,
+            note: String::new(),
+        }
+    }
+
+    /// A row whose allowed values are only said (`note`), not a range or names.
+    pub fn said(
+        path: impl Into<String>,
+        unit: &str,
+        ty: Ty,
+        default: impl Into<String>,
+        note: impl Into<String>,
+    ) -> Self {
+        Self::new(path, unit, ty, default, Allowed::Any("")).note(note)
+    }
+
+    /// The row, belonging to `of`.
+    pub fn of(mut self, of: impl Into<String>) -> Self {
+        self.of = of.into();
+        self
+    }
+
+    /// The row with `note` after what is allowed.
+    pub fn note(mut self, note: impl Into<String>) -> Self {
+        self.note = note.into();
+        self
+    }
+
+    /// The allowed values as the table shows them.
+    pub fn allowed_text(&self) -> String {
+        let short = self.allowed.short();
+        match (short.is_empty(), self.note.is_empty()) {
+            (_, true) => short,
+            (true, false) => self.note.clone(),
+            (false, false) => format!("{short}; {}", self.note),
+        }
+    }
+
+    fn cells(&self, code: bool) -> [String; 4] {
+        let path = if code {
+            format!("`{}`", self.path)
+        } else {
+            self.path.clone()
+        };
+        let name = if self.of.is_empty() {
+            path
+        } else {
+            format!("{path} ({})", self.of)
+        };
+        [
+            name,
+            self.unit.clone(),
+            self.default.clone(),
+            self.allowed_text(),
+        ]
+    }
+}
+
+/// A group of rows under a heading.
+#[derive(Clone, Debug)]
+pub struct Section {
+    /// The scene kind whose fields these are (`None`: every kind's).
+    pub kind: Option<Kind>,
+    /// The heading (Markdown: code in backticks).
+    pub title: String,
+    /// The fields.
+    pub rows: Vec<Row>,
+}
+
 /// The `[heart]` fields (a heart scene's): `beats`, `warmup_beats`, the
 /// physiology from the heart's own range table ([`sph_heart::Physiology::ranges`],
 /// the ranges it checks) and the blood's viscosity.
-fn heart_rows() -> Vec<[String; 4]> {
+fn heart_rows() -> Vec<Row> {
     let heart = crate::config::HeartScene::default();
     let (beats_lo, beats_hi) = crate::config::HEART_BEATS_RANGE;
     let (warm_lo, warm_hi) = crate::config::HEART_WARMUP_RANGE;
     let mut rows = vec![
-        [
-            "heart.beats".into(),
-            String::new(),
+        Row::new(
+            "heart.beats",
+            "",
+            Ty::Int,
             heart.beats.to_string(),
-            format!("≥ {beats_lo}, ≤ {beats_hi} (beats with SPH blood)"),
-        ],
-        [
-            "heart.warmup_beats".into(),
-            String::new(),
+            range(beats_lo, beats_hi),
+        )
+        .note("beats with SPH blood"),
+        Row::new(
+            "heart.warmup_beats",
+            "",
+            Ty::Int,
             heart.warmup_beats.to_string(),
-            format!("≥ {warm_lo}, ≤ {warm_hi} (beats of the 0-D model first)"),
-        ],
+            range(warm_lo, warm_hi),
+        )
+        .note("beats of the 0-D model first"),
     ];
     rows.extend(
         sph_heart::Physiology::default()
             .ranges()
             .into_iter()
             .map(|b| {
-                [
+                Row::new(
                     format!("heart.{}", b.path),
-                    b.unit.to_string(),
+                    b.unit,
+                    Ty::F64,
                     format!("{}", b.value),
-                    format!("≥ {}, ≤ {}", b.lo, b.hi),
-                ]
+                    range(b.lo, b.hi),
+                )
             }),
     );
     let (lo, hi) = crate::config::HEART_VISCOSITY_RANGE;
-    rows.push([
-        "heart.blood.viscosity".into(),
-        "m²/s".into(),
+    rows.push(Row::new(
+        "heart.blood.viscosity",
+        "m²/s",
+        Ty::F64,
         format!("{}", crate::config::HeartBlood::default().viscosity),
-        format!("≥ {lo}, ≤ {hi}"),
-    ]);
+        range(lo, hi),
+    ));
     rows
 }
 
-/// The table as aligned text (`sph fields`): every field of the table, then
-/// a heart scene's `[heart]` fields.
-pub fn text() -> String {
-    let rows: Vec<[String; 4]> = FIELDS
-        .iter()
+/// A number of a field of type `ty` as the table shows it (an f32 at its
+/// own precision: 0.45, not 0.44999998807907104).
+fn shown(ty: Ty, value: f64) -> String {
+    match ty {
+        Ty::F32 => format!("{}", value as f32),
+        _ => format!("{value}"),
+    }
+}
+
+/// The `[scene]` rows of a built-in kind: its table of fields, for the
+/// default scene.
+fn scene_rows(kind: Kind, scene: &crate::config::SceneKind) -> Vec<Row> {
+    let name = crate::config::name(&kind);
+    scene
+        .fields()
+        .into_iter()
         .map(|f| {
-            [
-                f.path.to_string(),
-                f.unit.to_string(),
-                (f.default)(),
-                f.allowed.short(),
-            ]
+            let default = match f.value {
+                SceneValue::Number(v) => shown(f.ty, v),
+                SceneValue::Name(n) => n.to_string(),
+            };
+            Row::new(format!("scene.{}", f.key), f.unit, f.ty, default, f.allowed).of(name)
         })
-        .chain(heart_rows())
-        .collect();
+        .collect()
+}
+
+/// Every section of `sph fields`, in order: the fields of every scene, the
+/// gauges, each built-in kind's `[scene]` (the heart's `[heart]`), and a
+/// custom scene's tables.
+pub fn sections() -> Vec<Section> {
+    let mut sections = vec![
+        Section {
+            kind: None,
+            title: "Every scene: `[fluid]`, `[fluid.time_step]`, `[fluid.dfsph]`, `[boundary]`, `[run]`, `[output]`".into(),
+            rows: FIELDS
+                .iter()
+                .map(|f| Row::new(f.path, f.unit, f.ty, (f.default)(), f.allowed))
+                .collect(),
+        },
+        crate::gauges::listing(),
+    ];
+    for kind in Kind::all() {
+        let name = crate::config::name(&kind);
+        let Some(scene) = kind.default_scene() else {
+            sections.extend(crate::custom::listing());
+            continue;
+        };
+        if kind == Kind::Heart {
+            sections.push(Section {
+                kind: Some(kind),
+                title: "`[heart]` of `kind = \"heart\"` (its `[scene]` takes only `kind`; docs/heart.md §11)".into(),
+                rows: heart_rows(),
+            });
+            continue;
+        }
+        let rule = scene
+            .rule()
+            .map_or(String::new(), |rule| format!("; also {rule}"));
+        sections.push(Section {
+            kind: Some(kind),
+            title: format!("`[scene]` of `kind = \"{name}\"` (`sph scenes --show {name}`){rule}"),
+            rows: scene_rows(kind, &scene),
+        });
+    }
+    sections
+}
+
+/// The sections of `kind` (every section for `None`).
+fn of_kind(kind: Option<Kind>) -> Vec<Section> {
+    sections()
+        .into_iter()
+        .filter(|s| kind.is_none() || s.kind == kind)
+        .collect()
+}
+
+/// The table as aligned text (`sph fields`; `kind`: that kind's sections
+/// only): one header, each section under its heading.
+pub fn text(kind: Option<Kind>) -> String {
+    let sections = of_kind(kind);
     let header = ["field", "unit", "default", "allowed"].map(String::from);
+    let rows: Vec<Vec<[String; 4]>> = sections
+        .iter()
+        .map(|s| s.rows.iter().map(|r| r.cells(false)).collect())
+        .collect();
     let mut widths = [0; 3];
-    for row in std::iter::once(&header).chain(&rows) {
+    for row in std::iter::once(&header).chain(rows.iter().flatten()) {
         for (w, cell) in widths.iter_mut().zip(row) {
             *w = (*w).max(cell.chars().count());
         }
     }
-    let mut out = String::new();
-    for row in std::iter::once(&header).chain(&rows) {
+    let line = |row: &[String; 4]| {
         let mut line = String::new();
         for (k, cell) in row.iter().enumerate() {
             line.push_str(cell);
@@ -662,39 +877,44 @@ pub fn text() -> String {
                 line.push_str(&" ".repeat(pad));
             }
         }
-        out.push_str(line.trim_end());
-        out.push('\n');
+        format!("{}\n", line.trim_end())
+    };
+    let mut out = line(&header);
+    for (section, rows) in sections.iter().zip(&rows) {
+        out.push_str(&format!("\n{}:\n", section.title));
+        for row in rows {
+            out.push_str(&line(row));
+        }
     }
     out
 }
 
-/// The table as Markdown (README's "Scene fields" table).
-pub fn markdown() -> String {
-    let mut out = String::from("| field | unit | default | allowed |\n|---|---|---|---|\n");
-    for f in FIELDS {
+/// The table as Markdown (README's "Scene fields"; `kind`: that kind's
+/// sections only): a table under a bold heading per section.
+pub fn markdown(kind: Option<Kind>) -> String {
+    let mut out = String::new();
+    for (k, section) in of_kind(kind).iter().enumerate() {
+        if k > 0 {
+            out.push('\n');
+        }
         out.push_str(&format!(
-            "| `{}` | {} | {} | {} |\n",
-            f.path,
-            f.unit,
-            (f.default)(),
-            f.allowed.short()
+            "**{}**\n\n| field | unit | default | allowed |\n|---|---|---|---|\n",
+            section.title
         ));
-    }
-    for [path, unit, default, allowed] in heart_rows() {
-        out.push_str(&format!("| `{path}` | {unit} | {default} | {allowed} |\n"));
+        for row in &section.rows {
+            let [path, unit, default, allowed] = row.cells(true);
+            out.push_str(&format!("| {path} | {unit} | {default} | {allowed} |\n"));
+        }
     }
     out
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
+    use crate::config::SceneKind;
 
     const BASE: &str = "[scene]\nkind = \"dam_break\"\n";
-
-    fn load(set: &str) -> anyhow::Result<SceneFile> {
-        crate::config::load(BASE, "t.toml", &[set.to_string()])
-    }
 
     fn literal(ty: Ty, v: f64) -> String {
         match ty {
@@ -703,41 +923,213 @@ mod tests {
         }
     }
 
-    #[test]
-    fn every_range_accepts_its_bounds_and_refuses_just_outside_naming_the_field() {
-        let mut checked = 0;
-        for f in FIELDS {
-            let Allowed::Range { lo, open_lo, hi } = f.allowed else {
-                continue;
-            };
-            // Just inside / just outside each finite bound.
-            let step = |b: f64| match f.ty {
-                Ty::Int => 1.0,
-                _ => (b.abs() * 1e-3).max(1e-6),
-            };
-            let inside_lo = if open_lo { lo + step(lo) } else { lo };
-            let outside_lo = if open_lo { lo } else { lo - step(lo) };
-            let mut accepted = vec![inside_lo];
-            let mut refused = vec![outside_lo];
-            if hi.is_finite() {
-                accepted.push(hi);
-                refused.push(hi + step(hi));
+    /// The struct field names serde's derived `Deserialize` of `T` accepts
+    /// (empty for anything but a struct): what the loader takes.
+    pub(crate) fn field_names<T: serde::de::DeserializeOwned>() -> &'static [&'static str] {
+        use serde::de::{self, Visitor};
+        #[derive(Debug)]
+        struct Stop;
+        impl std::fmt::Display for Stop {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("field names only")
             }
-            for v in accepted {
-                let set = format!("{}={}", f.path, literal(f.ty, v));
-                if let Err(e) = load(&set) {
-                    panic!("{set} refused: {e}");
-                }
-            }
-            for v in refused {
-                let set = format!("{}={}", f.path, literal(f.ty, v));
-                let e = load(&set).err().unwrap_or_else(|| panic!("{set} accepted"));
-                let e = format!("{e:#}");
-                assert!(e.contains(&format!("`{}`", f.path)), "{set}: {e}");
-            }
-            checked += 1;
         }
-        assert!(checked >= 20, "{checked}");
+        impl std::error::Error for Stop {}
+        impl de::Error for Stop {
+            fn custom<T: std::fmt::Display>(_: T) -> Self {
+                Stop
+            }
+        }
+        struct Introspect<'a>(&'a mut &'static [&'static str]);
+        impl<'de> de::Deserializer<'de> for Introspect<'_> {
+            type Error = Stop;
+            fn deserialize_any<V: Visitor<'de>>(self, _: V) -> Result<V::Value, Stop> {
+                Err(Stop)
+            }
+            fn deserialize_struct<V: Visitor<'de>>(
+                self,
+                _: &'static str,
+                fields: &'static [&'static str],
+                _: V,
+            ) -> Result<V::Value, Stop> {
+                *self.0 = fields;
+                Err(Stop)
+            }
+            serde::forward_to_deserialize_any! {
+                bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string
+                bytes byte_buf option unit unit_struct newtype_struct seq tuple
+                tuple_struct map enum identifier ignored_any
+            }
+        }
+        let mut names: &'static [&'static str] = &[];
+        let _ = T::deserialize(Introspect(&mut names));
+        names
+    }
+
+    /// The `[scene]` table of a built-in kind's scene, as the loader reads it.
+    fn scene_table(scene: &SceneKind) -> toml::Table {
+        let value = match scene {
+            SceneKind::DamBreak(s) => toml::Value::try_from(s),
+            SceneKind::HydrostaticTank(s) => toml::Value::try_from(s),
+            SceneKind::DropIntoPool(s) => toml::Value::try_from(s),
+            SceneKind::Sloshing(s) => toml::Value::try_from(s),
+            SceneKind::Piston(s) => toml::Value::try_from(s),
+            SceneKind::Poiseuille(s) => toml::Value::try_from(s),
+            SceneKind::Couette(s) => toml::Value::try_from(s),
+            SceneKind::TaylorGreen(s) => toml::Value::try_from(s),
+            // `[scene]` takes only `kind` (its fields are `[heart]`'s).
+            SceneKind::Heart(_) => Ok(toml::Value::Table(toml::Table::new())),
+            SceneKind::Custom(_) => panic!("no default custom scene"),
+        };
+        match value.expect("serializes") {
+            toml::Value::Table(t) => t,
+            other => panic!("not a table: {other}"),
+        }
+    }
+
+    /// A scene file for checking `row` at `value` (a TOML literal): the
+    /// text and the dotted path its messages name, or `None` if the row has
+    /// no fixture (then the test that asks fails).
+    fn fixture(section: &Section, row: &Row, value: &str) -> Option<(String, String)> {
+        let custom = |scene: &str, wall: &str, block: &str| {
+            format!(
+                "[scene]\nkind = \"custom\"\n{scene}\n[[wall]]\n{wall}\n[[fluid_block]]\n{block}\n"
+            )
+        };
+        let box_wall = "shape = \"box\"\nmin = [0, 0]\nmax = [1, 1]";
+        let box_block = "shape = \"box\"\nmin = [0.1, 0.1]\nmax = [0.5, 0.5]";
+        let shape = |of: &str| match of.split(", ").next() {
+            Some("box") | None | Some("") => box_wall.to_string(),
+            Some("circle") => "shape = \"circle\"\ncenter = [0.5, 0.5]\nradius = 0.5".into(),
+            Some(s) => format!("shape = \"{s}\"\npoints = [[0, 0], [1, 0], [1, 1]]"),
+        };
+        // The lines of `text` but the one setting `key`.
+        let without = |text: &str, key: &str| {
+            text.lines()
+                .filter(|l| !l.starts_with(&format!("{key} = ")))
+                .collect::<Vec<_>>()
+                .join("\n")
+        };
+        let path = &row.path;
+        if let Some(key) = path.strip_prefix("wall[].motion.") {
+            let motion = match row.of.as_str() {
+                "oscillate" => {
+                    let mut fields = vec![("amplitude", "[0.1, 0]"), ("frequency", "1")];
+                    fields.retain(|(k, _)| *k != key);
+                    fields.push((key, value));
+                    let fields: Vec<String> =
+                        fields.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+                    format!("motion = {{ law = \"oscillate\", {} }}", fields.join(", "))
+                }
+                _ => return None,
+            };
+            let text = custom("", &format!("{box_wall}\n{motion}"), box_block);
+            return Some((text, format!("wall[0].motion.{key}")));
+        }
+        if let Some(key) = path.strip_prefix("wall[].") {
+            let wall = without(&shape(&row.of), key);
+            let text = custom("", &format!("{wall}\n{key} = {value}"), box_block);
+            return Some((text, format!("wall[0].{key}")));
+        }
+        if let Some(key) = path.strip_prefix("fluid_block[].") {
+            let block = match row.of.as_str() {
+                "box" | "" => box_block.to_string(),
+                "circle" => "shape = \"circle\"\ncenter = [0.5, 0.5]\nradius = 0.2".into(),
+                _ => "shape = \"polygon\"\npoints = [[0.1, 0.1], [0.5, 0.1], [0.5, 0.5]]".into(),
+            };
+            let block = without(&block, key);
+            let text = custom("", box_wall, &format!("{block}\n{key} = {value}"));
+            return Some((text, format!("fluid_block[0].{key}")));
+        }
+        if section.kind == Some(Kind::Custom) {
+            let key = path.strip_prefix("scene.")?;
+            return Some((
+                custom(&format!("{key} = {value}"), box_wall, box_block),
+                path.clone(),
+            ));
+        }
+        let text = match section.kind {
+            None => BASE.to_string(),
+            Some(kind) => format!("[scene]\nkind = \"{}\"\n", crate::config::name(&kind)),
+        };
+        // Set by its dotted path, as `--set` does.
+        let mut table: toml::Table = text.parse().ok()?;
+        let keys: Vec<&str> = path.split('.').collect();
+        let mut current = &mut table;
+        for key in &keys[..keys.len() - 1] {
+            current = current
+                .entry(key.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+                .as_table_mut()?;
+        }
+        let parsed: toml::Table = format!("v = {value}").parse().ok()?;
+        current.insert(keys[keys.len() - 1].to_string(), parsed["v"].clone());
+        Some((toml::to_string(&table).ok()?, path.clone()))
+    }
+
+    /// Every range `sph fields` lists is the loader's: its bounds (just
+    /// inside) are not refused as out of range, and just outside each the
+    /// loader refuses naming the field and that same bound.
+    #[test]
+    fn every_listed_range_is_the_one_the_loader_checks() {
+        let mut checked = 0;
+        for section in sections() {
+            for row in &section.rows {
+                let Allowed::Range { lo, open_lo, hi } = row.allowed else {
+                    continue;
+                };
+                // Just inside / just outside each finite bound.
+                let step = |b: f64| match row.ty {
+                    Ty::Int => 1.0,
+                    _ => (b.abs() * 1e-3).max(1e-6),
+                };
+                let inside_lo = if open_lo { lo + step(lo) } else { lo };
+                let outside_lo = if open_lo { lo } else { lo - step(lo) };
+                let mut accepted = vec![inside_lo];
+                // A negative integer is refused by its type before its range.
+                let mut refused = if row.ty == Ty::Int && outside_lo < 0.0 {
+                    vec![]
+                } else {
+                    vec![outside_lo]
+                };
+                if hi.is_finite() {
+                    accepted.push(hi);
+                    refused.push(hi + step(hi));
+                }
+                let load = |v: f64| {
+                    let value = literal(row.ty, v);
+                    let (text, path) = fixture(&section, row, &value)
+                        .unwrap_or_else(|| panic!("no fixture for {} ({})", row.path, row.of));
+                    let result = crate::config::load(&text, "t.toml", &[]);
+                    (result, path, text)
+                };
+                for v in accepted {
+                    let (result, path, text) = load(v);
+                    // Only a rule across fields (the column in the tank) may refuse it.
+                    if let Err(e) = result {
+                        let e = format!("{e:#}");
+                        assert!(
+                            !e.contains("out of range"),
+                            "{path} = {v} refused:\n{text}\n{e}"
+                        );
+                    }
+                }
+                for v in refused {
+                    let (result, path, text) = load(v);
+                    let e = result
+                        .err()
+                        .unwrap_or_else(|| panic!("{path} = {v} accepted:\n{text}"));
+                    let e = format!("{e:#}");
+                    let bound = row.allowed.describe(&path);
+                    assert!(
+                        e.contains(&format!("`{path}`")) && e.contains(&bound),
+                        "{path} = {v}: `{e}` does not name `{bound}`"
+                    );
+                }
+                checked += 1;
+            }
+        }
+        assert!(checked >= 80, "{checked}");
     }
 
     #[test]
@@ -781,13 +1173,116 @@ mod tests {
         }
     }
 
+    /// Each built-in kind's `[scene]` keys (every field its struct reads,
+    /// and every key of its template in scenes/) are listed under the kind,
+    /// and every key listed is one the loader takes, at its listed default.
+    #[test]
+    fn every_kinds_scene_keys_are_listed_and_every_listed_key_is_read() {
+        let sections = sections();
+        let mut kinds = 0;
+        for kind in Kind::all() {
+            let Some(scene) = kind.default_scene() else {
+                continue;
+            };
+            let name = crate::config::name(&kind);
+            let listed: Vec<&Row> = sections
+                .iter()
+                .filter(|s| s.kind == Some(kind))
+                .flat_map(|s| &s.rows)
+                .filter(|r| r.path.starts_with("scene."))
+                .collect();
+            let mut keys: Vec<String> = scene_table(&scene).keys().cloned().collect();
+            let template = crate::scenes::built_in(name)
+                .expect("a built-in scene")
+                .toml;
+            let template: toml::Table = template.parse().expect("TOML");
+            keys.extend(
+                template["scene"]
+                    .as_table()
+                    .expect("[scene]")
+                    .keys()
+                    .filter(|k| *k != "kind")
+                    .cloned(),
+            );
+            for key in &keys {
+                assert!(
+                    listed
+                        .iter()
+                        .any(|r| r.path == format!("scene.{key}") && r.of == name),
+                    "scene.{key} ({name}) is not listed"
+                );
+            }
+            for row in &listed {
+                assert!(
+                    keys.iter().any(|k| row.path == format!("scene.{k}")),
+                    "{} ({name}) is not a field of the kind",
+                    row.path
+                );
+                let value = match row.ty {
+                    Ty::Name => format!("\"{}\"", row.default),
+                    _ => row.default.clone(),
+                };
+                let text = format!("[scene]\nkind = \"{name}\"\n");
+                crate::config::load(&text, "t.toml", &[format!("{}={value}", row.path)])
+                    .unwrap_or_else(|e| panic!("{} = {value} ({name}): {e:#}", row.path));
+            }
+            kinds += 1;
+        }
+        assert_eq!(kinds, 9);
+    }
+
+    /// The heart's `[scene]` takes nothing but `kind`, as its section says.
+    #[test]
+    fn the_hearts_scene_takes_only_kind() {
+        let e = crate::config::load("[scene]\nkind = \"heart\"\nbeats = 2\n", "t.toml", &[])
+            .expect_err("refused");
+        assert!(format!("{e:#}").contains("`scene.beats`"), "{e:#}");
+    }
+
+    /// The gauges' rows are the fields its reader takes.
+    #[test]
+    fn the_gauge_rows_are_the_gauge_fields() {
+        let rows = crate::gauges::listing().rows;
+        let keys = field_names::<crate::gauges::Entry>();
+        assert!(!keys.is_empty());
+        for key in keys {
+            assert!(
+                rows.iter().any(|r| r.path == format!("gauge[].{key}")),
+                "gauge[].{key} is not listed"
+            );
+        }
+        for row in &rows {
+            let key = row.path.strip_prefix("gauge[].").expect("a gauge field");
+            assert!(keys.contains(&key), "{} is not a gauge field", row.path);
+        }
+    }
+
     #[test]
     fn readme_field_table_is_up_to_date() {
         let readme = include_str!("../../../README.md");
-        let table = markdown();
+        let table = markdown(None);
         assert!(
             readme.contains(&table),
             "README.md's field table differs from `sph fields --markdown`; paste this between its markers:\n{table}"
         );
+    }
+
+    #[test]
+    fn one_kind_lists_only_its_own_sections() {
+        let text = text(Some(Kind::DamBreak));
+        assert!(text.contains("scene.tank_width (dam_break)"), "{text}");
+        assert!(
+            !text.contains("fluid.dx") && !text.contains("(sloshing)"),
+            "{text}"
+        );
+        let custom = markdown(Some(Kind::Custom));
+        for needle in [
+            "`wall[].restitution`",
+            "`fluid_block[].velocity`",
+            "`inflow[].start`",
+        ] {
+            assert!(custom.contains(needle), "{needle}: {custom}");
+        }
+        assert!(!custom.contains("`heart."), "{custom}");
     }
 }

@@ -40,6 +40,52 @@ pub enum GaugeKind {
 
 const KINDS: [&str; 3] = ["level", "pressure", "velocity"];
 
+/// The most gauges a scene may have.
+pub const MAX_GAUGES: usize = 1000;
+
+/// The longest gauge name.
+pub const MAX_NAME: usize = 64;
+
+fn kinds() -> &'static [&'static str] {
+    &KINDS
+}
+
+/// The `[[gauge]]` fields for `sph fields`, from what [`parse`] checks.
+pub(crate) fn listing() -> crate::fields::Section {
+    use crate::fields::{Allowed, Row, Ty};
+    crate::fields::Section {
+        kind: None,
+        title: format!(
+            "`[[gauge]]`, any kind: at most {MAX_GAUGES}, each sampled at every diagnostics row into `gauges.csv`"
+        ),
+        rows: vec![
+            Row::new(
+                "gauge[].kind",
+                "",
+                Ty::Name,
+                "(required)",
+                Allowed::Names(kinds),
+            )
+            .note("a level along the vertical line at x, the pressure or velocity at (x, y)"),
+            Row::said("gauge[].x", "m", Ty::F64, "(required)", "finite"),
+            Row::said(
+                "gauge[].y",
+                "m",
+                Ty::F64,
+                "(required for pressure, velocity)",
+                "finite; refused for level",
+            ),
+            Row::said(
+                "gauge[].name",
+                "",
+                Ty::Text,
+                "gauge<k> (k from 0 in file order)",
+                format!("1 to {MAX_NAME} letters, digits, `_`, `-`; unique"),
+            ),
+        ],
+    }
+}
+
 /// One `[[gauge]]`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Gauge {
@@ -55,7 +101,8 @@ pub struct Gauge {
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct Entry {
+/// One `[[gauge]]` table as read.
+pub(crate) struct Entry {
     kind: String,
     x: f32,
     y: Option<f32>,
@@ -78,10 +125,10 @@ pub(crate) fn parse(table: &Table, context: &Context<'_>) -> anyhow::Result<Vec<
             ));
         }
     };
-    if items.len() > 1000 {
+    if items.len() > MAX_GAUGES {
         return Err(context.error(
             "gauge",
-            format!("{} gauges: allowed at most 1000", items.len()),
+            format!("{} gauges: allowed at most {MAX_GAUGES}", items.len()),
         ));
     }
     let mut gauges: Vec<Gauge> = Vec::new();
@@ -132,14 +179,14 @@ pub(crate) fn parse(table: &Table, context: &Context<'_>) -> anyhow::Result<Vec<
         };
         let name = entry.name.unwrap_or_else(|| format!("gauge{k}"));
         if name.is_empty()
-            || name.len() > 64
+            || name.len() > MAX_NAME
             || !name
                 .chars()
                 .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
         {
             return Err(context.error(
                 &format!("{path}.name"),
-                format!("`{name}`: allowed 1 to 64 letters, digits, `_` or `-`"),
+                format!("`{name}`: allowed 1 to {MAX_NAME} letters, digits, `_` or `-`"),
             ));
         }
         if gauges.iter().any(|g| g.name == name) {

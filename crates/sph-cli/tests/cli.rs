@@ -1053,10 +1053,36 @@ fn fields_lists_every_checked_field_with_its_range() {
         "boundary.restitution",
         "run.end_time",
         "output.diagnostics_rate",
-        "Not listed: [scene]",
+        "gauge[].kind",
+        "scene.tank_width (dam_break)",
+        "scene.fill (sloshing)",
+        "≥ 0.01, ≤ 0.95",
+        "heart.circulation.emax",
+        "scene.expected_speed (custom)",
+        "domain.periodic",
+        "wall[].shape",
+        "wall[].restitution",
+        "wall[].radius (circle)",
+        "wall[].motion.angular_velocity (rotate)",
+        "fluid_block[].velocity",
+        "inflow[].velocity",
+        "outflow[].max",
     ] {
         assert!(text.contains(needle), "{needle}: {text}");
     }
+    assert!(!text.contains("Not listed"), "{text}");
+    // One kind's fields alone.
+    let output = run(&["fields", "--kind", "heart"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = String::from_utf8_lossy(&output.stdout);
+    assert!(text.contains("heart.rate"), "{text}");
+    assert!(
+        !text.contains("fluid.dx") && !text.contains("scene."),
+        "{text}"
+    );
+    let output = run(&["fields", "--kind", "dam_brake"]);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(stderr(&output).contains("dam_break"), "{}", stderr(&output));
     // README's table is `sph fields --markdown`, byte for byte.
     let output = run(&["fields", "--markdown"]);
     let table = String::from_utf8_lossy(&output.stdout).into_owned();
@@ -1070,6 +1096,162 @@ fn fields_lists_every_checked_field_with_its_range() {
         inner, table,
         "README.md's field table is stale: paste `sph fields --markdown`"
     );
+}
+
+/// The default and the allowed values of the `sph fields` row whose field
+/// is `name` (the rows are aligned under the header's columns).
+fn field_row(text: &str, name: &str) -> Option<(String, String)> {
+    // The header is ASCII: its byte offsets are the columns.
+    let header = text.lines().next()?;
+    let unit = header.find("unit")?;
+    let default = header.find("default")?;
+    let allowed = header.find("allowed")?;
+    text.lines().find_map(|line| {
+        let chars: Vec<char> = line.chars().collect();
+        let cell = |from: usize, to: usize| {
+            let to = to.min(chars.len());
+            chars
+                .get(from.min(to)..to)
+                .map(|c| c.iter().collect::<String>().trim().to_string())
+                .unwrap_or_default()
+        };
+        (cell(0, unit) == name).then(|| (cell(default, allowed), cell(allowed, chars.len())))
+    })
+}
+
+/// Every `[scene]` key of each built-in kind's template (`sph scenes --show
+/// KIND`) is listed by `sph fields --kind KIND`, and just past each bound
+/// the listing shows, `sph check` refuses the value (exit 2) naming the
+/// field and that bound.
+#[test]
+fn fields_lists_each_kinds_scene_keys_with_the_bounds_the_loader_refuses_past() {
+    let mut refusals = 0;
+    for kind in [
+        "dam_break",
+        "hydrostatic_tank",
+        "drop_into_pool",
+        "sloshing",
+        "piston",
+        "poiseuille",
+        "couette",
+        "taylor_green",
+    ] {
+        let template = run(&["scenes", "--show", kind]);
+        let template: toml::Table = String::from_utf8_lossy(&template.stdout)
+            .parse()
+            .expect("a TOML template");
+        let keys: Vec<&String> = template["scene"]
+            .as_table()
+            .expect("[scene]")
+            .keys()
+            .filter(|k| *k != "kind")
+            .collect();
+        assert!(!keys.is_empty(), "{kind}");
+        let listing = run(&["fields", "--kind", kind]);
+        assert!(listing.status.success(), "{}", stderr(&listing));
+        let listing = String::from_utf8_lossy(&listing.stdout).into_owned();
+        for key in keys {
+            let name = format!("scene.{key} ({kind})");
+            let (_, allowed) =
+                field_row(&listing, &name).unwrap_or_else(|| panic!("{name} not in:\n{listing}"));
+            // Each numeric bound: `> lo`, `≥ lo`, `≤ hi`.
+            for part in allowed.split("; ").next().unwrap_or("").split(", ") {
+                let Some((sign, number)) = part.split_once(' ') else {
+                    continue;
+                };
+                let Ok(bound) = number.parse::<f64>() else {
+                    continue;
+                };
+                let step = if bound.fract() == 0.0 {
+                    1.0
+                } else {
+                    0.01 * bound.abs()
+                };
+                let (outside, named) = match sign {
+                    ">" => (bound, format!("> {number}")),
+                    "≥" => (bound - step, format!("{number} ≤")),
+                    "≤" => (bound + step, format!("≤ {number}")),
+                    _ => continue,
+                };
+                let set = format!("scene.{key}={outside}");
+                let output = run(&["check", kind, "--set", &set]);
+                let message = stderr(&output);
+                assert_eq!(output.status.code(), Some(2), "{kind} {set}: {message}");
+                assert!(
+                    message.contains(&format!("`scene.{key}`"))
+                        && (message.contains(&named) || message.contains(&format!("≥ {number}"))),
+                    "{kind} {set}: `{message}` does not name `{part}`"
+                );
+                refusals += 1;
+            }
+        }
+    }
+    assert!(refusals >= 25, "{refusals}");
+}
+
+/// Every key the custom examples (and the built-in scenes' custom twins)
+/// use is listed by `sph fields`, under its element's path (a motion's
+/// under its law).
+#[test]
+fn fields_lists_every_key_the_custom_examples_use() {
+    let listing = String::from_utf8_lossy(&run(&["fields"]).stdout).into_owned();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/examples");
+    let mut files: Vec<PathBuf> = Vec::new();
+    for dir in [root.clone(), root.join("twins")] {
+        for entry in fs::read_dir(&dir).expect("examples") {
+            let path = entry.expect("entry").path();
+            if path.extension().is_some_and(|e| e == "toml") {
+                files.push(path);
+            }
+        }
+    }
+    let mut checked = 0;
+    for file in files {
+        let table: toml::Table = fs::read_to_string(&file)
+            .expect("readable")
+            .parse()
+            .expect("TOML");
+        if table["scene"]["kind"].as_str() != Some("custom") {
+            continue;
+        }
+        let mut names: Vec<String> = Vec::new();
+        for (key, _) in table["scene"].as_table().expect("[scene]") {
+            if key != "kind" {
+                names.push(format!("scene.{key} (custom)"));
+            }
+        }
+        if let Some(domain) = table.get("domain").and_then(|d| d.as_table()) {
+            names.extend(domain.keys().map(|k| format!("domain.{k}")));
+        }
+        for element in ["wall", "fluid_block", "inflow", "outflow", "gauge"] {
+            let Some(items) = table.get(element).and_then(|v| v.as_array()) else {
+                continue;
+            };
+            for item in items {
+                let item = item.as_table().expect("a table");
+                for (key, value) in item {
+                    names.push(format!("{element}[].{key}"));
+                    if key == "motion" {
+                        let motion = value.as_table().expect("an inline table");
+                        let law = motion["law"].as_str().expect("a law");
+                        names.push("wall[].motion.law".into());
+                        for k in motion.keys().filter(|k| *k != "law") {
+                            names.push(format!("wall[].motion.{k} ({law})"));
+                        }
+                    }
+                }
+            }
+        }
+        for name in names {
+            let listed = listing.lines().any(|line| {
+                line.strip_prefix(&name)
+                    .is_some_and(|rest| rest.starts_with("  ") || rest.starts_with(" ("))
+            });
+            assert!(listed, "{}: {name} is not listed", file.display());
+            checked += 1;
+        }
+    }
+    assert!(checked >= 100, "{checked}");
 }
 
 #[test]

@@ -285,6 +285,52 @@ fn bad_geometry_gets_exit_code_2_and_names_the_element() {
             &["`wall[0].motion", "unknown variant `spin`", "rotate"],
         ),
         (
+            "no_law",
+            format!("{head}{tank}motion = {{ velocity = [1, 0] }}\n{water}"),
+            &["`wall[0].motion` (line 7)", "missing `law`", "`slide`"],
+        ),
+        (
+            "law_not_a_name",
+            format!("{head}{tank}motion = {{ law = 3 }}\n{water}"),
+            &[
+                "`wall[0].motion.law` (line 7)",
+                "expected a string",
+                "`rotate`",
+            ],
+        ),
+        (
+            "field_of_another_law",
+            format!(
+                "{head}{tank}motion = {{ law = \"slide\", velocity = [1, 0], center = [0, 0] }}\n{water}"
+            ),
+            &[
+                "`wall[0].motion.center` (line 7)",
+                "unknown field",
+                "`velocity`",
+            ],
+        ),
+        (
+            "frequency",
+            format!(
+                "{head}{tank}motion = {{ law = \"oscillate\", amplitude = [0.1, 0], frequency = -1 }}\n{water}"
+            ),
+            &["`wall[0].motion.frequency`", "-1", "≥ 0 Hz"],
+        ),
+        (
+            "curve_segments",
+            format!(
+                "{head}[[wall]]\nshape = \"polygon\"\npoints = [[0, 0], [1, 0], [1, 1]]\ncurve_segments = 5000\n{water}"
+            ),
+            &["`wall[0].curve_segments` (line 6)", "5000", "≤ 1000"],
+        ),
+        (
+            "scale",
+            format!(
+                "{head}{tank}{water}[[fluid_block]]\nshape = \"polygon\"\npoints = [[0, 0], [1, 0], [1, 1]]\nscale = 0\n"
+            ),
+            &["`fluid_block[1].scale`", "> 0"],
+        ),
+        (
             "bad_table",
             format!(
                 "{head}{tank}[[wall]]\nshape = \"polyline\"\npoints = [[0.8, 0], [0.8, 0.3]]\nmotion = {{ law = \"table\", times = [0, 1, 1], offsets = [[0, 0], [0, 0.1], [0, 0.2]] }}\n{water}"
