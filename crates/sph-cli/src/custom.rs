@@ -595,7 +595,7 @@ fn outline_rows(prefix: &str, points_shapes: &str, wall: bool) -> Vec<Row> {
             "",
             Ty::Text,
             "(or `points`)",
-            "a `.csv` of x, y rows or an `.svg` with a <path>, relative to the scene file; not with `points`",
+            "a `.csv` of x, y rows or an `.svg` with a `<path>`, relative to the scene file; not with `points`",
         )
         .of(points_shapes),
         Row::new(path("scale"), "", Ty::F32, "1", POSITIVE)
@@ -615,8 +615,8 @@ fn outline_rows(prefix: &str, points_shapes: &str, wall: bool) -> Vec<Row> {
             path("path_id"),
             "",
             Ty::Text,
-            "the first <path>",
-            "the `id` of the SVG <path> to read",
+            "the first `<path>`",
+            "the `id` of the SVG `<path>` to read",
         )
         .of(points_shapes),
     ]);
@@ -640,7 +640,7 @@ pub(crate) fn listing() -> Vec<Section> {
             "",
             Ty::Text,
             "custom",
-            "letters, digits, `_`, `-` (the output directory out/<name>/)",
+            "letters, digits, `_`, `-` (the output directory `out/<name>/`)",
         )
         .of("custom"),
         Row::new(

@@ -1267,6 +1267,20 @@ pub(crate) mod tests {
         );
     }
 
+    /// Outside code spans the Markdown has no `<word`, which would be read as HTML.
+    #[test]
+    fn the_markdown_has_no_tag_outside_code() {
+        for line in markdown(None).lines() {
+            for (k, outside) in line.split('`').enumerate().filter(|(k, _)| k % 2 == 0) {
+                let tag = outside
+                    .split('<')
+                    .skip(1)
+                    .any(|rest| rest.starts_with(|c: char| c.is_ascii_alphabetic() || c == '/'));
+                assert!(!tag, "part {k} of `{line}`");
+            }
+        }
+    }
+
     #[test]
     fn one_kind_lists_only_its_own_sections() {
         let text = text(Some(Kind::DamBreak));

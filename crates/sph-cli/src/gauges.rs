@@ -79,7 +79,7 @@ pub(crate) fn listing() -> crate::fields::Section {
                 "gauge[].name",
                 "",
                 Ty::Text,
-                "gauge<k> (k from 0 in file order)",
+                "`gauge<k>` (k from 0 in file order)",
                 format!("1 to {MAX_NAME} letters, digits, `_`, `-`; unique"),
             ),
         ],
