@@ -8,7 +8,7 @@
 //!   from it (config.rs calls it). The solver checks the fluid again when it
 //!   is built, with the same ranges; `fluid.sound_speed` must also be at
 //!   least 3 × the scene's expected speed, which only the built scene knows.
-//! - `[[gauge]]` (any kind): [`crate::gauges::listing`], from the constants
+//! - `[[gauge]]` (any kind): `gauges::listing`, from the constants
 //!   its reader checks with.
 //! - `[scene]` of each built-in kind: the kind's `fields()` table
 //!   ([`crate::config::SceneField`]), which the loader checks, listed for the
@@ -18,7 +18,7 @@
 //!   ranges of config.rs.
 //! - A custom scene's `[scene]`, `[domain]`, `[[wall]]` (and its `motion`),
 //!   `[[fluid_block]]`, `[[inflow]]`, `[[outflow]]`:
-//!   [`crate::custom::listing`], from the constants its element-by-element
+//!   `custom::listing`, from the constants its element-by-element
 //!   checks use (docs/custom_scenes.md).
 
 use sph_solver::{
