@@ -385,6 +385,19 @@ fn set_threads(threads: usize) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Runs `f` on a thread of rayon's global pool and waits for it.
+///
+/// A run calls the solver's parallel passes a few dozen times a step; called
+/// from a thread outside the pool, each call hands its work to the pool and
+/// puts the caller to sleep until it is done (a futex wait and wake per
+/// call, and a third thread competing for the cores). From a thread of the
+/// pool, the calls split their work with the other workers directly. The
+/// results are the same bits either way (the passes do not depend on the
+/// thread that runs them).
+fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    rayon::scope(|_| f())
+}
+
 fn run_command(args: RunArgs) -> anyhow::Result<ExitCode> {
     let scene = args.scene.as_deref().unwrap_or("dam_break");
     let (text, source) = read_scene(scene)?;
@@ -410,6 +423,11 @@ fn run_command(args: RunArgs) -> anyhow::Result<ExitCode> {
     let file = config::load(&text, &source, &overrides)?;
     scenes::check_memory(&file)?;
     set_threads(file.run.threads)?;
+    on_pool(move || run_scene(args, file))
+}
+
+/// Builds and drives the scene of `file` (after its thread count is set).
+fn run_scene(args: RunArgs, file: SceneFile) -> anyhow::Result<ExitCode> {
     let out = args
         .out
         .unwrap_or_else(|| PathBuf::from("out").join(file.kind.title()));
@@ -482,6 +500,18 @@ fn resume_command(
         return Err(input_error("--beats is for the heart scene"));
     }
     set_threads(file.run.threads)?;
+    on_pool(move || resume_scene(dir, text, file, checkpoint, overrides, quiet))
+}
+
+/// Resumes and drives the run in `dir` (after its thread count is set).
+fn resume_scene(
+    dir: &Path,
+    text: String,
+    file: SceneFile,
+    checkpoint: checkpoint::Checkpoint,
+    overrides: Vec<String>,
+    quiet: bool,
+) -> anyhow::Result<ExitCode> {
     let mut sim = resumed_scenario(&file, &checkpoint)?;
     // An extended end time changes the effective scene: keep the run
     // directory's scene.toml and checkpoint in step.
@@ -489,7 +519,7 @@ fn resume_command(
         text
     } else {
         let extended = effective_text(&file)?;
-        output::atomic_write(&scene_path, extended.as_bytes())?;
+        output::atomic_write(&dir.join(run::SCENE_FILE), extended.as_bytes())?;
         extended
     };
     let options = Options {
