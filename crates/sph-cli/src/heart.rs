@@ -32,17 +32,17 @@ pub struct Heart {
     /// The heart rate (bpm), for the progress fraction.
     rate: f64,
     /// The flow at the largest aortic outflow so far (peak ejection).
-    peak: Option<FlowSnapshot>,
+    peak: Option<Capture>,
     /// The flow at the largest mitral inflow so far (peak filling).
-    filling: Option<FlowSnapshot>,
+    filling: Option<Capture>,
     /// The flow at the last mitral closure (end-diastole).
-    end_diastole: Option<FlowSnapshot>,
+    end_diastole: Option<Capture>,
     /// Whether the mitral valve was open after the last step.
     mitral_open: bool,
 }
 
 /// Particle fields at one instant, for the flow snapshots.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 struct FlowSnapshot {
     time: f64,
     /// The flow (m³/s) that chose this instant.
@@ -52,6 +52,30 @@ struct FlowSnapshot {
     vorticity: Vec<f32>,
     pressure_mmhg: Vec<f32>,
     walls: Vec<(Vec<Vec2>, bool)>,
+}
+
+/// A [`FlowSnapshot`] as the run takes it: everything but the vorticity,
+/// which needs a neighbour search of its own, with the velocities and
+/// densities it is computed from. While the flow rises the run takes one
+/// every step and keeps only the last, so the vorticity is computed when the
+/// snapshot is read ([`Heart::completed`]: a checkpoint, the summary, the
+/// PNGs), from the same state, to the same bits.
+#[derive(Clone, Debug, Default)]
+struct Capture {
+    /// The snapshot; its vorticity is empty while `pending` holds the state.
+    snapshot: FlowSnapshot,
+    /// The velocities and densities of the instant, until the vorticity is
+    /// computed (`None` for a snapshot read back from a checkpoint).
+    pending: Option<(Vec<Vec2>, Vec<f32>)>,
+}
+
+impl Capture {
+    fn done(snapshot: FlowSnapshot) -> Self {
+        Self {
+            snapshot,
+            pending: None,
+        }
+    }
 }
 
 impl Heart {
@@ -85,9 +109,9 @@ impl Heart {
             heart,
             beats: scene.beats,
             rate: scene.rate,
-            peak: flows.peak,
-            filling: flows.filling,
-            end_diastole: flows.end_diastole,
+            peak: flows.peak.map(Capture::done),
+            filling: flows.filling.map(Capture::done),
+            end_diastole: flows.end_diastole.map(Capture::done),
             mitral_open: flows.mitral_open,
         })
     }
@@ -175,28 +199,54 @@ fn resume_simulation(
 }
 
 impl Heart {
-    fn capture(&self, flow: f64) -> FlowSnapshot {
+    /// The particle fields now, the vorticity left pending, written over
+    /// the capture in `slot` (its buffers reused).
+    fn capture(&self, flow: f64, slot: &mut Option<Capture>) {
         let solver = self.heart.solver();
         let particles = solver.particles();
-        FlowSnapshot {
-            time: solver.time(),
-            flow,
-            positions: particles.positions().to_vec(),
-            speed: particles.velocities().iter().map(|v| v.length()).collect(),
-            vorticity: solver.vorticity(),
-            pressure_mmhg: self
-                .heart
+        let c = slot.get_or_insert_with(Capture::default);
+        let s = &mut c.snapshot;
+        s.time = solver.time();
+        s.flow = flow;
+        s.positions.clear();
+        s.positions.extend_from_slice(particles.positions());
+        s.speed.clear();
+        s.speed
+            .extend(particles.velocities().iter().map(|v| v.length()));
+        s.vorticity.clear();
+        s.pressure_mmhg.clear();
+        s.pressure_mmhg.extend(
+            self.heart
                 .reported_pressures()
                 .iter()
-                .map(|p| to_mmhg(*p) as f32)
-                .collect(),
-            walls: solver
-                .boundaries()
-                .walls()
-                .iter()
-                .map(|w| (w.vertices().to_vec(), w.is_closed()))
-                .collect(),
+                .map(|p| to_mmhg(*p) as f32),
+        );
+        let walls = solver.boundaries().walls();
+        s.walls.resize_with(walls.len(), Default::default);
+        for (out, wall) in s.walls.iter_mut().zip(walls) {
+            out.0.clear();
+            out.0.extend_from_slice(wall.vertices());
+            out.1 = wall.is_closed();
         }
+        let (velocities, densities) = c.pending.get_or_insert_with(Default::default);
+        velocities.clear();
+        velocities.extend_from_slice(particles.velocities());
+        densities.clear();
+        densities.extend_from_slice(particles.densities());
+    }
+
+    /// The whole snapshot of `capture`: its pending vorticity computed, as
+    /// [`Solver::vorticity`](sph_solver::Solver::vorticity) computed it at
+    /// the instant of the capture.
+    fn completed(&self, capture: &Capture) -> FlowSnapshot {
+        let mut snapshot = capture.snapshot.clone();
+        if let Some((velocities, densities)) = &capture.pending {
+            snapshot.vorticity =
+                self.heart
+                    .solver()
+                    .vorticity_of(&snapshot.positions, velocities, densities);
+        }
+        snapshot
     }
 
     /// `snapshot_{speed,vorticity,pressure}.png` at peak ejection, and the
@@ -210,8 +260,8 @@ impl Heart {
             ("snapshot_filling_", &self.filling),
             ("snapshot_end_diastole_", &self.end_diastole),
         ] {
-            if let Some(snapshot) = snapshot {
-                self.write_snapshot(&mut renderer, dir, prefix, snapshot)?;
+            if let Some(capture) = snapshot {
+                self.write_snapshot(&mut renderer, dir, prefix, &self.completed(capture))?;
             }
         }
         Ok(())
@@ -307,15 +357,31 @@ impl Scenario for Heart {
     fn step(&mut self) -> anyhow::Result<StepStats> {
         let stats = self.heart.step()?;
         let (mitral_flow, aortic_flow) = self.heart.model().last_flows();
-        if aortic_flow > 0.0 && self.peak.as_ref().is_none_or(|p| aortic_flow > p.flow) {
-            self.peak = Some(self.capture(aortic_flow));
+        if aortic_flow > 0.0
+            && self
+                .peak
+                .as_ref()
+                .is_none_or(|p| aortic_flow > p.snapshot.flow)
+        {
+            let mut slot = self.peak.take();
+            self.capture(aortic_flow, &mut slot);
+            self.peak = slot;
         }
-        if mitral_flow > 0.0 && self.filling.as_ref().is_none_or(|p| mitral_flow > p.flow) {
-            self.filling = Some(self.capture(mitral_flow));
+        if mitral_flow > 0.0
+            && self
+                .filling
+                .as_ref()
+                .is_none_or(|p| mitral_flow > p.snapshot.flow)
+        {
+            let mut slot = self.filling.take();
+            self.capture(mitral_flow, &mut slot);
+            self.filling = slot;
         }
         let mitral_open = self.heart.model().valves_open().0;
         if self.mitral_open && !mitral_open {
-            self.end_diastole = Some(self.capture(0.0));
+            let mut slot = self.end_diastole.take();
+            self.capture(0.0, &mut slot);
+            self.end_diastole = slot;
         }
         self.mitral_open = mitral_open;
         Ok(stats)
@@ -366,9 +432,9 @@ impl Scenario for Heart {
         let sph = *self.heart.sph_parameters();
         let (simulation, flows) = resume_simulation(heart, sph, checkpoint)?;
         self.heart = simulation;
-        self.peak = flows.peak;
-        self.filling = flows.filling;
-        self.end_diastole = flows.end_diastole;
+        self.peak = flows.peak.map(Capture::done);
+        self.filling = flows.filling.map(Capture::done);
+        self.end_diastole = flows.end_diastole.map(Capture::done);
         self.mitral_open = flows.mitral_open;
         Ok(())
     }
@@ -376,9 +442,9 @@ impl Scenario for Heart {
     fn scene_state(&self) -> Option<SceneState> {
         Some(SceneState::Heart(Box::new(HeartCheckpoint {
             heart: self.heart.state(),
-            peak: self.peak.clone(),
-            filling: self.filling.clone(),
-            end_diastole: self.end_diastole.clone(),
+            peak: self.peak.as_ref().map(|c| self.completed(c)),
+            filling: self.filling.as_ref().map(|c| self.completed(c)),
+            end_diastole: self.end_diastole.as_ref().map(|c| self.completed(c)),
             mitral_open: self.mitral_open,
         })))
     }
