@@ -614,29 +614,16 @@ impl Dfsph {
     /// direction `p` (the scratch `k`) into `dvx`, `dvy`; zero for a held
     /// particle.
     fn direction(&mut self, world: &World, scale: f32) {
-        let sc = &mut self.scratch;
-        let (grid, c, kappa) = (&world.grid, &self.pair_constants, self.passes.kappa);
-        let volume = world.mass / world.parameters.rest_density;
         let n = world.particles.len();
-        let (k, wall_gradient, free) = (&sc.k, &sc.wall_gradient, &sc.free);
-        sc.dvx[..n]
-            .par_chunks_mut(CHUNK)
-            .zip(sc.dvy[..n].par_chunks_mut(CHUNK))
-            .zip(sc.sums.par_chunks_mut(CHUNK))
-            .enumerate()
-            .for_each(|(chunk, ((dvx, dvy), sums))| {
-                let first = chunk * CHUNK;
-                kappa(grid, c, k, first, sums);
-                for (s, sum) in sums.iter().enumerate() {
-                    let i = first + s;
-                    let dv = if free[i] {
-                        -scale * (volume * *sum + (MIRROR * k[i]) * wall_gradient[i])
-                    } else {
-                        Vec2::ZERO
-                    };
-                    (dvx[s], dvy[s]) = (dv.x, dv.y);
-                }
-            });
+        let sc = &mut self.scratch;
+        velocity_change::<false>(
+            world,
+            &self.pair_constants,
+            self.passes.kappa,
+            (&sc.k, &sc.wall_gradient, &sc.free),
+            scale,
+            (&mut sc.dvx[..n], &mut sc.dvy[..n], &mut sc.sums),
+        );
     }
 
     /// `B p`: minus the change of the sources by the velocity change in
@@ -754,31 +741,19 @@ impl Dfsph {
         (total / free_count.max(1) as f64) as f32
     }
 
-    /// `v_i −= s (V Σ_j (k_i + k_j) ∇W_ij + k_i Σ_b V_b ∇W_ib)` for every free
-    /// particle, with the scratch `k`.
+    /// `v_i −= s (V Σ_j (k_i + k_j) ∇W_ij + 2 k_i Σ_b V_b ∇W_ib)` for every
+    /// free particle, with the scratch `k`.
     fn apply(&mut self, world: &World, scale: f32) {
-        let sc = &mut self.scratch;
-        let (grid, c, kappa) = (&world.grid, &self.pair_constants, self.passes.kappa);
-        let volume = world.mass / world.parameters.rest_density;
         let n = world.particles.len();
-        let (k, wall_gradient, free) = (&sc.k, &sc.wall_gradient, &sc.free);
-        sc.vx[..n]
-            .par_chunks_mut(CHUNK)
-            .zip(sc.vy[..n].par_chunks_mut(CHUNK))
-            .zip(sc.sums.par_chunks_mut(CHUNK))
-            .enumerate()
-            .for_each(|(chunk, ((vx, vy), sums))| {
-                let first = chunk * CHUNK;
-                kappa(grid, c, k, first, sums);
-                for (s, sum) in sums.iter().enumerate() {
-                    let i = first + s;
-                    if free[i] {
-                        let dv = scale * (volume * *sum + (MIRROR * k[i]) * wall_gradient[i]);
-                        vx[s] -= dv.x;
-                        vy[s] -= dv.y;
-                    }
-                }
-            });
+        let sc = &mut self.scratch;
+        velocity_change::<true>(
+            world,
+            &self.pair_constants,
+            self.passes.kappa,
+            (&sc.k, &sc.wall_gradient, &sc.free),
+            scale,
+            (&mut sc.vx[..n], &mut sc.vy[..n], &mut sc.sums),
+        );
     }
 
     /// The step's total acceleration `(v − v_start)/dt` of every free particle
@@ -1060,4 +1035,42 @@ fn mean_magnitude(residual: &[f32], count: usize) -> f32 {
         .map(|r| r.iter().map(|x| f64::from(x.abs())).sum())
         .collect();
     (sums.iter().sum::<f64>() / count.max(1) as f64) as f32
+}
+
+/// The velocity change `Δv_i = −s (V Σ_j (k_i + k_j) ∇W_ij + 2 k_i Σ_b V_b ∇W_ib)`
+/// of the stiffnesses `k` for every free particle (zero for a held one):
+/// added to `(x, y)` with `ADD`, else written there. `sums` is the pair
+/// pass's scratch.
+fn velocity_change<const ADD: bool>(
+    world: &World,
+    c: &PairConstants,
+    kappa: dfsph_passes::KappaPass,
+    (k, wall_gradient, free): (&[f32], &[Vec2], &[bool]),
+    scale: f32,
+    (x, y, sums): (&mut [f32], &mut [f32], &mut [Vec2]),
+) {
+    let grid = &world.grid;
+    let volume = world.mass / world.parameters.rest_density;
+    x.par_chunks_mut(CHUNK)
+        .zip(y.par_chunks_mut(CHUNK))
+        .zip(sums.par_chunks_mut(CHUNK))
+        .enumerate()
+        .for_each(|(chunk, ((x, y), sums))| {
+            let first = chunk * CHUNK;
+            kappa(grid, c, k, first, sums);
+            for (s, sum) in sums.iter().enumerate() {
+                let i = first + s;
+                let dv = if free[i] {
+                    -scale * (volume * *sum + (MIRROR * k[i]) * wall_gradient[i])
+                } else {
+                    Vec2::ZERO
+                };
+                if ADD {
+                    x[s] += dv.x;
+                    y[s] += dv.y;
+                } else {
+                    (x[s], y[s]) = (dv.x, dv.y);
+                }
+            }
+        });
 }
