@@ -4,7 +4,7 @@
 
 use std::time::{Duration, Instant};
 
-use sph_solver::{FluidParameters, TimeStep};
+use sph_solver::{FluidParameters, FluidScheme, TimeStep};
 
 use crate::config::{ParticleData, SceneFile, SceneKind};
 use crate::run::Scenario;
@@ -201,9 +201,17 @@ pub fn report(file: &SceneFile, sim: &mut dyn Scenario) -> Vec<String> {
     let particles = sim.simulation().particles().len();
     let time = simulated_time(file);
     let acoustic = acoustic_step(&p);
-    let (dt, how) = match p.time_step {
-        TimeStep::Fixed(dt) => (f64::from(dt), "the fixed step `fluid.time_step.fixed`"),
-        TimeStep::Adaptive { .. } => (
+    let dfsph = p.scheme == FluidScheme::Dfsph;
+    let probed = probe(sim);
+    let (dt, how) = match (p.time_step, &probed) {
+        (TimeStep::Fixed(dt), _) => (f64::from(dt), "the fixed step `fluid.time_step.fixed`"),
+        // DFSPH steps at the flow's speed, not the sound speed's: the probe's
+        // steps say what it takes.
+        (TimeStep::Adaptive { .. }, Ok(probe)) if dfsph && probe.mean_dt > 0.0 => (
+            probe.mean_dt,
+            "DFSPH's mean step over the timed probe (the particle-speed limit λ_c·dx/v); a faster flow shortens it",
+        ),
+        (TimeStep::Adaptive { .. }, _) => (
             acoustic,
             "the acoustic limit λ_c·h/c0 at rest; the flow's speed and forces can shorten the adaptive step",
         ),
@@ -213,7 +221,7 @@ pub fn report(file: &SceneFile, sim: &mut dyn Scenario) -> Vec<String> {
     lines.push(format!(
         "  steps: about {steps:.0} ({time} s of simulated time / dt = {dt:.3e} s, {how})"
     ));
-    match probe(sim) {
+    match probed {
         Ok(probe) => {
             let per_step = probe.per_step.as_secs_f64();
             lines.push(format!(
@@ -236,8 +244,10 @@ pub fn report(file: &SceneFile, sim: &mut dyn Scenario) -> Vec<String> {
         file.output.height,
         crate::config::name(&file.output.particles)
     ));
+    // DFSPH has no sound speed to outrun.
     if let TimeStep::Fixed(fixed) = p.time_step
         && f64::from(fixed) > acoustic
+        && !dfsph
     {
         lines.push(format!(
             "warning: `fluid.time_step.fixed` = {fixed} s is above the acoustic limit {acoustic:.3e} s (λ_c = 0.4, h = {} m, c0 = {} m/s): the run is likely to blow up",
