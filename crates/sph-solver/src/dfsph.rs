@@ -373,7 +373,7 @@ impl Dfsph {
         let wall_gradient = self.passes.wall_gradient;
         let volume = world.mass / rest_density;
         let boundaries = &world.boundaries;
-        let (positions, near_wall) = (&particles.positions, &world.near_wall);
+        let (near_wall, wall_pairs) = (&world.near_wall, &world.wall_pairs);
         // α's floor: an isolated particle (no neighbour in reach) gets α = 0.
         let floor = 1e-6 * c.inv_h * c.inv_h;
         sc.sums
@@ -390,14 +390,17 @@ impl Dfsph {
                     let i = first + k;
                     let (mut gw, mut flux) = (Vec2::ZERO, 0.0f32);
                     if near_wall[i] {
-                        boundaries.for_each_near(positions[i], |_, r, d, v_b, velocity, _| {
-                            if d <= 0.0 {
-                                return;
-                            }
-                            let grad = (v_b * wall_gradient(d, c)) * r;
-                            gw += grad;
-                            flux += velocity.dot(grad);
-                        });
+                        boundaries.for_each_recorded(
+                            wall_pairs.of(i),
+                            |_, r, d, v_b, velocity, _| {
+                                if d <= 0.0 {
+                                    return;
+                                }
+                                let grad = (v_b * wall_gradient(d, c)) * r;
+                                gw += grad;
+                                flux += velocity.dot(grad);
+                            },
+                        );
                     }
                     wg[k] = gw;
                     wf[k] = flux;
@@ -884,9 +887,9 @@ impl Dfsph {
         };
         let walls = WallInputs {
             boundaries: &world.boundaries,
-            positions: &world.particles.positions,
             velocities: &world.particles.velocities,
             near_wall: &world.near_wall,
+            pairs: &world.wall_pairs,
             rest_density: p.rest_density,
             viscous_scale: world.boundaries.viscous_scale(),
         };

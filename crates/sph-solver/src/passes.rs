@@ -25,6 +25,7 @@
 use glam::Vec2;
 use sph_spatial::{CellSpans, Grid};
 
+use crate::boundary::{WallPair, WallPairs};
 use crate::lanes::{F8, LANES, Lanes};
 use crate::pairs::{
     DensityShape, GradientShape, MullerForm, PairConstants, Poly6Shape, PressureShape, SpikyShape,
@@ -141,19 +142,27 @@ impl WallDensity {
         }
     }
 
-    /// `(Σ_b V_b W(r_b), whether any wall particle is within h)` at `x`.
+    /// `(Σ_b V_b W(r_b), whether any wall particle is within h)` at `x`;
+    /// appends the wall particles it summed over to `pairs`, in their order.
     #[inline]
-    pub(crate) fn share(&self, boundaries: &crate::boundary::Boundaries, x: Vec2) -> (f32, bool) {
+    pub(crate) fn share(
+        &self,
+        boundaries: &crate::boundary::Boundaries,
+        x: Vec2,
+        pairs: &mut Vec<WallPair>,
+    ) -> (f32, bool) {
         let (mut wall, mut near) = (0.0, false);
         if self.use_wendland {
-            boundaries.for_each_near(x, |_, _, r, volume, _, _| {
+            boundaries.for_each_near(x, |b, r, d, volume, _, _| {
                 near = true;
-                wall += volume * self.wendland.value(r);
+                wall += volume * self.wendland.value(d);
+                pairs.push(WallPair { b: b as u32, d, r });
             });
         } else {
-            boundaries.for_each_near(x, |_, _, r, volume, _, _| {
+            boundaries.for_each_near(x, |b, r, d, volume, _, _| {
                 near = true;
-                wall += volume * self.poly6.value(r);
+                wall += volume * self.poly6.value(d);
+                pairs.push(WallPair { b: b as u32, d, r });
             });
         }
         (wall, near)
@@ -481,9 +490,10 @@ pub(crate) fn fluid_sums<
 #[derive(Clone, Copy)]
 pub(crate) struct WallInputs<'a> {
     pub boundaries: &'a crate::boundary::Boundaries,
-    pub positions: &'a [Vec2],
     pub velocities: &'a [Vec2],
     pub near_wall: &'a [bool],
+    /// The wall neighbours the density pass recorded at these positions.
+    pub pairs: &'a WallPairs,
     /// Rest density ρ0 (kg/m³).
     pub rest_density: f32,
     /// The wall term's viscosity calibration (Akinci sheet; 1 for dummy layers).
@@ -667,8 +677,8 @@ fn wall_forces<G: GradientShape, P: PressureShape, W: WallForm, const AV: bool, 
             rest_density: walls.rest_density,
         };
         let mut sums = WallSums::default();
-        b.for_each_near(
-            walls.positions[i],
+        b.for_each_recorded(
+            walls.pairs.of(i),
             |index, r, d, volume, velocity, no_slip| {
                 if d <= 0.0 {
                     return;

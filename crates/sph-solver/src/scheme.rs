@@ -316,9 +316,9 @@ impl Wcsph {
         };
         let walls = WallInputs {
             boundaries: &world.boundaries,
-            positions: &world.particles.positions,
             velocities: &world.particles.velocities,
             near_wall: &world.near_wall,
+            pairs: &world.wall_pairs,
             rest_density: p.rest_density,
             viscous_scale: world.boundaries.viscous_scale(),
         };
@@ -365,7 +365,8 @@ impl Wcsph {
 }
 
 /// The densities of the fluid (the pair pass times the mass, plus the walls'
-/// share times ρ0) and the near-wall flags at the current positions, and,
+/// share times ρ0), the near-wall flags and the wall neighbours
+/// ([`crate::boundary::WallPairs`]) at the current positions, and,
 /// with `EOS`, the pressures by the equation of state; returns the largest
 /// density (a max, so it does not depend on the order: deterministic).
 pub(crate) fn sum_densities<const EOS: bool>(
@@ -379,15 +380,18 @@ pub(crate) fn sum_densities<const EOS: bool>(
     let positions = &world.particles.positions;
     let rest_density = p.rest_density;
     world.near_wall.resize(positions.len(), false);
+    let pair_lists = world.wall_pairs.chunks_mut(positions.len(), PASS_CHUNK);
     world
         .particles
         .densities
         .par_chunks_mut(PASS_CHUNK)
         .zip(world.particles.pressures.par_chunks_mut(PASS_CHUNK))
         .zip(world.near_wall.par_chunks_mut(PASS_CHUNK))
+        .zip(pair_lists.par_iter_mut())
         .enumerate()
-        .map(|(chunk, ((densities, pressures), near_wall))| {
+        .map(|(chunk, (((densities, pressures), near_wall), pairs))| {
             let first = chunk * PASS_CHUNK;
+            pairs.clear();
             density_pass(grid, constants, first, densities);
             let mut worst = f32::NEG_INFINITY;
             let mut cached = ((u32::MAX, u32::MAX), false);
@@ -402,10 +406,11 @@ pub(crate) fn sum_densities<const EOS: bool>(
                     cached = (cell, boundaries.block_may_be_near(cell.0, cell.1));
                 }
                 let (wall, near) = if cached.1 {
-                    wall_density.share(boundaries, positions[first + k])
+                    wall_density.share(boundaries, positions[first + k], &mut pairs.pairs)
                 } else {
                     (0.0, false)
                 };
+                pairs.end_slot();
                 *near_wall = near;
                 *density = mass * *density + rest_density * wall;
                 if EOS {

@@ -104,6 +104,9 @@ pub(crate) struct World {
     pub(crate) max_density_error: f32,
     /// Per particle: some wall particle within h (set by the density pass).
     pub(crate) near_wall: Vec<bool>,
+    /// Per particle: the wall particles within h (set by the density pass,
+    /// read by the wall passes until the particles move).
+    pub(crate) wall_pairs: crate::boundary::WallPairs,
     permute_scratch: PermuteScratch,
     /// Whether the stored accelerations belong to the stored positions (Verlet).
     pub(crate) accelerations_valid: bool,
@@ -249,6 +252,7 @@ impl Solver {
             next_id: n as u32,
             max_density_error: 0.0,
             near_wall: Vec::new(),
+            wall_pairs: Default::default(),
             permute_scratch: PermuteScratch::default(),
             accelerations_valid: false,
             warnings,

@@ -72,6 +72,76 @@ struct Anchor {
     offset: f32,
 }
 
+/// One wall particle near a fluid particle, as the density pass found it:
+/// its index `b`, `r = x_i − x_b` and `d = |r|` (16 bytes).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct WallPair {
+    pub b: u32,
+    pub d: f32,
+    pub r: Vec2,
+}
+
+/// The fluid-to-wall neighbours of one evaluation: for every fluid slot the
+/// wall particles within h that serve it, in the order the wall grid's
+/// search reports them ([`Boundaries::for_each_near`]). The density pass
+/// records them once per evaluation (positions and order are fixed until the
+/// particles move), and the wall force pass and DFSPH's wall gradient read
+/// them instead of searching the wall grid again, so they see the same
+/// neighbours in the same order and sum to the same bits.
+///
+/// Kept per chunk of slots (each chunk is filled by one task of the density
+/// pass, so the build is parallel and its layout does not depend on the
+/// thread count): per slot the end of its run in the chunk's pair list (4
+/// bytes a particle) and 16 bytes a near-wall pair. The buffers keep their
+/// capacity between steps.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct WallPairs {
+    chunk: usize,
+    lists: Vec<ChunkPairs>,
+}
+
+/// The pairs of one chunk of slots: `ends[k]` is the end of slot
+/// `first + k`'s run in `pairs` (its start is the previous slot's end).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct ChunkPairs {
+    pub ends: Vec<u32>,
+    pub pairs: Vec<WallPair>,
+}
+
+impl ChunkPairs {
+    /// Empties the lists, keeping their capacity.
+    pub(crate) fn clear(&mut self) {
+        self.ends.clear();
+        self.pairs.clear();
+    }
+
+    /// Closes the current slot's run.
+    #[inline]
+    pub(crate) fn end_slot(&mut self) {
+        self.ends.push(self.pairs.len() as u32);
+    }
+}
+
+impl WallPairs {
+    /// The chunk lists for `count` slots in chunks of `chunk`, to be filled
+    /// one chunk per task (each is cleared by its filler).
+    pub(crate) fn chunks_mut(&mut self, count: usize, chunk: usize) -> &mut [ChunkPairs] {
+        self.chunk = chunk;
+        self.lists
+            .resize_with(count.div_ceil(chunk), ChunkPairs::default);
+        &mut self.lists
+    }
+
+    /// The recorded wall neighbours of slot `i`.
+    #[inline]
+    pub(crate) fn of(&self, i: usize) -> &[WallPair] {
+        let list = &self.lists[i / self.chunk];
+        let k = i % self.chunk;
+        let start = if k == 0 { 0 } else { list.ends[k - 1] as usize };
+        &list.pairs[start..list.ends[k] as usize]
+    }
+}
+
 /// How walls take part in density, pressure and viscosity.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -484,6 +554,27 @@ impl Boundaries {
                     );
                 }
             });
+    }
+
+    /// [`Boundaries::for_each_near`] over pairs it recorded before (the same
+    /// arguments in the same order, without searching the grid).
+    #[inline]
+    pub(crate) fn for_each_recorded<F: FnMut(usize, Vec2, f32, f32, Vec2, f32)>(
+        &self,
+        pairs: &[WallPair],
+        mut f: F,
+    ) {
+        for pair in pairs {
+            let b = pair.b as usize;
+            f(
+                b,
+                pair.r,
+                pair.d,
+                self.volumes[b],
+                self.velocities[b],
+                self.no_slip[b],
+            );
+        }
     }
 
     /// `false` if no wall particle lies in the 3 × 3 cells around cell
