@@ -737,6 +737,11 @@ impl Boundaries {
             .for_each_neighbor_of_point(&self.positions, *x, h, |b, _, _| {
                 let anchor = self.anchors[b];
                 let key = (anchor.wall, anchor.edge);
+                // Hits come in wall-grid order, neighbours along an edge
+                // mostly together: the last key first, then the rest.
+                if count > 0 && candidates[count - 1] == key {
+                    return;
+                }
                 if count < candidates.len() && !candidates[..count].contains(&key) {
                     candidates[count] = key;
                     count += 1;
