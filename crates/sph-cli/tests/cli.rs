@@ -1290,33 +1290,27 @@ fn check_estimates_steps_wall_time_and_disk_and_warns() {
     // DFSPH steps at the flow's speed: the estimate takes the probe's step,
     // 0.4 × 0.1 m / √(2 g 2 m) = 6.39e-3 s, ten times the acoustic one,
     // and a fixed step above the acoustic limit is no warning there.
-    let output = run(&[
-        "check",
-        "dam_break",
-        "--set",
-        "fluid.dx=0.1",
-        "--set",
-        "fluid.scheme=dfsph",
-    ]);
-    assert!(output.status.success(), "{}", stderr(&output));
-    let text = String::from_utf8_lossy(&output.stdout);
+    let dfsph = |extra: &[&str]| {
+        let mut args = vec![
+            "check",
+            "dam_break",
+            "--set",
+            "fluid.dx=0.1",
+            "--set",
+            "fluid.scheme=dfsph",
+        ];
+        args.extend_from_slice(extra);
+        let output = run(&args);
+        assert!(output.status.success(), "{}", stderr(&output));
+        String::from_utf8_lossy(&output.stdout).into_owned()
+    };
+    let text = dfsph(&[]);
     assert!(
         text.contains("DFSPH's mean step over the timed probe"),
         "{text}"
     );
     assert!(text.contains("dt = 6.38"), "{text}");
-    let output = run(&[
-        "check",
-        "dam_break",
-        "--set",
-        "fluid.dx=0.1",
-        "--set",
-        "fluid.scheme=dfsph",
-        "--set",
-        "fluid.time_step.fixed=1e-3",
-    ]);
-    assert!(output.status.success(), "{}", stderr(&output));
-    let text = String::from_utf8_lossy(&output.stdout);
+    let text = dfsph(&["--set", "fluid.time_step.fixed=1e-3"]);
     assert!(!text.contains("above the acoustic limit"), "{text}");
 }
 
