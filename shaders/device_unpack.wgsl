@@ -6,56 +6,10 @@
 // out). With an automatic or symmetric range, the range is resolved here from
 // the extent of device_range.wgsl, as `Range::resolve` does on the CPU, and
 // thread 0 writes it for the renderer to copy into `Globals`.
+//
+// Uniforms, bindings 2 to 5 and helpers: device_common.wgsl.
 
-struct DeviceParams {
-    count: u32,
-    scalar: u32,
-    mode: u32,
-    _pad0: u32,
-    park: vec2<f32>,
-    range_min: f32,
-    _pad1: f32,
-};
-
-struct Extent {
-    lo_key: atomic<u32>,
-    hi_key: atomic<u32>,
-    range_min: f32,
-    range_inv_span: f32,
-};
-
-@group(0) @binding(2) var<uniform> params: DeviceParams;
-@group(0) @binding(3) var<storage, read> state: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read> fluid: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read_write> extent: Extent;
 @group(0) @binding(6) var<storage, read_write> instances: array<f32>;
-
-fn is_finite_f32(x: f32) -> bool {
-    return (bitcast<u32>(x) & 0x7f800000u) != 0x7f800000u;
-}
-
-fn particle_scalar(i: u32) -> f32 {
-    switch params.scalar {
-        case 1u: {
-            let v = state[i].zw;
-            return sqrt(v.x * v.x + v.y * v.y);
-        }
-        case 2u: {
-            return fluid[i].x;
-        }
-        case 3u: {
-            return fluid[i].y;
-        }
-        default: {
-            return 0.0;
-        }
-    }
-}
-
-// The inverse of `order_key` in device_range.wgsl.
-fn key_value(key: u32) -> f32 {
-    return bitcast<f32>(select(~key, key & 0x7fffffffu, (key & 0x80000000u) != 0u));
-}
 
 // `Range::resolve` (crates/sph-render/src/colormap.rs) of the extent.
 fn resolved_range() -> vec2<f32> {

@@ -35,8 +35,21 @@ const SURFACE_SPLAT_WGSL: &str = pipeline_wgsl!("surface_splat");
 const SURFACE_SHADE_WGSL: &str = pipeline_wgsl!("surface_shade");
 const WALLS_WGSL: &str = pipeline_wgsl!("walls");
 const OVERLAY_WGSL: &str = pipeline_wgsl!("overlay");
-const DEVICE_RANGE_WGSL: &str = pipeline_wgsl!("device_range");
-const DEVICE_UNPACK_WGSL: &str = pipeline_wgsl!("device_unpack");
+/// A compute pass over a simulation's device buffers: the prelude, then
+/// `shaders/device_common.wgsl` (uniforms, bindings, the particle's scalar),
+/// then the pass's own file.
+macro_rules! device_wgsl {
+    ($name:literal) => {
+        concat!(
+            include_str!("../../../shaders/common.wgsl"),
+            include_str!("../../../shaders/device_common.wgsl"),
+            include_str!(concat!("../../../shaders/", $name, ".wgsl"))
+        )
+    };
+}
+
+const DEVICE_RANGE_WGSL: &str = device_wgsl!("device_range");
+const DEVICE_UNPACK_WGSL: &str = device_wgsl!("device_unpack");
 
 /// Format of the density field: renderable and blendable on every adapter
 /// (32-bit float blending is an optional feature).

@@ -1,5 +1,6 @@
 //! Every `shaders/*.wgsl` pipeline file (render or compute), prefixed with
-//! `common.wgsl` exactly as the renderer does, parses and validates with
+//! `common.wgsl` (and the `device_*` passes with `device_common.wgsl`)
+//! exactly as the renderer does, parses and validates with
 //! naga (the WGSL front end wgpu uses), so a broken shader fails CI before
 //! any GPU sees it. An unreadable or empty folder fails too.
 
@@ -12,13 +13,24 @@ fn every_shader_parses_and_validates() {
         std::fs::read_dir(&dir).unwrap_or_else(|e| panic!("{} is unreadable: {e}", dir.display()));
     let common = std::fs::read_to_string(dir.join("common.wgsl"))
         .unwrap_or_else(|e| panic!("shaders/common.wgsl is unreadable: {e}"));
+    let device_common = std::fs::read_to_string(dir.join("device_common.wgsl"))
+        .unwrap_or_else(|e| panic!("shaders/device_common.wgsl is unreadable: {e}"));
     let mut checked = Vec::new();
     for entry in entries {
         let path = entry.expect("directory entry").path();
-        if path.extension().is_none_or(|e| e != "wgsl") || path.ends_with("common.wgsl") {
+        if path.extension().is_none_or(|e| e != "wgsl")
+            || path.ends_with("common.wgsl")
+            || path.ends_with("device_common.wgsl")
+        {
             continue;
         }
-        let source = common.clone()
+        let name = path.file_name().expect("file name").to_string_lossy();
+        let prelude = if name.starts_with("device_") {
+            common.clone() + &device_common
+        } else {
+            common.clone()
+        };
+        let source = prelude
             + &std::fs::read_to_string(&path)
                 .unwrap_or_else(|e| panic!("{} is unreadable: {e}", path.display()));
         let module = naga::front::wgsl::parse_str(&source).unwrap_or_else(|e| {
