@@ -55,8 +55,8 @@ use crate::pairs::PairConstants;
 use crate::params::{DfsphParameters, FluidParameters, TimeStepLimit};
 use crate::passes::WallDensity;
 use crate::passes::{
-    FluidCoefficients, FluidDensityPass, FluidForcePass, FluidInputs, FluidOutputs, WallForcePass,
-    WallInputs, select_density_pass, select_force_pass, select_wall_pass,
+    FluidCoefficients, FluidDensityPass, FluidForcePass, FluidInputs, WallForcePass, WallInputs,
+    select_density_pass, select_force_pass, select_wall_pass,
 };
 use crate::scheme::Scheme;
 use crate::solver::World;
@@ -868,44 +868,13 @@ impl Dfsph {
             rest_density: p.rest_density,
             viscous_scale: world.boundaries.viscous_scale(),
         };
-        let (force_pass, wall_pass) = (self.force_pass, self.wall_pass);
-        let run = |chunk: usize, a: &mut [Vec2], s: &mut [Vec2]| {
-            let first = chunk * CHUNK;
-            force_pass(
-                &inputs,
-                &coefficients,
-                first,
-                FluidOutputs {
-                    acceleration: &mut *a,
-                    drift: &mut [],
-                    shift: &mut *s,
-                },
-            );
-            wall_pass(
-                &inputs,
-                &walls,
-                &coefficients,
-                first,
-                FluidOutputs {
-                    acceleration: a,
-                    drift: &mut [],
-                    shift: s,
-                },
-            );
-        };
-        let accelerations = &mut world.particles.accelerations;
-        if tvf {
-            accelerations
-                .par_chunks_mut(CHUNK)
-                .zip(sc.shift.par_chunks_mut(CHUNK))
-                .enumerate()
-                .for_each(|(chunk, (a, s))| run(chunk, a, s));
-        } else {
-            accelerations
-                .par_chunks_mut(CHUNK)
-                .enumerate()
-                .for_each(|(chunk, a)| run(chunk, a, &mut []));
-        }
+        crate::scheme::force_passes(
+            (self.force_pass, self.wall_pass),
+            (&inputs, &walls, &coefficients),
+            &mut world.particles.accelerations,
+            &mut sc.drift,
+            &mut sc.shift,
+        );
     }
 
     /// `v* = v + dt a` for the free particles (scratch and particles).

@@ -322,45 +322,63 @@ impl Wcsph {
             rest_density: p.rest_density,
             viscous_scale: world.boundaries.viscous_scale(),
         };
-        let (force_pass, wall_pass) = (self.force_pass, self.wall_pass);
-        let run = |chunk: usize, a: &mut [Vec2], d: &mut [Vec2], s: &mut [Vec2]| {
-            let first = chunk * PASS_CHUNK;
-            force_pass(
-                &inputs,
-                &coefficients,
-                first,
-                FluidOutputs {
-                    acceleration: &mut *a,
-                    drift: &mut *d,
-                    shift: &mut *s,
-                },
-            );
-            wall_pass(
-                &inputs,
-                &walls,
-                &coefficients,
-                first,
-                FluidOutputs {
-                    acceleration: a,
-                    drift: d,
-                    shift: s,
-                },
-            );
-        };
-        let accelerations = &mut world.particles.accelerations;
-        if xsph_on {
-            accelerations
-                .par_chunks_mut(PASS_CHUNK)
-                .zip(self.drift.par_chunks_mut(PASS_CHUNK))
-                .zip(self.shift.par_chunks_mut(PASS_CHUNK))
-                .enumerate()
-                .for_each(|(chunk, ((a, d), s))| run(chunk, a, d, s));
-        } else {
-            accelerations
-                .par_chunks_mut(PASS_CHUNK)
-                .enumerate()
-                .for_each(|(chunk, a)| run(chunk, a, &mut [], &mut []));
-        }
+        force_passes(
+            (self.force_pass, self.wall_pass),
+            (&inputs, &walls, &coefficients),
+            &mut world.particles.accelerations,
+            &mut self.drift,
+            &mut self.shift,
+        );
+    }
+}
+
+/// The fluid and wall force passes over every particle, in chunks of
+/// [`PASS_CHUNK`] slots: accelerations, and the XSPH drift and transport
+/// shift into `drift` and `shift` when they are not empty (both or neither;
+/// the passes write only what their run-fixed options compute).
+pub(crate) fn force_passes(
+    (force_pass, wall_pass): (FluidForcePass, WallForcePass),
+    (inputs, walls, coefficients): (&FluidInputs<'_>, &WallInputs<'_>, &FluidCoefficients),
+    accelerations: &mut [Vec2],
+    drift: &mut [Vec2],
+    shift: &mut [Vec2],
+) {
+    let run = |chunk: usize, a: &mut [Vec2], d: &mut [Vec2], s: &mut [Vec2]| {
+        let first = chunk * PASS_CHUNK;
+        force_pass(
+            inputs,
+            coefficients,
+            first,
+            FluidOutputs {
+                acceleration: &mut *a,
+                drift: &mut *d,
+                shift: &mut *s,
+            },
+        );
+        wall_pass(
+            inputs,
+            walls,
+            coefficients,
+            first,
+            FluidOutputs {
+                acceleration: a,
+                drift: d,
+                shift: s,
+            },
+        );
+    };
+    if drift.is_empty() {
+        accelerations
+            .par_chunks_mut(PASS_CHUNK)
+            .enumerate()
+            .for_each(|(chunk, a)| run(chunk, a, &mut [], &mut []));
+    } else {
+        accelerations
+            .par_chunks_mut(PASS_CHUNK)
+            .zip(drift.par_chunks_mut(PASS_CHUNK))
+            .zip(shift.par_chunks_mut(PASS_CHUNK))
+            .enumerate()
+            .for_each(|(chunk, ((a, d), s))| run(chunk, a, d, s));
     }
 }
 
