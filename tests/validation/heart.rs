@@ -17,10 +17,22 @@ use super::{Row, Settings, Tolerance, write_atomic};
 
 /// Beats of the 0-D + cable model (quick / full).
 const BEATS: (usize, usize) = (12, 20);
+/// One whole beat at 75 bpm (s).
+const BEAT: f64 = 0.8;
 /// SPH run: spacing (m), start after the SA upstroke (s), duration (s);
-/// quick: 2 mm through ejection; full: 1 mm over one whole beat.
-const SPH_QUICK: (f64, f64, f64) = (2e-3, 0.15, 0.25);
-const SPH_FULL: (f64, f64, f64) = (1e-3, 0.0, 0.8);
+/// quick: the coarsest validated spacing, 1.5 mm, over one whole beat (the
+/// case CI runs); full: the scene's 1 mm over one whole beat.
+const SPH_QUICK: (f64, f64, f64) = (1.5e-3, 0.0, BEAT);
+const SPH_FULL: (f64, f64, f64) = (1e-3, 0.0, BEAT);
+/// The sweep's spacings (m): every 0.1 mm of the validated range and
+/// 1.05 mm (quick: its two coarsest). Each runs one whole beat.
+const SWEEP: [f64; 9] = [
+    0.8e-3, 0.9e-3, 1.0e-3, 1.05e-3, 1.1e-3, 1.2e-3, 1.3e-3, 1.4e-3, 1.5e-3,
+];
+const SWEEP_QUICK: [f64; 2] = [1.4e-3, 1.5e-3];
+/// Outside the validated range, run and reported (not judged) to show why
+/// the runner refuses it.
+const SWEEP_OUTSIDE: f64 = 2e-3;
 
 fn row(case: &str, check: &Check) -> Row {
     let reported = check.reference.starts_with(sph_heart::sph::REPORT);
@@ -53,6 +65,74 @@ pub(super) fn run_sph(settings: &Settings) -> Result<Vec<Row>, sph_solver::Solve
         "heart_sph",
         &sph_checks(dx, offset, duration),
     ))
+}
+
+/// The spacing sweep: one whole SPH beat at each spacing of [`SWEEP`] with
+/// the default h/dx and c0, every SPH check of docs/heart.md §7 judged at
+/// each, and 2 mm (outside the validated range) reported; writes
+/// `heart_sweep/sweep.csv` and prints the table.
+pub(super) fn run_sweep(settings: &Settings) -> Result<Vec<Row>, sph_solver::SolverError> {
+    let case = "heart_sweep";
+    let spacings: &[f64] = if settings.quick { &SWEEP_QUICK } else { &SWEEP };
+    let mut rows = Vec::new();
+    let mut checks_csv = Vec::new();
+    let mut table = String::from(
+        "dx_mm,h_over_dx,c0_m_s,particles,steps,wall_s,max_density_error,p99_density_error,steps_at_or_above_3pct,area_tracking,leaks,shut_port_crossings,bookkeeping_exact,judged\n",
+    );
+    let points = spacings
+        .iter()
+        .map(|dx| (*dx, true))
+        .chain(std::iter::once((SWEEP_OUTSIDE, false)));
+    for (dx, judged) in points {
+        eprintln!("validate: heart_sweep at dx = {:.2} mm …", dx * 1e3);
+        let start = std::time::Instant::now();
+        let sim = match sph_heart::sph::sph_run(dx, 0.0, BEAT) {
+            Ok(sim) => sim,
+            Err(e) => {
+                rows.push(Row::failure(case, &format!("dx {:.2} mm: {e}", dx * 1e3)));
+                continue;
+            }
+        };
+        let wall = start.elapsed().as_secs_f64();
+        let checks = sph_heart::sph::checks_of(&sim, 0.0, BEAT);
+        let sph = sim.sph_parameters();
+        let errors = sim.step_density_errors();
+        let _ = writeln!(
+            table,
+            "{:.2},{},{},{},{},{:.1},{:.5},{:.5},{},{:.5},{},{},{},{}",
+            dx * 1e3,
+            sph.support_ratio(),
+            sph.sound_speed,
+            sim.initial_particles(),
+            sim.solver().step_count(),
+            wall,
+            sim.max_density_error(),
+            sim.density_error_quantile(0.99),
+            errors.iter().filter(|e| **e >= 0.03).count(),
+            sim.worst_area_tracking(),
+            sim.worst_leak(),
+            sim.closed_port_crossings(),
+            sim.bookkeeping_exact(),
+            judged
+        );
+        for check in &checks {
+            let mut row = row(case, check);
+            if !judged {
+                row.metric = format!("{} (outside the validated spacings: reported)", row.metric);
+                row.tolerance = Tolerance::Report;
+                row.pass = true;
+            }
+            rows.push(row);
+        }
+        checks_csv.extend(checks);
+    }
+    let dir = settings.case_dir(case);
+    if let Err(e) = write_atomic(&dir.join("sweep.csv"), &table) {
+        eprintln!("warning: cannot write {case}/sweep.csv: {e}");
+    }
+    eprintln!("heart_sweep (one SPH beat per spacing, default h/dx and c0):\n{table}");
+    let _ = report(settings, case, &checks_csv);
+    Ok(rows)
 }
 
 /// Writes `checks` as `<case>/checks.csv` and returns them as rows.

@@ -475,7 +475,7 @@ const CASES: [(&str, CaseFn); 5] = [
 ];
 
 /// The cases the GPU backend cannot run, and why.
-const CPU_CASES: [(&str, CpuCaseFn, &str); 3] = [
+const CPU_CASES: [(&str, CpuCaseFn, &str); 4] = [
     ("dfsph", dfsph::run, "the GPU backend lacks DFSPH"),
     (
         "heart",
@@ -485,6 +485,11 @@ const CPU_CASES: [(&str, CpuCaseFn, &str); 3] = [
     (
         "heart_sph",
         heart::run_sph,
+        "the GPU backend lacks openings, holds and moving walls",
+    ),
+    (
+        "heart_sweep",
+        heart::run_sweep,
         "the GPU backend lacks openings, holds and moving walls",
     ),
 ];

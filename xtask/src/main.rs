@@ -18,11 +18,12 @@ usage: cargo xtask <command>
 commands:
   ci          run every check CI runs: fmt --check, clippy -D warnings, tests,
               docs (warnings denied), integrals, validate --quick (without
-              heart_sph), benches compile
+              heart_sweep), benches compile
   integrals   print the kernel moment table (f64 and f32, 2D and 3D), then run
               the kernel property tests with PROPTEST_CASES=4096 (at least)
   validate    run the validation suite (hydrostatic, dam break, Poiseuille,
-              Couette, Taylor-Green, heart, heart_sph) and print the table
+              Couette, Taylor-Green, heart, heart_sph, heart_sweep) and print
+              the table
               [--quick] [--out DIR] [--case NAME] [--skip NAME,...]
   golden      sph-render golden images, GPU and CPU, FLIP-compared with
               tests/golden/*.png [--bless: rewrite them] [--require-gpu]
@@ -121,9 +122,10 @@ fn ci() -> Result<(), String> {
     integrals()?;
 
     // The quick validation suite, built with the test profile (opt-level 2,
-    // the test build's artifacts). `heart_sph` is left out: its quick run
-    // (dx = 2 mm) misses the density target, which the full run at the
-    // scene's 1 mm meets; `cargo xtask validate` runs it. The GPU-capable
+    // the test build's artifacts). `heart_sweep` is left out (one beat at
+    // each of ten spacings, about 5 minutes in release; `cargo xtask
+    // validate --case heart_sweep` runs it); `heart_sph` runs its quick beat
+    // at the coarsest validated spacing, 1.5 mm. The GPU-capable
     // cases also run on sph-gpu (rows `NAME [gpu]`), sized for the software
     // adapter (`--gpu-ci`: the hydrostatic tank settled on the CPU; no
     // Taylor–Green), about 2 minutes on lavapipe; no adapter is a failure.
@@ -144,7 +146,7 @@ fn ci() -> Result<(), String> {
             "both",
             "--gpu-ci",
             "--skip",
-            "heart_sph,taylor_green[gpu]",
+            "heart_sweep,taylor_green[gpu]",
             "--out",
         ])
         .arg(root().join("target").join("validation-quick"))

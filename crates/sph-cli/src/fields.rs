@@ -775,6 +775,18 @@ fn heart_rows() -> Vec<Row> {
         format!("{}", crate::config::HeartBlood::default().viscosity),
         range(lo, hi),
     ));
+    let sph = sph_heart::sph::SphParameters::default();
+    let (dx_lo, dx_hi) = sph_heart::sph::SphParameters::VALIDATED_SPACING;
+    rows.push(
+        Row::new(
+            "fluid.dx",
+            "m",
+            Ty::F32,
+            format!("{}", sph.particle_spacing),
+            range(dx_lo, dx_hi),
+        )
+        .note("the spacings the blood is validated at"),
+    );
     rows
 }
 

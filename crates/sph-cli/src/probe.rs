@@ -256,10 +256,19 @@ pub fn report(file: &SceneFile, sim: &mut dyn Scenario) -> Vec<String> {
         ));
     }
     if let SceneKind::Heart(_) = &file.kind {
-        let dx_mm = 1e3 * f64::from(p.particle_spacing);
-        if (dx_mm - 1.0).abs() > 1e-3 {
+        // The spacing is refused outside its validated range when the scene
+        // loads; other h/dx and c0 than the defaults are the user's choice.
+        let defaults = sph_heart::sph::SphParameters {
+            particle_spacing: f64::from(p.particle_spacing),
+            ..Default::default()
+        };
+        let (ratio, c0) = (defaults.support_ratio(), defaults.sound_speed);
+        if (f64::from(p.support_ratio) - ratio).abs() > 1e-6
+            || (f64::from(p.sound_speed) - c0).abs() > 1e-6
+        {
             lines.push(format!(
-                "warning: the heart's SPH blood is validated at dx = 1 mm (peak density error 2.0–2.2 % against its 3 % target); dx = {dx_mm:.3} mm is outside that: 1.05 mm reached 3.5 % and 2 mm 4–8 % (docs/heart.md §7)"
+                "warning: the heart's SPH blood is validated at h/dx = {ratio} and c0 = {c0} m/s (largest density error under 3 % over a beat, docs/heart.md §7); this run uses h/dx = {} and c0 = {} m/s",
+                p.support_ratio, p.sound_speed
             ));
         }
     }

@@ -286,7 +286,7 @@ fn ctrl_c_writes_a_checkpoint_and_resume_finishes_the_same_run() {
     );
 }
 
-/// The coarsest heart (dx = 2 mm, one warm-up beat) for one whole beat,
+/// The coarsest validated heart (dx = 1.5 mm, one warm-up beat) for one whole beat,
 /// interrupted by Ctrl-C mid-beat and resumed from its checkpoint: the
 /// model, cable, valves, Windkessel and the beat under way come back from
 /// the file (nothing is replayed), and the run ends as the uninterrupted one.
@@ -303,7 +303,7 @@ fn the_heart_interrupted_mid_beat_resumes_from_its_checkpoint_bit_identical() {
             "--end-time",
             "5",
             "--set",
-            "fluid.dx=0.002",
+            "fluid.dx=0.0015",
             "--set",
             "heart.warmup_beats=1",
             "--fps",
@@ -394,16 +394,23 @@ fn the_example_hearts_parse_build_and_run() {
         if !(name.starts_with("heart_") && path.extension().is_some_and(|e| e == "toml")) {
             continue;
         }
-        let coarse = ["--set", "fluid.dx=0.002", "--set", "heart.warmup_beats=1"];
+        // The coarsest spacing the heart's blood is validated at.
+        let coarse = ["--set", "fluid.dx=0.0015", "--set", "heart.warmup_beats=1"];
         let mut args = vec!["check", path.to_str().unwrap()];
         args.extend_from_slice(&coarse);
         let output = run(&args);
         assert!(output.status.success(), "{name}: {}", stderr(&output));
-        // 2 mm is outside the spacing the heart's blood is validated at.
         let printed = String::from_utf8_lossy(&output.stdout);
+        assert!(!printed.contains("warning"), "{name}: {printed}");
+        // 2 mm is not: refused, naming the range that holds.
+        let mut args = vec!["check", path.to_str().unwrap()];
+        args.extend_from_slice(&["--set", "fluid.dx=0.002"]);
+        let output = run(&args);
+        assert_eq!(output.status.code(), Some(2), "{name}");
         assert!(
-            printed.contains("validated at dx = 1 mm"),
-            "{name}: {printed}"
+            stderr(&output).contains("allowed 0.0008 ≤ fluid.dx ≤ 0.0015 m"),
+            "{name}: {}",
+            stderr(&output)
         );
         let dir = tmp.path().join(&name);
         let mut args = vec![
@@ -499,6 +506,11 @@ fn the_commands_help_and_list() {
         "{text}"
     );
     assert!(!text.contains("to t = 100"), "{text}");
+    // Other h/dx and c0 than the validated defaults run, with a warning.
+    assert!(
+        text.contains("validated at h/dx = 3 and c0 = 15 m/s"),
+        "{text}"
+    );
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
     for entry in fs::read_dir(root).expect("scenes/") {
         let path = entry.unwrap().path();

@@ -299,6 +299,7 @@ impl Dfsph {
             &self.pair_constants,
             self.wall_density,
         );
+        crate::scheme::held_as_boundary::<false>(world);
         crate::scheme::check_densities(world, worst)
     }
 

@@ -256,4 +256,75 @@ mod tests {
         let v = solver.particles().velocities();
         assert!(v.iter().any(|v| v.y < -0.01), "they fall once released");
     }
+
+    #[test]
+    fn a_crowded_held_particle_takes_the_free_liquids_pressure_and_is_not_its_density_error() {
+        // An extra particle squeezed onto the face of the held corner of the
+        // column, 0.7 dx from its neighbours: held, it keeps its place, so by
+        // its own equation of state it would push the free liquid beside it
+        // with many times their pressure. As a boundary particle it takes
+        // their pressure (Shepard, poly6, plus the head across the gap), and
+        // its compression is not the liquid's density error.
+        let (solver, _) = held_dam_break(Vec2::ZERO);
+        let mut scene = crate::scene::DamBreak {
+            particle_spacing: 0.05,
+            ..crate::scene::DamBreak::default()
+        }
+        .build();
+        scene.holds = solver.holds().to_vec();
+        scene.positions.push(Vec2::new(0.2, 0.1));
+        scene.velocities.push(Vec2::ZERO);
+        let mut solver = crate::Solver::new(scene).expect("valid scene");
+        let mut stats = solver.step().expect("step");
+        // Until the column's weight has built its pressure (0.05 s).
+        while solver.time() < 0.05 {
+            stats = solver.step().expect("step");
+        }
+        // Densities and pressures at the positions the check reads.
+        solver.evaluate().expect("evaluate");
+        let p = solver.particles();
+        let held = solver.holds()[0];
+        let params = *solver.parameters();
+        let (rest, h) = (params.rest_density, params.support_radius());
+        assert!(params.clamp_negative_pressure);
+        let is_held: Vec<bool> = p.positions().iter().map(|x| held.contains(*x)).collect();
+        let squeezed = Vec2::new(0.2, 0.1);
+        let crowded = (0..p.len())
+            .min_by(|a, b| {
+                let d = |i: usize| p.positions()[i].distance(squeezed);
+                d(*a).total_cmp(&d(*b))
+            })
+            .expect("particles");
+        assert!(is_held[crowded]);
+        let x = p.positions()[crowded];
+        let kernel = sph_kernels::Kernel::<sph_kernels::Poly6, f32, 2>::new(h);
+        let (mut weight, mut sum) = (0.0f32, 0.0f32);
+        for j in (0..p.len()).filter(|j| !is_held[*j]) {
+            let r = x - p.positions()[j];
+            if r.length() < h {
+                let w = kernel.value(r.length());
+                weight += w;
+                sum += w * (p.pressures()[j] + p.densities()[j] * params.gravity.dot(r));
+            }
+        }
+        assert!(weight > 0.0, "the squeezed particle has free neighbours");
+        let expected = (sum / weight).max(0.0);
+        assert!(
+            expected > 50.0,
+            "the column presses on the corner: {expected} Pa"
+        );
+        let got = p.pressures()[crowded];
+        let own = params.pressure(p.densities()[crowded]);
+        assert!(
+            (got - expected).abs() <= 1e-3 * expected.abs().max(1.0),
+            "held pressure {got} Pa, Shepard of the free liquid {expected} Pa"
+        );
+        assert!(own > 2.0 * got.abs(), "its own EOS would give {own} Pa");
+        let squeezed_error = p.densities()[crowded] / rest - 1.0;
+        assert!(
+            stats.max_density_error < 0.5 * squeezed_error,
+            "the step reports the free liquid's error {}, not the held particle's {squeezed_error}",
+            stats.max_density_error
+        );
+    }
 }

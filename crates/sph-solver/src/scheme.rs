@@ -214,6 +214,7 @@ impl Wcsph {
             &self.pair_constants,
             self.wall_density,
         );
+        held_as_boundary::<true>(world);
         let p = &world.parameters;
         if world.boundaries.model() == WallModel::Dummy {
             let h = p.support_radius();
@@ -441,12 +442,107 @@ pub(crate) fn sum_densities<const EOS: bool>(
         .reduce(|| f32::NEG_INFINITY, f32::max)
 }
 
-/// Records the largest density error from `worst` (the largest density) and
+/// Held particles ([`crate::Hold`]s, inflow buffers) as boundary particles of
+/// the pressure: each held particle that has free neighbours takes their
+/// Shepard-weighted pressure (poly6 weights, as the dummy walls extrapolate)
+/// plus the head of the body force across the gap,
+/// `p_h = Σ_f (p_f + ρ_f (g + b)·(x_h − x_f)) W_hf / Σ_f W_hf`, instead of
+/// the equation of state of its own density. A held particle is placed by its
+/// prescribed motion, not by the pressure, so a held row that the free liquid
+/// crowds against (an inflow buffer's plug flow meeting a no-slip stub, a
+/// shut valve's plug with the chamber pressing on it) would otherwise compress
+/// without bound and push the free liquid away at many times the flow speed
+/// (measured in the heart at dx = 1.1 mm: 6 % in the buffer's last row, free
+/// particles below it kicked to 0.8 m/s in a 0.05 m/s inflow). With
+/// `EXTRAPOLATE = false` (DFSPH, whose solves treat held particles as walls)
+/// only the flags are set. Sets `world.held_flags` (empty when nothing is
+/// held); run after the densities and pressures, before the walls'
+/// extrapolation reads the fluid pressures.
+pub(crate) fn held_as_boundary<const EXTRAPOLATE: bool>(world: &mut World) {
+    if !world.holds_any() {
+        world.held_flags.clear();
+        return;
+    }
+    let held = Held {
+        holds: &world.holds,
+        inflows: &world.inflows,
+        depth: world.parameters.support_radius(),
+    };
+    let positions = &world.particles.positions;
+    world.held_flags.resize(positions.len(), false);
+    world
+        .held_flags
+        .par_iter_mut()
+        .zip(positions.par_iter())
+        .for_each(|(flag, x)| *flag = held.velocity(*x).is_some());
+    if !EXTRAPOLATE {
+        return;
+    }
+    let p = &world.parameters;
+    let h = p.support_radius();
+    let kernel = sph_kernels::Kernel::<sph_kernels::Poly6, f32, 2>::new(h);
+    let load = p.gravity + world.body_force;
+    let clamp = p.clamp_negative_pressure;
+    let (grid, particles, flags) = (&world.grid, &world.particles, &world.held_flags);
+    world.held_pressures.resize(positions.len(), 0.0);
+    world
+        .held_pressures
+        .par_iter_mut()
+        .enumerate()
+        .for_each(|(i, out)| {
+            let own = particles.pressures[i];
+            if !flags[i] {
+                *out = own;
+                return;
+            }
+            let (mut weight, mut sum) = (0.0f32, 0.0f32);
+            grid.for_each_neighbor(&particles.positions, i, h, |j, r, d| {
+                // r = x_h − x_j.
+                if !flags[j] {
+                    let w = kernel.value(d);
+                    weight += w;
+                    sum += w * (particles.pressures[j] + particles.densities[j] * load.dot(r));
+                }
+            });
+            *out = if weight > 0.0 {
+                let extrapolated = sum / weight;
+                if clamp {
+                    extrapolated.max(0.0)
+                } else {
+                    extrapolated
+                }
+            } else {
+                own
+            };
+        });
+    std::mem::swap(&mut world.particles.pressures, &mut world.held_pressures);
+}
+
+/// The largest density error over the free particles (all when nothing is
+/// held): a held particle's density is that of a boundary particle, set by
+/// its prescribed placement (see [`held_as_boundary`]).
+pub(crate) fn free_density_error(world: &mut World) {
+    if world.held_flags.is_empty() {
+        return;
+    }
+    let worst = world
+        .particles
+        .densities
+        .par_iter()
+        .zip(world.held_flags.par_iter())
+        .map(|(d, held)| if *held { f32::NEG_INFINITY } else { *d })
+        .reduce(|| f32::NEG_INFINITY, f32::max);
+    world.max_density_error = (worst / world.parameters.rest_density - 1.0).max(0.0);
+}
+
+/// Records the largest density error from `worst` (the largest density; of
+/// the free particles only when some are held, [`free_density_error`]) and
 /// fails on the first non-finite density or one above `max_density_ratio`.
 pub(crate) fn check_densities(world: &mut World, worst: f32) -> Result<(), SolverError> {
     let rest_density = world.parameters.rest_density;
     let max_ratio = world.parameters.max_density_ratio;
     world.max_density_error = (worst / rest_density - 1.0).max(0.0);
+    free_density_error(world);
     let densities = &world.particles.densities;
     let bad = crate::state::first_index(densities, densities, |d, _| {
         !d.is_finite() || *d > max_ratio * rest_density

@@ -100,8 +100,14 @@ pub(crate) struct World {
     pub(crate) time: f64,
     pub(crate) steps: u64,
     pub(crate) next_id: u32,
-    /// Largest `ρ/ρ0 − 1` of the last density evaluation.
+    /// Largest `ρ/ρ0 − 1` of the last density evaluation, over the free
+    /// particles (held ones are boundary, see [`crate::scheme::held_as_boundary`]).
     pub(crate) max_density_error: f32,
+    /// Per particle, while any hold is active or inflow open: whether it is
+    /// held (set by the density evaluation; empty when nothing is held).
+    pub(crate) held_flags: Vec<bool>,
+    /// Scratch: the held particles' extrapolated pressures.
+    pub(crate) held_pressures: Vec<f32>,
     /// Per particle: some wall particle within h (set by the density pass).
     pub(crate) near_wall: Vec<bool>,
     /// Per particle: the wall particles within h (set by the density pass,
@@ -251,6 +257,8 @@ impl Solver {
             steps: 0,
             next_id: n as u32,
             max_density_error: 0.0,
+            held_flags: Vec::new(),
+            held_pressures: Vec::new(),
             near_wall: Vec::new(),
             wall_pairs: Default::default(),
             permute_scratch: PermuteScratch::default(),
@@ -444,6 +452,11 @@ impl Solver {
 }
 
 impl World {
+    /// Whether any particle can be held now: an active hold or an open inflow.
+    pub(crate) fn holds_any(&self) -> bool {
+        self.holds.iter().any(|h| h.active) || self.inflows.iter().any(|i| i.open)
+    }
+
     pub(crate) fn held(&self) -> Held<'_> {
         Held {
             holds: &self.holds,

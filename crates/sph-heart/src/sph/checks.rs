@@ -9,6 +9,7 @@ use glam::DVec2;
 use sph_solver::boundary::geometry::polygon_contains_f64;
 
 use super::{HeartSimulation, SphParameters};
+use crate::error::HeartError;
 use crate::model::HeartParameters;
 use crate::units::{to_ml, to_mmhg};
 
@@ -217,38 +218,57 @@ impl HeartSimulation {
     }
 }
 
-/// The SPH checks of docs/heart.md §7 on a coarse run: `duration` seconds
-/// starting `start_offset` seconds after an SA upstroke, at spacing
-/// `particle_spacing` (m). Leaks, exact bookkeeping, shut-port crossings,
-/// area tracking (2 %) and density error (3 %), each as a
-/// [`Check`](crate::validation::Check), plus two reported rows ([`REPORT`]):
-/// the steps whose density error reaches 3 % and its 99th percentile.
+/// The SPH checks of docs/heart.md §7 on a run of the default heart:
+/// `duration` seconds starting `start_offset` seconds after an SA upstroke,
+/// at spacing `particle_spacing` (m) with the default h/dx and c0. Leaks,
+/// exact bookkeeping, shut-port crossings, area tracking (2 %) and density
+/// error (3 %), each as a [`Check`](crate::validation::Check), plus two
+/// reported rows ([`REPORT`]): the steps whose density error reaches 3 % and
+/// its 99th percentile. A run that fails is one failed check.
 pub fn sph_checks(
     particle_spacing: f64,
     start_offset: f64,
     duration: f64,
 ) -> Vec<crate::validation::Check> {
-    use crate::validation::Check;
+    match sph_run(particle_spacing, start_offset, duration) {
+        Ok(sim) => checks_of(&sim, start_offset, duration),
+        Err(e) => vec![crate::validation::Check {
+            name: format!("SPH run ({e})"),
+            value: f64::NAN,
+            reference: "completes".into(),
+            passed: false,
+        }],
+    }
+}
+
+/// The run behind [`sph_checks`]: the default heart at `particle_spacing`
+/// (m), `duration` seconds from `start_offset` seconds after an SA upstroke.
+pub fn sph_run(
+    particle_spacing: f64,
+    start_offset: f64,
+    duration: f64,
+) -> Result<HeartSimulation, HeartError> {
     let sph = SphParameters {
         particle_spacing,
         start_offset,
         ..SphParameters::default()
     };
-    let outcome = HeartSimulation::new(HeartParameters::default(), sph)
-        .and_then(|mut sim| sim.run_for(duration).map(|()| sim));
-    let sim = match outcome {
-        Ok(sim) => sim,
-        Err(e) => {
-            return vec![Check {
-                name: format!("SPH run ({e})"),
-                value: f64::NAN,
-                reference: "completes".into(),
-                passed: false,
-            }];
-        }
-    };
+    let mut sim = HeartSimulation::new(HeartParameters::default(), sph)?;
+    sim.run_for(duration)?;
+    Ok(sim)
+}
+
+/// The checks of [`sph_checks`] on a finished run (`start_offset` and
+/// `duration` only label them).
+pub fn checks_of(
+    sim: &HeartSimulation,
+    start_offset: f64,
+    duration: f64,
+) -> Vec<crate::validation::Check> {
+    use crate::validation::Check;
+    let particle_spacing = sim.sph_parameters().particle_spacing;
     let label = format!(
-        "dx {:.1} mm, t0 + {:.0} ms, {:.0} ms",
+        "dx {:.2} mm, t0 + {:.0} ms, {:.0} ms",
         particle_spacing * 1e3,
         start_offset * 1e3,
         duration * 1e3

@@ -36,9 +36,9 @@
 //! mitral flow is positive, emitting at velocity `(dA/dt)/width` downward
 //! (its rows are spaced so that each particle stands for dx², so the emitted
 //! area rate equals the chamber's area rate exactly); its buffer strip moves
-//! kinematically. An [`Outflow`](sph_solver::Outflow) box in the top 4 dx of the aortic root,
+//! kinematically. An [`Outflow`](sph_solver::Outflow) box in the top 2 dx of the aortic root,
 //! open exactly when the aortic flow is positive, below it the outlet buffer
-//! [`SceneHandles::aortic_outlet`], 4 dx of the root moving up kinematically at
+//! [`SceneHandles::aortic_outlet`], ⌈h/dx⌉ rows of the root moving up kinematically at
 //! `−(dA/dt)/width`: a velocity outlet that takes exactly what the wall
 //! pushes out, with no sink pulling on the root's blood. Inlet and outlet
 //! both prescribe the flow, so the blood is confined: negative pressure is
@@ -102,7 +102,7 @@ use crate::error::HeartError;
 use crate::geometry::WallShape;
 use crate::model::{BeatMetrics, HeartModel, HeartParameters};
 
-pub use checks::{REPORT, SphSample, sph_checks};
+pub use checks::{REPORT, SphSample, checks_of, sph_checks, sph_run};
 pub use fill::{RELAXATION_PORT_STEPS, RELAXATION_STEPS};
 pub use parameters::SphParameters;
 pub use ports::SceneHandles;
@@ -399,7 +399,13 @@ mod tests {
             other => panic!("{:?}", other.map(|_| ())),
         }
         assert_eq!(SphParameters::default_support_ratio(1e-3), 3.0);
+        assert_eq!(SphParameters::default_support_ratio(1.5e-3), 3.0);
         assert_eq!(SphParameters::default_support_ratio(2e-3), 2.0);
-        assert!((SphParameters::default_support_ratio(1.2e-3) - 2.5).abs() < 1e-12);
+        let at = |dx| SphParameters {
+            particle_spacing: dx,
+            ..SphParameters::default()
+        };
+        assert!(at(0.8e-3).spacing_is_validated() && at(1.5e-3).spacing_is_validated());
+        assert!(!at(0.79e-3).spacing_is_validated() && !at(1.6e-3).spacing_is_validated());
     }
 }

@@ -40,9 +40,9 @@ pub struct SphParameters {
     /// aorto-mitral continuity). Default 2e-3 (half the septum).
     pub inner_lip_radius: f64,
     /// Kernel support over particle spacing, h/dx (Wendland C2); `None`
-    /// (the default) takes [`SphParameters::default_support_ratio`]: 3 at
-    /// dx = 1 mm (at 2 the jet's shear layer in the aortic root clumped to
-    /// 4.5 %, `docs/validation.md`).
+    /// (the default) takes [`SphParameters::default_support_ratio`]: 3 over
+    /// the validated spacings (at 2 the jet's shear layer in the aortic root
+    /// clumped to 4.5 %, `docs/validation.md`).
     pub support_ratio: Option<f64>,
 }
 
@@ -99,13 +99,30 @@ impl SphParameters {
         }
     }
 
-    /// The default h/dx for spacing `dx` (m): 3, as long as the support
-    /// h = 3 dx stays within 3 mm, else h = 3 mm, but never under 2 dx (so 2
-    /// from dx = 1.5 mm on). The support must stay well under the ports
-    /// (13–14 mm) and the 4 mm septum: at dx = 2 mm, h = 6 mm blew up in
-    /// filling.
+    /// The spacings (m) at which the blood meets the checks of
+    /// `docs/heart.md` §7 with the default h/dx and c0 (largest density error
+    /// under 3 % over a whole beat, measured at every 0.1 mm from 0.8 to
+    /// 1.5 mm and at 1.05 mm by `cargo xtask validate --case heart_sweep`;
+    /// 2 mm, at h/dx = 2, reached 7.5 %).
+    /// The runner refuses other spacings; the library builds them (tests use
+    /// coarse ones for speed) without that guarantee.
+    pub const VALIDATED_SPACING: (f64, f64) = (0.8e-3, 1.5e-3);
+
+    /// The default h/dx for spacing `dx` (m): 3 while the walls' dummy
+    /// layers, (⌈h/dx⌉ − ½) dx deep, fit inside the default 4 mm septum
+    /// between the ports (dx < 1.6 mm), else 2. At h/dx = 2 (the neighbour
+    /// count falls from about 28 to 12) the density peaks doubled: 6.8 % at
+    /// 1.5 mm against 2.9 % at h/dx = 3.
     pub fn default_support_ratio(dx: f64) -> f64 {
-        (3e-3 / dx).clamp(2.0, 3.0)
+        if 2.5 * dx < 4e-3 { 3.0 } else { 2.0 }
+    }
+
+    /// Whether `particle_spacing` lies in [`SphParameters::VALIDATED_SPACING`].
+    pub fn spacing_is_validated(&self) -> bool {
+        let (low, high) = Self::VALIDATED_SPACING;
+        // A spacing given in f32 (the scene file) may miss the bound by an ulp.
+        let dx = self.particle_spacing;
+        dx >= low * (1.0 - 1e-6) && dx <= high * (1.0 + 1e-6)
     }
 
     /// The h/dx in use: the chosen one or [`SphParameters::default_support_ratio`].

@@ -41,7 +41,7 @@ pub(super) struct PortLayout {
     pub(super) mitral_plug: Hold,
     /// The aortic plug over the aortic root (active: shut).
     pub(super) aortic_plug: Hold,
-    /// The outlet buffer, 4 dx under the outflow box.
+    /// The outlet buffer, ⌈h/dx⌉ rows under the outflow box.
     pub(super) outlet: Hold,
     /// The mitral emitter, closed.
     pub(super) inflow: Inflow,
@@ -49,7 +49,7 @@ pub(super) struct PortLayout {
     pub(super) outflow: Outflow,
     /// Height of the inflow's line (m): dx/2 below the atrial cap.
     pub(super) inflow_y: f64,
-    /// Bottom of the outflow box (m): 4 dx below the top of the aortic root.
+    /// Bottom of the outflow box (m): 2 dx below the top of the aortic root.
     pub(super) outflow_bottom: f64,
 }
 
@@ -101,7 +101,7 @@ impl PortLayout {
         let aortic_plug = plug(a0 - inner, a1 + outer, hao);
         // Inflow dx/2 below the atrial cap, where a lattice's first row sits
         // next to a wall; its buffer strip moves kinematically, so no particle
-        // gets above the emitting line. Outflow in the top 4 dx of the aortic root.
+        // gets above the emitting line.
         let inflow_y = ha - 0.5 * dx;
         // Laid right to left, so that its left (the side an inflow without
         // velocity holds its buffer on) is downstream, into the stub.
@@ -111,14 +111,19 @@ impl PortLayout {
             Vec2::new(0.0, -1e-3),
         );
         inflow.open = false;
-        let outflow_bottom = hao - 4.0 * dx;
-        // The outlet buffer: the 4 dx below the outflow box (at least a
-        // support, h ≤ 4 dx) move up at the chamber's area rate over the port
-        // width, so what leaves is exactly what the wall pushes out (a
-        // velocity outlet, as the inflow is an inlet), with no sink pulling
-        // on the root's blood.
+        // The outflow box is the top 2 dx of the aortic root, and the outlet
+        // buffer the whole kernel supports, ⌈h/dx⌉ rows, below it: they move
+        // up at the chamber's area rate over the port width, so what leaves
+        // is exactly what the wall pushes out (a velocity outlet, as the
+        // inflow is an inlet), with no sink pulling on the root's blood. The
+        // buffer's plug flow blocks the jet, which runs along the septum
+        // faster than the mean: kept high in the root (it reached down to
+        // 8 dx below the top before, where at dx = 1.5 mm the jet was pressed
+        // into the wall at 3.5 % density; 1.9 % now).
+        let buffer_rows = (sph.support_ratio() - 1e-6).ceil();
+        let outflow_bottom = hao - 2.0 * dx;
         let outlet = Hold::moving(
-            Vec2::new(a0 as f32, (outflow_bottom - 4.0 * dx) as f32),
+            Vec2::new(a0 as f32, (outflow_bottom - buffer_rows * dx) as f32),
             Vec2::new(a1 as f32, outflow_bottom as f32),
             Vec2::ZERO,
         );

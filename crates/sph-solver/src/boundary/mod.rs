@@ -29,7 +29,9 @@
 //!      does. Where the layers of two one-sided or closed walls would stand for
 //!      the same solid (a septum thinner than 2h), a particle clearly nearer
 //!      another edge, on that edge's solid side, is dropped (decided once, at
-//!      construction, also for moving walls). A caller-driven (deforming)
+//!      construction, also for moving walls), and of the two facing layers
+//!      that meet near the septum's middle less than dx/2 apart, one (static
+//!      walls; see `drop_twins`). A caller-driven (deforming)
 //!      wall's dummy volumes follow its edge lengths.
 //!    - [`WallModel::Akinci`] (the earlier model, poly6 only): one sheet at
 //!      spacing `dx/2` along every wall, with volume `ψ_b = γ/Σ_b' W_bb'`
@@ -259,7 +261,7 @@ impl Boundaries {
         if sizes.len() != anchors.len() {
             sizes = vec![0.0; anchors.len()];
         }
-        let keep: Vec<bool> = anchors
+        let mut keep: Vec<bool> = anchors
             .par_iter()
             .map(|anchor| {
                 let x = anchor_position(&walls[anchor.wall as usize], anchor);
@@ -268,6 +270,7 @@ impl Boundaries {
                 !(wraps_x || wraps_y || shadowed(&walls, anchor, x, particle_spacing))
             })
             .collect();
+        drop_twins(&walls, &anchors, &mut keep, particle_spacing);
         let mut k = 0;
         anchors.retain(|_| {
             k += 1;
@@ -853,6 +856,85 @@ fn shadowed(walls: &[Wall], anchor: &Anchor, x: Vec2, dx: f32) -> bool {
     })
 }
 
+/// Where the layers of two faces of one solid meet inside it (a septum
+/// whose thickness is not a whole number of spacings), the two faces' layers
+/// nearest the middle both survive [`shadowed`] (neither is clearly nearer
+/// the other face) and may stand less than dx/2 apart: the same solid twice
+/// (measured: the heart's 4 mm septum at dx = 1.4 mm put the first fluid
+/// column of the aortic stub at 1.032 ρ0). Of two kept dummy particles of
+/// different, non-adjacent, facing edges (normals more than 120° apart) of
+/// static one-sided or closed walls that stand less than dx/2 apart, each
+/// on the other's edge's solid side, the later one (in laying order) is
+/// dropped. Decided once, at construction.
+fn drop_twins(walls: &[Wall], anchors: &[Anchor], keep: &mut [bool], dx: f32) {
+    use std::collections::HashMap;
+    let reach = 0.5 * dx;
+    // Static walls only: walls that move keep their layers whole (two that
+    // touch at construction may part later).
+    let candidate = |a: &Anchor| {
+        let wall = &walls[a.wall as usize];
+        a.offset != 0.0 && wall.side() != FluidSide::Both && wall.motion == WallMotion::Static
+    };
+    let positions: Vec<Vec2> = anchors
+        .iter()
+        .map(|a| anchor_position(&walls[a.wall as usize], a))
+        .collect();
+    let cell = |x: Vec2| ((x.x / reach).floor() as i64, (x.y / reach).floor() as i64);
+    let mut cells: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
+    for (i, a) in anchors.iter().enumerate() {
+        if keep[i] && candidate(a) {
+            cells.entry(cell(positions[i])).or_default().push(i);
+        }
+    }
+    // Adjacent edges of one wall meet in a mitre, which spaces them already.
+    let related = |a: &Anchor, b: &Anchor| {
+        if a.wall != b.wall {
+            return false;
+        }
+        let wall = &walls[a.wall as usize];
+        let (e, f, n) = (a.edge as usize, b.edge as usize, wall.edge_count());
+        e == f || e.abs_diff(f) == 1 || (wall.is_closed() && ((e + 1) % n == f || (f + 1) % n == e))
+    };
+    // On the solid side of `b`'s edge: the side its layers were laid on.
+    let solid_of = |b: &Anchor, x: Vec2| {
+        let wall = &walls[b.wall as usize];
+        let (closest, _) = wall.closest_on_edge(b.edge as usize, x);
+        (x - closest).dot(wall.edge_normal(b.edge as usize)) * b.offset.signum() > 0.0
+    };
+    // Opposite faces of one solid: their fluid-side normals point apart (at
+    // a rounded convex lip the layers of its arc's edges converge too, but
+    // they stand for solid that is there: dropping them there let the jet
+    // squeeze into the lip, 6.7 % at dx = 1.4 mm).
+    let normal = |a: &Anchor| walls[a.wall as usize].edge_normal(a.edge as usize);
+    for i in 0..anchors.len() {
+        if !(keep[i] && candidate(&anchors[i])) {
+            continue;
+        }
+        let (x, (cx, cy)) = (positions[i], cell(positions[i]));
+        let mut twin = false;
+        'search: for gx in cx - 1..=cx + 1 {
+            for gy in cy - 1..=cy + 1 {
+                for &j in cells.get(&(gx, gy)).map_or(&[][..], Vec::as_slice) {
+                    if j < i
+                        && keep[j]
+                        && !related(&anchors[i], &anchors[j])
+                        && positions[j].distance(x) < reach
+                        && normal(&anchors[i]).dot(normal(&anchors[j])) < -0.5
+                        && solid_of(&anchors[j], x)
+                        && solid_of(&anchors[i], positions[j])
+                    {
+                        twin = true;
+                        break 'search;
+                    }
+                }
+            }
+        }
+        if twin {
+            keep[i] = false;
+        }
+    }
+}
+
 /// About how many wall particles walls `wall_length` long (m) get at
 /// spacing `particle_spacing` and h/dx = `support_ratio`, before they are laid
 /// (an upper estimate, for refusing scenes too large to build).
@@ -1088,6 +1170,64 @@ mod tests {
             inside.abs_diff(2 * rows) <= 4,
             "{inside} particles for {rows} rows"
         );
+    }
+
+    #[test]
+    fn a_septum_of_any_thickness_is_laid_once() {
+        // Two channels of a one-sided wall (the heart's valve plane with its
+        // two stubs), split by a septum 2.86 dx thick: each face's layers
+        // reach past the middle, and the two faces' layers nearest it stood
+        // 0.14 dx apart before the twins were dropped (2 dx: exactly on top of
+        // each other, which the shadow rule already handled).
+        let dx = 0.02;
+        for thickness in [2.0 * dx, 2.86 * dx, 3.3 * dx] {
+            let (left, right) = (0.3 - 0.5 * thickness, 0.3 + 0.5 * thickness);
+            let plane = Wall::one_sided(
+                vec![
+                    Vec2::new(0.02, 0.2),
+                    Vec2::new(0.1, 0.2),
+                    Vec2::new(0.1, 0.38),
+                    Vec2::new(left, 0.38),
+                    Vec2::new(left, 0.2),
+                    Vec2::new(right, 0.2),
+                    Vec2::new(right, 0.38),
+                    Vec2::new(0.5, 0.38),
+                    Vec2::new(0.5, 0.2),
+                    Vec2::new(0.58, 0.2),
+                ],
+                FluidSide::Right,
+            );
+            let solver = tank(vec![plane]);
+            let b = solver.boundaries();
+            let septum: Vec<Vec2> = b
+                .positions()
+                .iter()
+                .zip(&b.anchors)
+                .filter(|(x, a)| a.wall == 1 && x.x > left && x.x < right && x.y > 0.25)
+                .map(|(x, _)| *x)
+                .collect();
+            assert!(!septum.is_empty());
+            for (i, x) in septum.iter().enumerate() {
+                for y in &septum[i + 1..] {
+                    assert!(
+                        x.distance(*y) >= 0.5 * dx,
+                        "thickness {thickness}: {x} and {y} double the solid"
+                    );
+                }
+            }
+            // Columns across the septum: as many as whole spacings fit, ±1.
+            let row: Vec<f32> = septum
+                .iter()
+                .filter(|x| (x.y - septum[0].y).abs() < 0.25 * dx)
+                .map(|x| x.x)
+                .collect();
+            let fit = (thickness / dx).round() as usize;
+            assert!(
+                row.len().abs_diff(fit) <= 1,
+                "thickness {thickness}: {} columns {row:?}",
+                row.len()
+            );
+        }
     }
 
     #[test]
