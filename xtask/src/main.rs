@@ -123,7 +123,7 @@ fn ci() -> Result<(), String> {
 
     // The quick validation suite, built with the test profile (opt-level 2,
     // the test build's artifacts). `heart_sweep` is left out (one beat at
-    // each of ten spacings, about 5 minutes in release; `cargo xtask
+    // each of ten spacings, about 8 minutes in release; `cargo xtask
     // validate --case heart_sweep` runs it); `heart_sph` runs its quick beat
     // at the coarsest validated spacing, 1.5 mm. The GPU-capable
     // cases also run on sph-gpu (rows `NAME [gpu]`), sized for the software

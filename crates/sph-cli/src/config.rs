@@ -1322,6 +1322,17 @@ fn check(file: &SceneFile) -> anyhow::Result<()> {
                 .map_err(|e| input_error(format!("invalid heart scene: {e}")))?;
             let (lo, hi) = HEART_VISCOSITY_RANGE;
             in_unit("heart.blood.viscosity", s.blood.viscosity, lo, hi, "m²/s")?;
+            // Only the spacings the blood is validated at run (docs/heart.md §7).
+            if let Some(dx) = file.fluid.dx {
+                let (lo, hi) = sph_heart::sph::SphParameters::VALIDATED_SPACING;
+                let allowed = crate::fields::range(lo, hi);
+                if !allowed.admits(crate::fields::Ty::F32, dx.into()) {
+                    return Err(input_error(format!(
+                        "`fluid.dx` = {dx} m is out of range for the heart: allowed {} m, the spacings at which its blood meets the checks of docs/heart.md §7 (largest density error under 3 % over a beat; at 2 mm it reached 8 %)",
+                        allowed.describe("fluid.dx")
+                    )));
+                }
+            }
         }
         // No rule across their fields.
         SceneKind::HydrostaticTank(_)

@@ -155,19 +155,6 @@ fn sph_parameters(scene: &HeartScene, file: &SceneFile) -> anyhow::Result<SphPar
     if let Some(c0) = fluid.sound_speed {
         crate::config::positive("fluid.sound_speed", c0.into())?;
     }
-    // Only the spacings the blood is validated at run (docs/heart.md §7).
-    if let Some(dx) = fluid.dx {
-        let (lo, hi) = SphParameters::VALIDATED_SPACING;
-        let probe = SphParameters {
-            particle_spacing: dx.into(),
-            ..defaults
-        };
-        if !probe.spacing_is_validated() {
-            return Err(input_error(format!(
-                "`fluid.dx` = {dx} m is out of range for the heart: allowed {lo} ≤ fluid.dx ≤ {hi} m, the spacings at which its blood meets the checks of docs/heart.md §7 (largest density error under 3 % over a beat; at 2 mm it reached 7.5 %)"
-            )));
-        }
-    }
     let sound_speed = fluid.sound_speed.map_or(defaults.sound_speed, f64::from);
     Ok(SphParameters {
         particle_spacing: fluid.dx.map_or(defaults.particle_spacing, f64::from),
