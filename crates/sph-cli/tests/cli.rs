@@ -1088,8 +1088,14 @@ fn fields_lists_every_checked_field_with_its_range() {
     assert!(output.status.success(), "{}", stderr(&output));
     let text = String::from_utf8_lossy(&output.stdout);
     assert!(text.contains("heart.rate"), "{text}");
+    // Its own rows only: the generic [fluid] table is not shown, but the
+    // heart's own range of `fluid.dx` is.
     assert!(
-        !text.contains("fluid.dx") && !text.contains("scene."),
+        !text.contains("fluid.support_ratio") && !text.contains("scene."),
+        "{text}"
+    );
+    assert!(
+        text.contains("fluid.dx") && text.contains("the spacings the blood is validated at"),
         "{text}"
     );
     let output = run(&["fields", "--kind", "dam_brake"]);
