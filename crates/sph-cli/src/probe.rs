@@ -255,7 +255,7 @@ pub fn report(file: &SceneFile, sim: &mut dyn Scenario) -> Vec<String> {
             p.sound_speed
         ));
     }
-    if let SceneKind::Heart(_) = &file.kind {
+    if let SceneKind::Heart(heart) = &file.kind {
         // The spacing is refused outside its validated range when the scene
         // loads; other h/dx and c0 than the defaults are the user's choice.
         let defaults = sph_heart::sph::SphParameters {
@@ -269,6 +269,15 @@ pub fn report(file: &SceneFile, sim: &mut dyn Scenario) -> Vec<String> {
             lines.push(format!(
                 "warning: the heart's SPH blood is validated at h/dx = {ratio} and c0 = {c0} m/s (largest density error under 3 % over a beat, docs/heart.md §7); this run uses h/dx = {} and c0 = {} m/s",
                 p.support_ratio, p.sound_speed
+            ));
+        }
+        // The spacing range is measured at the default viscosity; at the
+        // range's lower end the coarsest spacings are noisier.
+        let nu = heart.blood.viscosity;
+        if nu < 2e-5 * (1.0 - 1e-6) && f64::from(p.particle_spacing) > 1.2e-3 * (1.0 + 1e-6) {
+            lines.push(format!(
+                "warning: `heart.blood.viscosity` = {nu} m²/s below the default 2e-5 at dx = {} m: 1e-5 at 1.5 mm reached a largest density error of 3.35 % (target 3 %; 2.6 % at 1.2 mm, docs/heart.md §11)",
+                p.particle_spacing
             ));
         }
     }

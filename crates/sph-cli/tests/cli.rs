@@ -511,6 +511,18 @@ fn the_commands_help_and_list() {
         text.contains("validated at h/dx = 3 and c0 = 15 m/s"),
         "{text}"
     );
+    // A low viscosity at a coarse spacing is outside what was measured.
+    let output = run(&[
+        "check",
+        "heart",
+        "--set",
+        "fluid.dx=1.5e-3",
+        "--set",
+        "heart.blood.viscosity=1e-5",
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = String::from_utf8_lossy(&output.stdout);
+    assert!(text.contains("below the default 2e-5"), "{text}");
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
     for entry in fs::read_dir(root).expect("scenes/") {
         let path = entry.unwrap().path();
