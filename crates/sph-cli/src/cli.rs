@@ -121,6 +121,27 @@ fn names<T: serde::de::DeserializeOwned>() -> clap::builder::PossibleValuesParse
     clap::builder::PossibleValuesParser::new(sph_solver::variant_names::<T>().iter().copied())
 }
 
+/// `print!` to standard output, ending the command quietly (exit 0) when the
+/// reader has gone (`sph fields | head`), where `print!` would panic.
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        if write!(std::io::stdout(), $($arg)*).is_err() {
+            return Ok(ExitCode::SUCCESS);
+        }
+    }};
+}
+
+/// [`out!`] with a newline.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        if writeln!(std::io::stdout(), $($arg)*).is_err() {
+            return Ok(ExitCode::SUCCESS);
+        }
+    }};
+}
+
 /// Parses the command line, runs the command and returns the exit code.
 pub fn main() -> ExitCode {
     let matches = Cli::command().after_help(after_help()).get_matches();
@@ -193,21 +214,21 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
                     template_names().join(", ")
                 ))
             })?;
-            print!("{text}");
+            out!("{text}");
             Ok(ExitCode::SUCCESS)
         }
         Command::Scenes { show: None } => {
-            println!("Built-in scenes (`sph run NAME`; the files are in scenes/):");
+            outln!("Built-in scenes (`sph run NAME`; the files are in scenes/):");
             for b in scenes::BUILT_IN {
-                println!("  {:<18} {}", b.name, b.summary);
+                outln!("  {:<18} {}", b.name, b.summary);
             }
-            println!(
+            outln!(
                 "Your own: a scene file with `kind = \"custom\"` (docs/custom_scenes.md; examples in scenes/examples/):"
             );
             for e in EXAMPLES {
-                println!("  {:<18} {}", e.name, e.summary);
+                outln!("  {:<18} {}", e.name, e.summary);
             }
-            println!(
+            outln!(
                 "`sph scenes --show NAME > my.toml` prints any of them as a commented template (the examples' data files too: {})",
                 EXAMPLE_DATA
                     .iter()
@@ -233,9 +254,9 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
                 ),
             };
             if markdown {
-                print!("{}", crate::fields::markdown(kind));
+                out!("{}", crate::fields::markdown(kind));
             } else {
-                print!("{}", crate::fields::text(kind));
+                out!("{}", crate::fields::text(kind));
             }
             Ok(ExitCode::SUCCESS)
         }
@@ -264,7 +285,7 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
                 ),
                 _ => format!("to t = {} s", file.run.end_time),
             };
-            println!(
+            outln!(
                 "{source}: ok — {} with {particles} particles (dx = {} m, h/dx = {}, c0 = {} m/s), {until}",
                 file.kind.title(),
                 fluid.particle_spacing,
@@ -274,12 +295,15 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
             let scheme = sph_solver::variant_name(&fluid.scheme).unwrap_or_default();
             if fluid.scheme == sph_solver::FluidScheme::Dfsph {
                 let d = fluid.dfsph;
-                println!(
+                outln!(
                     "  scheme: {scheme} (density tolerance {}, divergence tolerance {} 1/s, {}–{} iterations)",
-                    d.density_tolerance, d.divergence_tolerance, d.min_iterations, d.max_iterations
+                    d.density_tolerance,
+                    d.divergence_tolerance,
+                    d.min_iterations,
+                    d.max_iterations
                 );
             } else {
-                println!("  scheme: {scheme}");
+                outln!("  scheme: {scheme}");
             }
             let lacks = match (&file.kind, file.run.backend) {
                 (config::SceneKind::Heart(_), _) | (_, config::Backend::Cpu) => None,
@@ -290,16 +314,16 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
                     "{source}: the GPU backend cannot run this scene: it has {what}; run it with --backend cpu"
                 )));
             }
-            println!("  backend: {}", backend_line(&file, lacks.as_deref()));
+            outln!("  backend: {}", backend_line(&file, lacks.as_deref()));
             let (walls, cells) = scenes::estimated_walls_and_cells(&file);
             if walls > 0.0 {
-                println!(
+                outln!(
                     "  memory: about {:.0} MiB (fluid, plus about {walls:.0} wall particles and a grid of {cells:.0} cells)",
                     scenes::estimated_bytes(&file) / 1048576.0
                 );
             }
             for line in crate::probe::report(&file, sim.as_mut()) {
-                println!("{line}");
+                outln!("{line}");
             }
             Ok(ExitCode::SUCCESS)
         }
@@ -555,14 +579,14 @@ fn resume_scene(
 fn finish(outcome: Outcome, out: &Path) -> anyhow::Result<ExitCode> {
     match outcome {
         Outcome::Completed(line) => {
-            println!("Wrote {}:", out.display());
+            outln!("Wrote {}:", out.display());
             for &(name, what) in OUTPUTS {
                 let probe = name.replace('*', "speed");
                 if out.join(probe).exists() {
-                    println!("  {:<27} {what}", name);
+                    outln!("  {:<27} {what}", name);
                 }
             }
-            println!("{line}");
+            outln!("{line}");
             Ok(ExitCode::SUCCESS)
         }
         Outcome::Interrupted(line) => {
