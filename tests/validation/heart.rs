@@ -131,12 +131,18 @@ pub(super) fn run_sweep(settings: &Settings) -> Result<Vec<Row>, sph_solver::Sol
         eprintln!("warning: cannot write {case}/sweep.csv: {e}");
     }
     eprintln!("heart_sweep (one SPH beat per spacing, default h/dx and c0):\n{table}");
-    let _ = report(settings, case, &checks_csv);
+    write_checks(settings, case, &checks_csv);
     Ok(rows)
 }
 
 /// Writes `checks` as `<case>/checks.csv` and returns them as rows.
 fn report(settings: &Settings, case: &str, checks: &[Check]) -> Vec<Row> {
+    write_checks(settings, case, checks);
+    checks.iter().map(|c| row(case, c)).collect()
+}
+
+/// Writes `checks` as `<case>/checks.csv`.
+fn write_checks(settings: &Settings, case: &str, checks: &[Check]) {
     let dir = settings.case_dir(case);
     let mut csv = String::from("check,value,reference,passed\n");
     for c in checks {
@@ -152,5 +158,4 @@ fn report(settings: &Settings, case: &str, checks: &[Check]) -> Vec<Row> {
     if let Err(e) = write_atomic(&dir.join("checks.csv"), &csv) {
         eprintln!("warning: cannot write {case}/checks.csv: {e}");
     }
-    checks.iter().map(|c| row(case, c)).collect()
 }

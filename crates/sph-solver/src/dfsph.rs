@@ -299,7 +299,7 @@ impl Dfsph {
             &self.pair_constants,
             self.wall_density,
         );
-        crate::scheme::held_as_boundary::<false>(world);
+        let worst = crate::scheme::held_as_boundary::<false>(world).unwrap_or(worst);
         crate::scheme::check_densities(world, worst)
     }
 
@@ -332,26 +332,31 @@ impl Dfsph {
         sc.free.resize(n, true);
         sc.start.resize(n, Vec2::ZERO);
 
-        // Held particles move as told: their velocity is set here, once.
+        // Held particles (flagged by the density evaluation) move as told:
+        // their velocity is set here, once.
         let held = crate::solver::Held {
             holds: &world.holds,
             inflows: &world.inflows,
             depth: world.parameters.support_radius(),
         };
+        let flags = &world.held_flags;
         let particles = &mut world.particles;
         let rest_density = world.parameters.rest_density;
-        particles
-            .velocities
-            .par_iter_mut()
-            .zip(&particles.positions)
-            .zip(sc.free.par_iter_mut())
-            .for_each(|((v, x), free)| match held.velocity(*x) {
-                Some(u) => {
-                    *v = u;
-                    *free = false;
-                }
-                None => *free = true,
-            });
+        if flags.is_empty() {
+            sc.free.fill(true);
+        } else {
+            particles
+                .velocities
+                .par_iter_mut()
+                .zip(&particles.positions)
+                .zip(sc.free.par_iter_mut().zip(flags.par_iter()))
+                .for_each(|((v, x), (free, flagged))| {
+                    *free = !*flagged;
+                    if *flagged && let Some(u) = held.velocity(*x) {
+                        *v = u;
+                    }
+                });
+        }
         let particles = &world.particles;
         sc.vx[..n]
             .par_iter_mut()

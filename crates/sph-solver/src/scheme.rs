@@ -214,7 +214,7 @@ impl Wcsph {
             &self.pair_constants,
             self.wall_density,
         );
-        held_as_boundary::<true>(world);
+        let worst = held_as_boundary::<true>(world).unwrap_or(worst);
         let p = &world.parameters;
         if world.boundaries.model() == WallModel::Dummy {
             let h = p.support_radius();
@@ -456,27 +456,34 @@ pub(crate) fn sum_densities<const EOS: bool>(
 /// particles below it kicked to 0.8 m/s in a 0.05 m/s inflow). With
 /// `EXTRAPOLATE = false` (DFSPH, whose solves treat held particles as walls)
 /// only the flags are set. Sets `world.held_flags` (empty when nothing is
-/// held); run after the densities and pressures, before the walls'
-/// extrapolation reads the fluid pressures.
-pub(crate) fn held_as_boundary<const EXTRAPOLATE: bool>(world: &mut World) {
+/// held) and returns the largest density of the free particles (`None` when
+/// nothing is held): a held particle's density is that of a boundary
+/// particle, set by its prescribed placement, so the step's density error
+/// counts the free ones. Run after the densities and pressures, before the
+/// walls' extrapolation reads the fluid pressures.
+pub(crate) fn held_as_boundary<const EXTRAPOLATE: bool>(world: &mut World) -> Option<f32> {
     if !world.holds_any() {
         world.held_flags.clear();
-        return;
+        return None;
     }
     let held = Held {
         holds: &world.holds,
         inflows: &world.inflows,
         depth: world.parameters.support_radius(),
     };
-    let positions = &world.particles.positions;
+    let (positions, densities) = (&world.particles.positions, &world.particles.densities);
     world.held_flags.resize(positions.len(), false);
-    world
+    let free_worst = world
         .held_flags
         .par_iter_mut()
-        .zip(positions.par_iter())
-        .for_each(|(flag, x)| *flag = held.velocity(*x).is_some());
+        .zip(positions.par_iter().zip(densities.par_iter()))
+        .map(|(flag, (x, d))| {
+            *flag = held.velocity(*x).is_some();
+            if *flag { f32::NEG_INFINITY } else { *d }
+        })
+        .reduce(|| f32::NEG_INFINITY, f32::max);
     if !EXTRAPOLATE {
-        return;
+        return Some(free_worst);
     }
     let p = &world.parameters;
     let h = p.support_radius();
@@ -516,33 +523,16 @@ pub(crate) fn held_as_boundary<const EXTRAPOLATE: bool>(world: &mut World) {
             };
         });
     std::mem::swap(&mut world.particles.pressures, &mut world.held_pressures);
-}
-
-/// The largest density error over the free particles (all when nothing is
-/// held): a held particle's density is that of a boundary particle, set by
-/// its prescribed placement (see [`held_as_boundary`]).
-pub(crate) fn free_density_error(world: &mut World) {
-    if world.held_flags.is_empty() {
-        return;
-    }
-    let worst = world
-        .particles
-        .densities
-        .par_iter()
-        .zip(world.held_flags.par_iter())
-        .map(|(d, held)| if *held { f32::NEG_INFINITY } else { *d })
-        .reduce(|| f32::NEG_INFINITY, f32::max);
-    world.max_density_error = (worst / world.parameters.rest_density - 1.0).max(0.0);
+    Some(free_worst)
 }
 
 /// Records the largest density error from `worst` (the largest density; of
-/// the free particles only when some are held, [`free_density_error`]) and
-/// fails on the first non-finite density or one above `max_density_ratio`.
+/// the free particles when some are held, [`held_as_boundary`]) and fails on
+/// the first non-finite density or one above `max_density_ratio`.
 pub(crate) fn check_densities(world: &mut World, worst: f32) -> Result<(), SolverError> {
     let rest_density = world.parameters.rest_density;
     let max_ratio = world.parameters.max_density_ratio;
     world.max_density_error = (worst / rest_density - 1.0).max(0.0);
-    free_density_error(world);
     let densities = &world.particles.densities;
     let bad = crate::state::first_index(densities, densities, |d, _| {
         !d.is_finite() || *d > max_ratio * rest_density

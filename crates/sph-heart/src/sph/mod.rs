@@ -401,11 +401,5 @@ mod tests {
         assert_eq!(SphParameters::default_support_ratio(1e-3), 3.0);
         assert_eq!(SphParameters::default_support_ratio(1.5e-3), 3.0);
         assert_eq!(SphParameters::default_support_ratio(2e-3), 2.0);
-        let at = |dx| SphParameters {
-            particle_spacing: dx,
-            ..SphParameters::default()
-        };
-        assert!(at(0.8e-3).spacing_is_validated() && at(1.5e-3).spacing_is_validated());
-        assert!(!at(0.79e-3).spacing_is_validated() && !at(1.6e-3).spacing_is_validated());
     }
 }

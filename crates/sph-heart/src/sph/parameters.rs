@@ -104,8 +104,8 @@ impl SphParameters {
     /// under 3 % over a whole beat, measured at every 0.1 mm from 0.8 to
     /// 1.5 mm and at 1.05 mm by `cargo xtask validate --case heart_sweep`;
     /// 2 mm, at h/dx = 2, reached 7.5 %).
-    /// The runner refuses other spacings; the library builds them (tests use
-    /// coarse ones for speed) without that guarantee.
+    /// The runner refuses other spacings when it reads the scene; the library
+    /// builds them (tests use coarse ones for speed) without that guarantee.
     pub const VALIDATED_SPACING: (f64, f64) = (0.8e-3, 1.5e-3);
 
     /// The default h/dx for spacing `dx` (m): 3 while the walls' dummy
@@ -115,14 +115,6 @@ impl SphParameters {
     /// 1.5 mm against 2.9 % at h/dx = 3.
     pub fn default_support_ratio(dx: f64) -> f64 {
         if 2.5 * dx < 4e-3 { 3.0 } else { 2.0 }
-    }
-
-    /// Whether `particle_spacing` lies in [`SphParameters::VALIDATED_SPACING`].
-    pub fn spacing_is_validated(&self) -> bool {
-        let (low, high) = Self::VALIDATED_SPACING;
-        // A spacing given in f32 (the scene file) may miss the bound by an ulp.
-        let dx = self.particle_spacing;
-        dx >= low * (1.0 - 1e-6) && dx <= high * (1.0 + 1e-6)
     }
 
     /// The h/dx in use: the chosen one or [`SphParameters::default_support_ratio`].

@@ -120,7 +120,8 @@ impl PortLayout {
         // faster than the mean: kept high in the root (it reached down to
         // 8 dx below the top before, where at dx = 1.5 mm the jet was pressed
         // into the wall at 3.5 % density; 1.9 % now).
-        let buffer_rows = (sph.support_ratio() - 1e-6).ceil();
+        let buffer_rows =
+            sph_solver::boundary::dummy_layer_count(sph.support_ratio() as f32) as f64;
         let outflow_bottom = hao - 2.0 * dx;
         let outlet = Hold::moving(
             Vec2::new(a0 as f32, (outflow_bottom - buffer_rows * dx) as f32),
