@@ -198,43 +198,48 @@ fn resume_simulation(
     Ok((simulation, (**state).clone()))
 }
 
-impl Heart {
-    /// The particle fields now, the vorticity left pending, written over
-    /// the capture in `slot` (its buffers reused).
-    fn capture(&self, flow: f64, slot: &mut Option<Capture>) {
-        let solver = self.heart.solver();
-        let particles = solver.particles();
-        let c = slot.get_or_insert_with(Capture::default);
-        let s = &mut c.snapshot;
-        s.time = solver.time();
-        s.flow = flow;
-        s.positions.clear();
-        s.positions.extend_from_slice(particles.positions());
-        s.speed.clear();
-        s.speed
-            .extend(particles.velocities().iter().map(|v| v.length()));
-        s.vorticity.clear();
-        s.pressure_mmhg.clear();
-        s.pressure_mmhg.extend(
-            self.heart
-                .reported_pressures()
-                .iter()
-                .map(|p| to_mmhg(*p) as f32),
-        );
-        let walls = solver.boundaries().walls();
-        s.walls.resize_with(walls.len(), Default::default);
-        for (out, wall) in s.walls.iter_mut().zip(walls) {
-            out.0.clear();
-            out.0.extend_from_slice(wall.vertices());
-            out.1 = wall.is_closed();
-        }
-        let (velocities, densities) = c.pending.get_or_insert_with(Default::default);
-        velocities.clear();
-        velocities.extend_from_slice(particles.velocities());
-        densities.clear();
-        densities.extend_from_slice(particles.densities());
+/// The particle fields of `heart` now, the vorticity left pending, written
+/// over the capture in `slot` (its buffers reused).
+fn capture(heart: &HeartSimulation, flow: f64, slot: &mut Option<Capture>) {
+    let solver = heart.solver();
+    let particles = solver.particles();
+    let c = slot.get_or_insert_with(Capture::default);
+    let s = &mut c.snapshot;
+    s.time = solver.time();
+    s.flow = flow;
+    s.positions.clear();
+    s.positions.extend_from_slice(particles.positions());
+    s.speed.clear();
+    s.speed
+        .extend(particles.velocities().iter().map(|v| v.length()));
+    s.vorticity.clear();
+    s.pressure_mmhg.clear();
+    s.pressure_mmhg.extend(
+        heart
+            .reported_pressures()
+            .iter()
+            .map(|p| to_mmhg(*p) as f32),
+    );
+    let walls = solver.boundaries().walls();
+    s.walls.resize_with(walls.len(), Default::default);
+    for (out, wall) in s.walls.iter_mut().zip(walls) {
+        out.0.clear();
+        out.0.extend_from_slice(wall.vertices());
+        out.1 = wall.is_closed();
     }
+    let (velocities, densities) = c.pending.get_or_insert_with(Default::default);
+    velocities.clear();
+    velocities.extend_from_slice(particles.velocities());
+    densities.clear();
+    densities.extend_from_slice(particles.densities());
+}
 
+/// Whether `flow` (> 0) beats the capture in `slot`: the peak so far.
+fn is_peak(slot: &Option<Capture>, flow: f64) -> bool {
+    flow > 0.0 && slot.as_ref().is_none_or(|p| flow > p.snapshot.flow)
+}
+
+impl Heart {
     /// The whole snapshot of `capture`: its pending vorticity computed, as
     /// [`Solver::vorticity`](sph_solver::Solver::vorticity) computed it at
     /// the instant of the capture.
@@ -357,31 +362,15 @@ impl Scenario for Heart {
     fn step(&mut self) -> anyhow::Result<StepStats> {
         let stats = self.heart.step()?;
         let (mitral_flow, aortic_flow) = self.heart.model().last_flows();
-        if aortic_flow > 0.0
-            && self
-                .peak
-                .as_ref()
-                .is_none_or(|p| aortic_flow > p.snapshot.flow)
-        {
-            let mut slot = self.peak.take();
-            self.capture(aortic_flow, &mut slot);
-            self.peak = slot;
+        if is_peak(&self.peak, aortic_flow) {
+            capture(&self.heart, aortic_flow, &mut self.peak);
         }
-        if mitral_flow > 0.0
-            && self
-                .filling
-                .as_ref()
-                .is_none_or(|p| mitral_flow > p.snapshot.flow)
-        {
-            let mut slot = self.filling.take();
-            self.capture(mitral_flow, &mut slot);
-            self.filling = slot;
+        if is_peak(&self.filling, mitral_flow) {
+            capture(&self.heart, mitral_flow, &mut self.filling);
         }
         let mitral_open = self.heart.model().valves_open().0;
         if self.mitral_open && !mitral_open {
-            let mut slot = self.end_diastole.take();
-            self.capture(0.0, &mut slot);
-            self.end_diastole = slot;
+            capture(&self.heart, 0.0, &mut self.end_diastole);
         }
         self.mitral_open = mitral_open;
         Ok(stats)
