@@ -53,11 +53,11 @@ use crate::dfsph_passes::{self, DfsphPasses};
 use crate::error::SolverError;
 use crate::pairs::PairConstants;
 use crate::params::{DfsphParameters, FluidParameters, TimeStepLimit};
-use crate::passes::WallDensity;
 use crate::passes::{
     FluidCoefficients, FluidDensityPass, FluidForcePass, FluidInputs, WallForcePass, WallInputs,
     select_density_pass, select_force_pass, select_wall_pass,
 };
+use crate::passes::{FluidFields, WallDensity};
 use crate::scheme::Scheme;
 use crate::solver::World;
 use crate::state::StepStats;
@@ -835,13 +835,17 @@ impl Dfsph {
         }
         let sc = &mut self.scratch;
         if world.boundaries.model() == WallModel::Dummy {
-            let (grid, particles) = (&world.grid, &world.particles);
-            let h = p.support_radius();
+            let fluid = FluidFields {
+                grid: &world.grid,
+                velocity_x: &sc.vx,
+                velocity_y: &sc.vy,
+                density: &sc.density,
+                inv_density: &sc.inv_density,
+                pressure: &sc.zeros,
+                constants: self.pair_constants,
+            };
             world.boundaries.extrapolate(
-                |x, f| grid.for_each_neighbor_of_point(&particles.positions, x, h, f),
-                &particles.velocities,
-                &particles.densities,
-                &sc.zeros[..n],
+                &fluid,
                 p.gravity + world.body_force,
                 p.clamp_negative_pressure,
                 |pressure| p.density_from_pressure(pressure),

@@ -5,7 +5,11 @@
 //!
 //! Both give the same bits: every operation is IEEE-exact lane by lane
 //! (`+ − × ÷ √`; `max`/`min` as `a > b ? a : b`, which is what `maxps` does),
-//! no `a·b + c` is fused, and [`Lanes::sum`] adds the lanes in one fixed tree.
+//! a multiply–add is fused exactly where a formula asks for it
+//! ([`Real::mul_add`]: `vfmadd` on AVX, `f32::mul_add` in [`F8`], a correctly
+//! rounded software routine on a CPU without FMA, slow there but the same
+//! bits), no other `a·b + c` is fused (Rust never contracts on its own), and
+//! [`Lanes::sum`] adds the lanes in one fixed tree.
 //! Relying on the compiler to vectorise [`F8`] alone was measured and
 //! rejected: the force pass came out scalar (60 % of a 2.5 M particle-steps/s
 //! step). The pair formulas of [`crate::pairs`] are generic over [`Real`], so
@@ -44,6 +48,8 @@ pub trait Real:
     fn max(self, other: Self) -> Self;
     /// Lane-wise `if self < other { self } else { other }` (`minps`).
     fn min(self, other: Self) -> Self;
+    /// Lane-wise `self · a + b`, rounded once (a fused multiply–add).
+    fn mul_add(self, a: Self, b: Self) -> Self;
 }
 
 /// [`Real`] lanes that the passes load from slices and reduce.
@@ -55,6 +61,9 @@ pub(crate) trait Lanes: Real {
     fn load(v: &[f32], j: usize) -> Self;
     /// `1` in the lanes `l < valid`, `0` in the rest.
     fn mask(valid: usize) -> Self;
+    /// `1` in the lanes where `self < other`, `0` in the rest (and where
+    /// either is NaN).
+    fn lt_mask(self, other: Self) -> Self;
     /// The lanes as an array.
     fn to_array(self) -> [f32; LANES];
     /// The lanes added in a fixed tree order: `a_l + a_(l+4)`, then
@@ -87,6 +96,10 @@ impl Real for f32 {
     #[inline(always)]
     fn min(self, other: Self) -> Self {
         if self < other { self } else { other }
+    }
+    #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        f32::mul_add(self, a, b)
     }
 }
 
@@ -135,6 +148,14 @@ impl Lanes for F8 {
         F8(*a)
     }
     #[inline(always)]
+    fn lt_mask(self, other: F8) -> F8 {
+        let mut out = [0.0; LANES];
+        for l in 0..LANES {
+            out[l] = if self.0[l] < other.0[l] { 1.0 } else { 0.0 };
+        }
+        F8(out)
+    }
+    #[inline(always)]
     fn mask(valid: usize) -> F8 {
         let v = valid.min(LANES) as f32;
         let mut out = [0.0; LANES];
@@ -178,6 +199,14 @@ impl Real for F8 {
         }
         F8(out)
     }
+    #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        let mut out = [0.0; LANES];
+        for l in 0..LANES {
+            out[l] = self.0[l].mul_add(a.0[l], b.0[l]);
+        }
+        F8(out)
+    }
 }
 
 /// The AVX lanes. Only the passes' AVX entry points construct them, and
@@ -188,8 +217,8 @@ pub(crate) mod avx {
     use core::arch::x86_64::{
         __m256, _CMP_LT_OQ, _mm_add_ps, _mm_add_ss, _mm_cvtss_f32, _mm_movehl_ps, _mm_shuffle_ps,
         _mm256_add_ps, _mm256_and_ps, _mm256_castps256_ps128, _mm256_cmp_ps, _mm256_div_ps,
-        _mm256_extractf128_ps, _mm256_loadu_ps, _mm256_max_ps, _mm256_min_ps, _mm256_mul_ps,
-        _mm256_set1_ps, _mm256_sqrt_ps, _mm256_storeu_ps, _mm256_sub_ps,
+        _mm256_extractf128_ps, _mm256_fmadd_ps, _mm256_loadu_ps, _mm256_max_ps, _mm256_min_ps,
+        _mm256_mul_ps, _mm256_set1_ps, _mm256_sqrt_ps, _mm256_storeu_ps, _mm256_sub_ps,
     };
     use core::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
 
@@ -258,6 +287,11 @@ pub(crate) mod avx {
             // SAFETY: see the type. `minps(a, b)` is `a < b ? a : b`.
             Avx8(unsafe { _mm256_min_ps(self.0, other.0) })
         }
+        #[inline(always)]
+        fn mul_add(self, a: Self, b: Self) -> Self {
+            // SAFETY: see the type (FMA is detected with AVX2).
+            Avx8(unsafe { _mm256_fmadd_ps(self.0, a.0, b.0) })
+        }
     }
 
     impl Lanes for Avx8 {
@@ -277,6 +311,16 @@ pub(crate) mod avx {
             Avx8(unsafe {
                 let index = _mm256_loadu_ps(INDEX.as_ptr());
                 _mm256_and_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(index, v.0), _mm256_set1_ps(1.0))
+            })
+        }
+        #[inline(always)]
+        fn lt_mask(self, other: Self) -> Self {
+            // SAFETY: see the type. All bits of 1.0 where `self < other`.
+            Avx8(unsafe {
+                _mm256_and_ps(
+                    _mm256_cmp_ps::<_CMP_LT_OQ>(self.0, other.0),
+                    _mm256_set1_ps(1.0),
+                )
             })
         }
         #[inline(always)]
@@ -324,7 +368,12 @@ mod tests {
             assert_eq!((a - b).0[l], x - y);
             assert_eq!(a.max(b).0[l], Real::max(x, y));
             assert_eq!(a.min(b).0[l], Real::min(x, y));
+            assert_eq!(a.mul_add(b, a).0[l], x.mul_add(y, x));
+            assert_eq!(a.lt_mask(b).0[l], if x < y { 1.0 } else { 0.0 });
         }
+        // Rounded once: 1/3 · 3 − 1 is 2^-25 fused (0 if rounded twice).
+        let third = F8::splat(1.0 / 3.0);
+        assert_ne!(third.mul_add(F8::splat(3.0), F8::splat(-1.0)).0[0], 0.0);
         assert_eq!(F8::mask(3).0, [1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
         assert_eq!(F8::mask(0).0, [0.0; 8]);
         assert_eq!(F8::mask(100).0, [1.0; 8]);
@@ -356,6 +405,10 @@ mod tests {
         let (a, b) = (L::load(&v, 0), L::load(&w, 0));
         let x =
             (a * b + a / b - b).max(L::splat(0.25)).min(a) + (a * a + b * b).sqrt() * L::mask(5);
+        // A fused multiply–add differs from `a · b + c` in the last bits
+        // (1/3 · 3 − 1 is 0 unfused, 2^-25 fused): both lanes must fuse.
+        let third = L::splat(1.0 / 3.0);
+        let x = x + third.mul_add(L::splat(3.0), L::splat(-1.0)) * L::splat(1e20) * a.lt_mask(b);
         let mut out = x.to_array();
         out[6] = (x * L::splat(1.37)).sum();
         out[7] = x.sum() + (-x).sum();

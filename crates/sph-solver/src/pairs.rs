@@ -87,7 +87,8 @@ impl<K: sph_kernels::KernelShape> DerivativeCoefficient for Kernel<K, f64, 2> {
 /// `t = max(1 − r/h, 0)`.
 #[inline(always)]
 pub fn support_fraction<T: Real>(r: T, c: &PairConstants) -> T {
-    (T::splat(1.0) - r * T::splat(c.inv_h)).max(T::splat(0.0))
+    r.mul_add(T::splat(-c.inv_h), T::splat(1.0))
+        .max(T::splat(0.0))
 }
 
 /// A density kernel: the weight `W(r)` of one pair.
@@ -123,7 +124,7 @@ impl DensityShape for Wendland {
     #[inline(always)]
     fn weight<T: Real>(_r2: T, t: T, _mask: T, c: &PairConstants) -> T {
         let t2 = t * t;
-        T::splat(c.wendland_value) * (t2 * t2) * (T::splat(5.0) - T::splat(4.0) * t)
+        T::splat(c.wendland_value) * (t2 * t2) * t.mul_add(T::splat(-4.0), T::splat(5.0))
     }
 }
 

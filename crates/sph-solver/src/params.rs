@@ -593,26 +593,47 @@ impl FluidParameters {
     /// [`clamp_negative_pressure`](Self::clamp_negative_pressure) is set (Pa).
     #[inline(always)]
     pub fn pressure(&self, density: f32) -> f32 {
-        let c2 = self.sound_speed * self.sound_speed;
-        let p = match self.equation_of_state {
-            EquationOfState::Linear => c2 * (density - self.rest_density),
-            EquationOfState::Tait { gamma } => {
-                let b = self.rest_density * c2 / gamma;
-                let ratio = density / self.rest_density;
-                // γ = 7 (water) is the common case: three multiplications, not a powf.
-                let power = if gamma == 7.0 {
-                    let r2 = ratio * ratio;
-                    r2 * r2 * r2 * ratio
-                } else {
-                    ratio.powf(gamma)
-                };
-                b * (power - 1.0)
+        let mut out = [0.0];
+        self.pressures(&[density], &mut out);
+        out[0]
+    }
+
+    /// [`Self::pressure`] of every density, into `pressures` (the shorter
+    /// length of the two): the equation of state is matched once, and each
+    /// branch is a plain loop the compiler vectorises.
+    #[inline]
+    pub fn pressures(&self, densities: &[f32], pressures: &mut [f32]) {
+        #[inline(always)]
+        fn fill(densities: &[f32], pressures: &mut [f32], clamp: bool, eos: impl Fn(f32) -> f32) {
+            if clamp {
+                for (p, d) in pressures.iter_mut().zip(densities) {
+                    *p = eos(*d).max(0.0);
+                }
+            } else {
+                for (p, d) in pressures.iter_mut().zip(densities) {
+                    *p = eos(*d);
+                }
             }
-        };
-        if self.clamp_negative_pressure {
-            p.max(0.0)
-        } else {
-            p
+        }
+        let c2 = self.sound_speed * self.sound_speed;
+        let (rest, clamp) = (self.rest_density, self.clamp_negative_pressure);
+        match self.equation_of_state {
+            EquationOfState::Linear => fill(densities, pressures, clamp, |d| c2 * (d - rest)),
+            // γ = 7 (water) is the common case: four multiplications, not a powf.
+            EquationOfState::Tait { gamma } if gamma == 7.0 => {
+                let b = rest * c2 / gamma;
+                fill(densities, pressures, clamp, |d| {
+                    let ratio = d / rest;
+                    let r2 = ratio * ratio;
+                    b * (r2 * r2 * r2 * ratio - 1.0)
+                });
+            }
+            EquationOfState::Tait { gamma } => {
+                let b = rest * c2 / gamma;
+                fill(densities, pressures, clamp, |d| {
+                    b * ((d / rest).powf(gamma) - 1.0)
+                });
+            }
         }
     }
 }

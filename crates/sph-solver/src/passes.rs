@@ -9,12 +9,13 @@
 //! and no `r < h` branch is taken: out-of-range lanes get `t = 0`, lanes past a
 //! span's end are masked the same way.
 //!
-//! The lanes are [`F8`], plain Rust that the compiler vectorises; each pass is
-//! compiled twice (baseline x86-64 and AVX2 + FMA) and the best one the CPU
-//! supports is chosen at run time (`multiversion`). Rust never contracts
-//! `a * b + c` into an FMA on its own, so both versions give the same bits,
-//! and since each particle's sum has a fixed order the result does not depend
-//! on the thread count either.
+//! The lanes are [`crate::lanes`]' AVX register lanes when the CPU has AVX2
+//! and FMA (detected at run time; each pass has an entry compiled with
+//! those features) and the portable [`F8`] otherwise; both give the same
+//! bits. Since each particle's sum has a fixed order the result does not
+//! depend on the thread count either. Products that are summed are fused
+//! multiply–adds (`mul_add`): one rounding instead of two, and about a
+//! sixth fewer instructions in the force pass.
 //!
 //! Which formulas a pass uses is fixed by its type parameters: the density
 //! kernel, the pressure-gradient kernel, the pressure form and three
@@ -29,8 +30,8 @@ use crate::boundary::{WallPair, WallPairs};
 use crate::lanes::{F8, LANES, Lanes};
 use crate::pairs::{
     DensityShape, GradientShape, MullerForm, PairConstants, Poly6Shape, PressureShape, SpikyShape,
-    SymmetricForm, Wendland, artificial_viscosity, support_fraction, viscosity_laplacian,
-    xsph_weight,
+    SymmetricForm, Wendland, artificial_viscosity, poly6_weight, support_fraction,
+    viscosity_laplacian, xsph_weight,
 };
 use crate::params::{DensityKernel, FluidParameters, PressureForce, PressureKernel};
 
@@ -99,7 +100,7 @@ fn fluid_density_impl<L: Lanes, K: DensityShape>(
                 ($k:expr, $mask:expr) => {{
                     let (k, mask) = ($k, $mask);
                     let (dx, dy) = (px - L::load(wx, k), py - L::load(wy, k));
-                    let r2 = dx * dx + dy * dy;
+                    let r2 = dx.mul_add(dx, dy * dy);
                     let t = if K::NEEDS_R {
                         support_fraction(r2.sqrt(), c) * mask
                     } else {
@@ -291,12 +292,12 @@ pub(crate) fn pressure_term(form: PressureForce, pressure: f32, inv_density: f32
 /// The fluid sums of one particle.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub(crate) struct FluidSums {
-    /// `Σ s_ij ∇W_ij` (pressure form scalar times the gradient).
+    /// `Σ (α c0 Π_ij − f_i s_ij) ∇W_ij`: the pressure form's scalar `s`
+    /// (times its per-particle factor `f_i`) and the artificial viscosity
+    /// `Π_ij = 2 μ_ij/(ρ_i + ρ_j)`, both along the gradient.
     pub pressure: Vec2,
     /// `Σ ∇²W_ij (v_j − v_i)/ρ_j`.
     pub viscous: Vec2,
-    /// `Σ 2 μ_ij/(ρ_i + ρ_j) ∇W_ij`.
-    pub artificial: Vec2,
     /// `Σ (1/ρ_i² + 1/ρ_j²) ∇W_ij`.
     pub shift: Vec2,
     /// `Σ 2 W_ij/(ρ_i + ρ_j) (v_j − v_i)`.
@@ -368,13 +369,10 @@ fn fluid_forces_impl<
         if cell != cached.0 {
             cached = (cell, grid.spans_of_cell(cell.0, cell.1));
         }
-        let sums = fluid_sums::<L, G, P, AV, TVF, XSPH>(inputs, i, &cached.1);
+        let sums = fluid_sums::<L, G, P, AV, TVF, XSPH>(inputs, i, &cached.1, k.artificial);
         let inv_rho_i = inputs.inv_density[i];
-        out.acceleration[s] = k.body
-            + k.mass
-                * (-P::finish(inv_rho_i) * sums.pressure
-                    + (k.viscosity * inv_rho_i) * sums.viscous
-                    + k.artificial * sums.artificial);
+        out.acceleration[s] =
+            k.body + k.mass * (sums.pressure + (k.viscosity * inv_rho_i) * sums.viscous);
         if XSPH {
             out.drift[s] = (k.xsph * k.mass) * sums.xsph;
         }
@@ -397,6 +395,7 @@ pub(crate) fn fluid_sums<
     inputs: &FluidInputs<'_>,
     i: usize,
     spans: &CellSpans,
+    artificial: f32,
 ) -> FluidSums {
     let grid = inputs.grid;
     let c = &inputs.constants;
@@ -408,8 +407,10 @@ pub(crate) fn fluid_sums<
     let inv_rho_i2 = inv_rho_i * inv_rho_i;
     let smoothing = inputs.smoothing;
     let zero = L::splat(0.0);
+    let neg_finish_i = L::splat(-P::finish(inv_rhos[i]));
+    let artificial = L::splat(artificial);
     let (mut px, mut py, mut vx, mut vy) = (zero, zero, zero, zero);
-    let (mut ax, mut ay, mut sx, mut sy, mut xx, mut xy) = (zero, zero, zero, zero, zero, zero);
+    let (mut sx, mut sy, mut xx, mut xy) = (zero, zero, zero, zero);
     for span in spans.as_slice() {
         let (qx, qy) = (
             L::splat(xs[i] - span.shift.x),
@@ -432,37 +433,38 @@ pub(crate) fn fluid_sums<
             ($k:expr, $mask:expr) => {{
                 let (k, mask) = ($k, $mask);
                 let (dx, dy) = (qx - L::load(wx, k), qy - L::load(wy, k));
-                let r2 = dx * dx + dy * dy;
+                let r2 = dx.mul_add(dx, dy * dy);
                 let r = r2.sqrt();
                 let t = support_fraction(r, c) * mask;
                 let grad = G::factor(r2, r, t, mask, c);
                 let (dvx, dvy) = (L::load(wvx, k) - vxi, L::load(wvy, k) - vyi);
                 let inv_rho_j = L::load(winv, k);
-                let s = P::pair(term_i, L::load(wterm, k), inv_rho_j) * grad;
-                px += s * dx;
-                py += s * dy;
-                let lap = viscosity_laplacian(t, c) * inv_rho_j;
-                vx += lap * dvx;
-                vy += lap * dvy;
+                // −finish_i s_ij + α c0 Π_ij, both along ∇W_ij.
+                let mut f = P::pair(term_i, L::load(wterm, k), inv_rho_j) * neg_finish_i;
                 if AV || XSPH {
                     let density_sum = rho_i + L::load(wrho, k);
                     if AV {
                         // (v_i − v_j)·(x_i − x_j)
-                        let approach = -(dvx * dx + dvy * dy);
-                        let a = artificial_viscosity(approach, r2, smoothing, density_sum) * grad;
-                        ax += a * dx;
-                        ay += a * dy;
+                        let approach = -dvx.mul_add(dx, dvy * dy);
+                        f = artificial_viscosity(approach, r2, smoothing, density_sum)
+                            .mul_add(artificial, f);
                     }
                     if XSPH {
                         let w = xsph_weight(r2, mask, density_sum, c);
-                        xx += w * dvx;
-                        xy += w * dvy;
+                        xx = w.mul_add(dvx, xx);
+                        xy = w.mul_add(dvy, xy);
                     }
                 }
+                let f = f * grad;
+                px = f.mul_add(dx, px);
+                py = f.mul_add(dy, py);
+                let lap = viscosity_laplacian(t, c) * inv_rho_j;
+                vx = lap.mul_add(dvx, vx);
+                vy = lap.mul_add(dvy, vy);
                 if TVF {
-                    let b = (inv_rho_i2 + inv_rho_j * inv_rho_j) * grad;
-                    sx += b * dx;
-                    sy += b * dy;
+                    let b = inv_rho_j.mul_add(inv_rho_j, inv_rho_i2) * grad;
+                    sx = b.mul_add(dx, sx);
+                    sy = b.mul_add(dy, sy);
                 }
             }};
         }
@@ -480,9 +482,146 @@ pub(crate) fn fluid_sums<
     FluidSums {
         pressure: v(px, py),
         viscous: v(vx, vy),
-        artificial: v(ax, ay),
         shift: v(sx, sy),
         xsph: v(xx, xy),
+    }
+}
+
+/// The fluid as the wall extrapolation reads it: slot order, padded by
+/// [`sph_spatial::SLOT_PADDING`] finite entries (positions from the grid).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct FluidFields<'a> {
+    pub grid: &'a Grid,
+    pub velocity_x: &'a [f32],
+    pub velocity_y: &'a [f32],
+    pub density: &'a [f32],
+    pub inv_density: &'a [f32],
+    pub pressure: &'a [f32],
+    pub constants: PairConstants,
+}
+
+/// One dummy wall particle's sums over the fluid on the side it serves,
+/// by poly6 weights `W`: `Σ W`, `Σ (p_j + φ_j ρ_j load·r) W` and `Σ W v_j`
+/// (`r = x_b − x_j`, `φ_j = clamp(p_j head_scale/ρ_j, 0, 1)`; see
+/// `Boundaries::extrapolate`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct ExtrapolationSums {
+    pub weight: f32,
+    pub pressure: f32,
+    pub velocity: Vec2,
+}
+
+/// Where a dummy wall particle is and what it serves: the fluid counts
+/// where `(x_j − x_b)·n > c` for all three `(n, c)` of `sides`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ExtrapolationPoint {
+    pub position: Vec2,
+    pub sides: [(Vec2, f32); 3],
+    /// `g − a_w` (m/s²).
+    pub load: Vec2,
+    /// `1/(|g − a_w| h)`.
+    pub head_scale: f32,
+}
+
+/// [`ExtrapolationSums`] of one wall particle over the fluid in its 3 × 3
+/// cells, lane by lane as the fluid passes run.
+pub(crate) fn extrapolation_sums(
+    fluid: &FluidFields<'_>,
+    point: &ExtrapolationPoint,
+) -> ExtrapolationSums {
+    #[cfg(target_arch = "x86_64")]
+    if crate::lanes::avx::available() {
+        // SAFETY: AVX2 and FMA were detected.
+        #[allow(unsafe_code)]
+        return unsafe { extrapolation_sums_avx(fluid, point) };
+    }
+    extrapolation_sums_impl::<F8>(fluid, point)
+}
+
+/// [`extrapolation_sums_impl`] compiled with AVX2 and FMA, on AVX lanes.
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code)]
+#[target_feature(enable = "avx,avx2,fma")]
+unsafe fn extrapolation_sums_avx(
+    fluid: &FluidFields<'_>,
+    point: &ExtrapolationPoint,
+) -> ExtrapolationSums {
+    extrapolation_sums_impl::<crate::lanes::avx::Avx8>(fluid, point)
+}
+
+#[inline(always)]
+fn extrapolation_sums_impl<L: Lanes>(
+    fluid: &FluidFields<'_>,
+    point: &ExtrapolationPoint,
+) -> ExtrapolationSums {
+    let grid = fluid.grid;
+    // Into the domain on periodic axes, as the fluid's slots are.
+    let position = grid.wrap(point.position);
+    let Some((cx, cy)) = grid.cell_of(position) else {
+        return ExtrapolationSums::default();
+    };
+    let spans = grid.spans_of_cell(cx, cy);
+    let c = &fluid.constants;
+    let (xs, ys) = (grid.slot_x(), grid.slot_y());
+    let zero = L::splat(0.0);
+    let (mut weight, mut pressure, mut vx, mut vy) = (zero, zero, zero, zero);
+    let sides = point
+        .sides
+        .map(|(n, c)| (L::splat(n.x), L::splat(n.y), L::splat(-c)));
+    let (load_x, load_y) = (L::splat(point.load.x), L::splat(point.load.y));
+    let (head_scale, one) = (L::splat(point.head_scale), L::splat(1.0));
+    for span in spans.as_slice() {
+        let (qx, qy) = (
+            L::splat(position.x - span.shift.x),
+            L::splat(position.y - span.shift.y),
+        );
+        let (start, len) = (span.start as usize, (span.end - span.start) as usize);
+        let window = start..start + len + LANES - 1;
+        let (wx, wy) = (&xs[window.clone()], &ys[window.clone()]);
+        let (wvx, wvy) = (
+            &fluid.velocity_x[window.clone()],
+            &fluid.velocity_y[window.clone()],
+        );
+        let (wp, wrho, winv) = (
+            &fluid.pressure[window.clone()],
+            &fluid.density[window.clone()],
+            &fluid.inv_density[window],
+        );
+        macro_rules! chunk {
+            ($k:expr, $mask:expr) => {{
+                let (k, mask) = ($k, $mask);
+                let (dx, dy) = (qx - L::load(wx, k), qy - L::load(wy, k));
+                let r2 = dx.mul_add(dx, dy * dy);
+                let mut w = poly6_weight(r2, mask, c);
+                // On the side b serves: (x_j − x_b)·n > c, i.e. r·n < −c.
+                for (nx, ny, bound) in sides {
+                    w = w * dx.mul_add(nx, dy * ny).lt_mask(bound);
+                }
+                let p = L::load(wp, k);
+                let pressed = (p * head_scale * L::load(winv, k)).max(zero).min(one);
+                let head = dx.mul_add(load_x, dy * load_y);
+                pressure = (pressed * L::load(wrho, k))
+                    .mul_add(head, p)
+                    .mul_add(w, pressure);
+                weight += w;
+                vx = w.mul_add(L::load(wvx, k), vx);
+                vy = w.mul_add(L::load(wvy, k), vy);
+            }};
+        }
+        let full = len - len % LANES;
+        let mut k = 0;
+        while k < full {
+            chunk!(k, L::splat(1.0));
+            k += LANES;
+        }
+        if k < len {
+            chunk!(k, L::mask(len - k));
+        }
+    }
+    ExtrapolationSums {
+        weight: weight.sum(),
+        pressure: pressure.sum(),
+        velocity: Vec2::new(vx.sum(), vy.sum()),
     }
 }
 

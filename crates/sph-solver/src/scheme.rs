@@ -19,11 +19,11 @@ use crate::boundary::WallModel;
 use crate::error::SolverError;
 use crate::pairs::PairConstants;
 use crate::params::{FluidParameters, FluidScheme, Integrator};
-use crate::passes::WallDensity;
 use crate::passes::{
     FluidCoefficients, FluidDensityPass, FluidForcePass, FluidInputs, FluidOutputs, WallForcePass,
     WallInputs, pressure_term, select_density_pass, select_force_pass, select_wall_pass,
 };
+use crate::passes::{FluidFields, WallDensity};
 use crate::solver::{Held, World};
 use crate::state::StepStats;
 
@@ -68,6 +68,7 @@ pub(crate) fn for_parameters(parameters: &FluidParameters, expected_speed: f32) 
 struct ForceScratch {
     velocity_x: Vec<f32>,
     velocity_y: Vec<f32>,
+    pressure: Vec<f32>,
     pressure_term: Vec<f32>,
     inv_density: Vec<f32>,
     density: Vec<f32>,
@@ -215,15 +216,23 @@ impl Wcsph {
             self.wall_density,
         );
         let worst = held_as_boundary::<true>(world).unwrap_or(worst);
+        // The fluid's final densities and pressures, in slot order: for the
+        // wall extrapolation and the force passes.
+        self.fill_force_inputs(world);
         let p = &world.parameters;
         if world.boundaries.model() == WallModel::Dummy {
-            let h = p.support_radius();
-            let (grid, particles) = (&world.grid, &world.particles);
+            let soa = &self.soa;
+            let fluid = FluidFields {
+                grid: &world.grid,
+                velocity_x: &soa.velocity_x,
+                velocity_y: &soa.velocity_y,
+                density: &soa.density,
+                inv_density: &soa.inv_density,
+                pressure: &soa.pressure,
+                constants: self.pair_constants,
+            };
             world.boundaries.extrapolate(
-                |x, f| grid.for_each_neighbor_of_point(&particles.positions, x, h, f),
-                &particles.velocities,
-                &particles.densities,
-                &particles.pressures,
+                &fluid,
                 p.gravity + world.body_force,
                 p.clamp_negative_pressure,
                 |pressure| p.density_from_pressure(pressure),
@@ -243,6 +252,7 @@ impl Wcsph {
         for v in [
             &mut soa.velocity_x,
             &mut soa.velocity_y,
+            &mut soa.pressure,
             &mut soa.pressure_term,
             &mut soa.inv_density,
         ] {
@@ -253,11 +263,12 @@ impl Wcsph {
         soa.velocity_x[..n]
             .par_chunks_mut(PASS_CHUNK)
             .zip(soa.velocity_y[..n].par_chunks_mut(PASS_CHUNK))
+            .zip(soa.pressure[..n].par_chunks_mut(PASS_CHUNK))
             .zip(soa.pressure_term[..n].par_chunks_mut(PASS_CHUNK))
             .zip(soa.inv_density[..n].par_chunks_mut(PASS_CHUNK))
             .zip(soa.density[..n].par_chunks_mut(PASS_CHUNK))
             .enumerate()
-            .for_each(|(chunk, ((((vx, vy), term), inv), rho))| {
+            .for_each(|(chunk, (((((vx, vy), pressure_out), term), inv), rho))| {
                 let first = chunk * PASS_CHUNK;
                 for k in 0..vx.len() {
                     let i = first + k;
@@ -266,6 +277,7 @@ impl Wcsph {
                     let inv_density = 1.0 / density;
                     vx[k] = v.x;
                     vy[k] = v.y;
+                    pressure_out[k] = pressure;
                     term[k] = pressure_term(form, pressure, inv_density);
                     inv[k] = inv_density;
                     rho[k] = density;
@@ -274,13 +286,15 @@ impl Wcsph {
         // Padding: finite, and zero-weighted by the passes' lane masks.
         soa.velocity_x[n..].fill(0.0);
         soa.velocity_y[n..].fill(0.0);
+        soa.pressure[n..].fill(0.0);
         soa.pressure_term[n..].fill(0.0);
         soa.inv_density[n..].fill(1.0);
         soa.density[n..].fill(1.0);
     }
 
+    /// The force passes; [`Self::fill_force_inputs`] ran in the density
+    /// evaluation.
     fn evaluate_forces(&mut self, world: &mut World) {
-        self.fill_force_inputs(world);
         let p = world.parameters;
         let n = world.particles.len();
         // The XSPH correction and the transport-velocity shift are stored
@@ -414,11 +428,8 @@ pub(crate) fn sum_densities<const EOS: bool>(
             density_pass(grid, constants, first, densities);
             let mut worst = f32::NEG_INFINITY;
             let mut cached = ((u32::MAX, u32::MAX), false);
-            for (k, ((density, pressure), near_wall)) in densities
-                .iter_mut()
-                .zip(pressures.iter_mut())
-                .zip(near_wall.iter_mut())
-                .enumerate()
+            for (k, (density, near_wall)) in
+                densities.iter_mut().zip(near_wall.iter_mut()).enumerate()
             {
                 let cell = grid.slot_cell(first + k);
                 if cell != cached.0 {
@@ -432,10 +443,10 @@ pub(crate) fn sum_densities<const EOS: bool>(
                 pairs.end_slot();
                 *near_wall = near;
                 *density = mass * *density + rest_density * wall;
-                if EOS {
-                    *pressure = p.pressure(*density);
-                }
                 worst = worst.max(*density);
+            }
+            if EOS {
+                p.pressures(densities, pressures);
             }
             worst
         })

@@ -28,6 +28,8 @@ pub use snapshot::{InflowSnapshot, SolverSnapshot, WallSnapshot};
 /// Fixed chunk length of the deterministic reductions (energies): the sum
 /// order does not depend on the thread count.
 const REDUCTION_CHUNK: usize = 4096;
+/// Particles per task of the integration (a plain loop inside each).
+const INTEGRATE_CHUNK: usize = 2048;
 
 /// Wall-clock time spent in each phase since the solver was created.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -540,52 +542,66 @@ impl World {
         self.near_wall.resize(n, true);
         let near_wall = &self.near_wall;
         let limit = 0.5 * p.support_radius();
-        // Per particle: the distance moved, so a too-large fixed step is caught.
-        let moved_too_far = particles
+        let limit2 = limit * limit;
+        // Per chunk: the contacts, and the first particle that moved too far
+        // (so a too-large fixed step is caught); plain loops inside a chunk,
+        // chunk results combined in index order.
+        let (moved_too_far, contacts) = particles
             .positions
-            .par_iter_mut()
-            .zip(particles.velocities.par_iter_mut())
-            .zip(particles.accelerations.par_iter())
-            .zip(self.contact.par_iter_mut())
+            .par_chunks_mut(INTEGRATE_CHUNK)
+            .zip(particles.velocities.par_chunks_mut(INTEGRATE_CHUNK))
+            .zip(particles.accelerations.par_chunks(INTEGRATE_CHUNK))
+            .zip(self.contact.par_chunks_mut(INTEGRATE_CHUNK))
             .enumerate()
-            .map(|(i, (((x, v), a), contact))| {
-                let previous = *x;
-                if let Some(u) = held.velocity(*x) {
-                    // Moved as told: no force, no correction, no collision.
-                    *v = u;
-                    *x += dt * u;
-                    *contact = false;
-                    let moved = x.distance(previous);
-                    return (moved > limit || !moved.is_finite()).then_some((i, moved));
+            .map(|(chunk, (((xs, vs), accelerations), contact))| {
+                let first = chunk * INTEGRATE_CHUNK;
+                let mut too_far = None;
+                let mut contacts = 0;
+                for k in 0..xs.len() {
+                    let (i, x, v, a) = (first + k, &mut xs[k], &mut vs[k], accelerations[k]);
+                    let previous = *x;
+                    if let Some(u) = held.velocity(*x) {
+                        // Moved as told: no force, no correction, no collision.
+                        *v = u;
+                        *x += dt * u;
+                        contact[k] = false;
+                    } else {
+                        *v += kick * a;
+                        // Advected with the transport velocity ũ = v + dt δa
+                        // (Adami et al. 2013) and the XSPH correction, when on.
+                        let drift_velocity = if xsph {
+                            *v + drift[i] + dt * shift[i]
+                        } else {
+                            *v
+                        };
+                        *x += dt * drift_velocity;
+                        // A particle with no wall particle within h at the
+                        // start of the step cannot reach a wall in it (it
+                        // moves less than h/2).
+                        let touched =
+                            near_wall[i] && boundaries.collide(x, v, previous, dt * a.length());
+                        contact[k] = touched;
+                        contacts += usize::from(touched);
+                        held.keep_out(x, v, previous);
+                    }
+                    // Squared, so the common case takes no square root.
+                    let moved2 = x.distance_squared(previous);
+                    if too_far.is_none() && (moved2 > limit2 || moved2.is_nan()) {
+                        too_far = Some((i, moved2.sqrt()));
+                    }
                 }
-                *v += kick * *a;
-                // Advected with the transport velocity ũ = v + dt δa (Adami
-                // et al. 2013) and the XSPH correction, when on.
-                let drift_velocity = if xsph {
-                    *v + drift[i] + dt * shift[i]
-                } else {
-                    *v
-                };
-                *x += dt * drift_velocity;
-                // A particle with no wall particle within h at the start of the
-                // step cannot reach a wall in it (it moves less than h/2).
-                *contact = near_wall[i] && boundaries.collide(x, v, previous, dt * a.length());
-                held.keep_out(x, v, previous);
-                let moved = x.distance(previous);
-                if moved > limit || !moved.is_finite() {
-                    Some((i, moved))
-                } else {
-                    None
-                }
+                (too_far, contacts)
             })
             .reduce(
-                || None,
-                |a, b| match (a, b) {
-                    (Some(a), Some(b)) => Some(if a.0 < b.0 { a } else { b }),
-                    (a, b) => a.or(b),
+                || (None, 0),
+                |(a, ca), (b, cb)| {
+                    let first = match (a, b) {
+                        (Some(a), Some(b)) => Some(if a.0 < b.0 { a } else { b }),
+                        (a, b) => a.or(b),
+                    };
+                    (first, ca + cb)
                 },
             );
-        let contacts = self.contact.par_iter().filter(|c| **c).count();
         let particles = &self.particles;
         if let Some(i) = first_index(&particles.positions, &particles.velocities, |x, v| {
             !(x.is_finite() && v.is_finite())

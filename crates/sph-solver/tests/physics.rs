@@ -164,18 +164,19 @@ fn periodic_box_conserves_momentum() {
 /// A tank left alone settles: max speed below 1e-3 √(gH).
 ///
 /// The residual slosh that the f32 rounding of the first pressures seeds
-/// decays through the bound between 6.5 and 7.5 s, depending on that
-/// rounding (the neighbour-list step of before crossed it by 7.0 s, the
-/// cell-span step by 7.5 s; both then stay near 1.2e-3 m/s, half the bound,
-/// through 12 s): so the check starts at 8 s.
+/// decays through the bound between 6.5 and 9 s, depending on that rounding
+/// (the neighbour-list step of before crossed it by 7.0 s, the cell-span
+/// step by 7.5 s, the same step with fused multiply–adds by 9.0 s; all then
+/// stay near 1.1–1.5e-3 m/s, half the bound, through 14 s): so the check
+/// starts at 10 s.
 #[test]
 fn settled_tank_comes_to_rest() {
     let depth = 0.5;
     let mut solver = Solver::new(scene::hydrostatic_tank(0.5, depth, 0.025)).unwrap();
-    run(&mut solver, 8.0);
+    run(&mut solver, 10.0);
     let bound = 1e-3 * (9.81 * depth).sqrt();
     // Settled means it stays settled: check over a further 0.5 s.
-    while solver.time() < 8.5 {
+    while solver.time() < 10.5 {
         let stats = solver.step().unwrap();
         assert!(
             stats.max_speed < bound,

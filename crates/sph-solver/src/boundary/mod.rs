@@ -62,6 +62,7 @@ use sph_kernels::{Kernel, Poly6};
 use sph_spatial::{Grid, GridConfig, OutOfBounds};
 
 use crate::error::SolverError;
+use crate::passes::{ExtrapolationPoint, FluidFields, extrapolation_sums};
 
 /// Where a wall particle sits: wall, edge, parameter along the edge (outside
 /// [0, 1] for the corner particles of a dummy layer), and offset along the
@@ -636,15 +637,12 @@ impl Boundaries {
     /// (φ_f ∈ [0, 1] below),
     /// `ρ_w` by the inverse equation of state, and for no-slip
     /// `u_w = v_w + s (v_w − ũ)` with `ũ = Σ_f v_f W_wf / Σ_f W_wf` and `s`
-    /// the wall's no-slip factor. `neighbors(x, f)` calls `f(j, x − x_j, |x − x_j|)`
-    /// for every fluid particle within h of `x`.
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn extrapolate<N: Fn(Vec2, &mut dyn FnMut(usize, Vec2, f32)) + Sync>(
+    /// the wall's no-slip factor. The sums run over the fluid particles
+    /// within h of the wall particle on the side it serves
+    /// ([`extrapolation_sums`], SIMD lanes over the fluid grid's cell spans).
+    pub(crate) fn extrapolate(
         &mut self,
-        neighbors: N,
-        fluid_velocities: &[Vec2],
-        fluid_densities: &[f32],
-        fluid_pressures: &[f32],
+        fluid: &FluidFields<'_>,
         body: Vec2,
         clamp: bool,
         density_of: impl Fn(f32) -> f32 + Sync,
@@ -653,57 +651,45 @@ impl Boundaries {
         if self.model != WallModel::Dummy {
             return;
         }
-        let (positions, velocities, accelerations, sides, no_slip, kernel) = (
+        let (positions, velocities, accelerations, sides, no_slip) = (
             &self.positions,
             &self.velocities,
             &self.accelerations,
             &self.sides,
             &self.no_slip,
-            &self.kernel,
         );
-        let h = kernel.support_radius();
+        let h = self.kernel.support_radius();
         self.pressures
             .par_iter_mut()
             .zip(self.densities.par_iter_mut())
             .zip(self.ghost_velocities.par_iter_mut())
             .enumerate()
             .for_each(|(b, ((pressure, density), ghost))| {
-                let [side_a, side_b, side_c] = sides[b];
                 let load = body - accelerations[b];
                 // A fluid particle carries the head ρ (g − a_w)·r to the wall
                 // only in so far as it is pressed into the liquid: by the
                 // weight p_f/(ρ_f |g − a_w| h) ∈ [0, 1]. A lone drop or spray
                 // particle (p = 0) then meets a wall at its own pressure, and
                 // bounces by the restitution law alone.
-                let head_scale = 1.0 / (load.length() * h).max(f32::MIN_POSITIVE);
-                let mut weight = 0.0;
-                let mut pressure_sum = 0.0;
-                let mut velocity = Vec2::ZERO;
-                neighbors(positions[b], &mut |j, r, d| {
-                    // r = x_b − x_j; the fluid must be on the side b serves.
-                    let r_f = -r;
-                    if r_f.dot(side_a.0) > side_a.1
-                        && r_f.dot(side_b.0) > side_b.1
-                        && r_f.dot(side_c.0) > side_c.1
-                    {
-                        let w = kernel.value(d);
-                        let (p_j, rho_j) = (fluid_pressures[j], fluid_densities[j]);
-                        let pressed = (p_j * head_scale / rho_j).clamp(0.0, 1.0);
-                        weight += w;
-                        pressure_sum += (p_j + pressed * rho_j * load.dot(r)) * w;
-                        velocity += w * fluid_velocities[j];
-                    }
-                });
+                let sums = extrapolation_sums(
+                    fluid,
+                    &ExtrapolationPoint {
+                        position: positions[b],
+                        sides: sides[b],
+                        load,
+                        head_scale: 1.0 / (load.length() * h).max(f32::MIN_POSITIVE),
+                    },
+                );
                 let vb = velocities[b];
-                if weight > 0.0 {
-                    let inv = 1.0 / weight;
-                    let mut p = pressure_sum * inv;
+                if sums.weight > 0.0 {
+                    let inv = 1.0 / sums.weight;
+                    let mut p = sums.pressure * inv;
                     if clamp {
                         p = p.max(0.0);
                     }
                     *pressure = p;
                     *density = density_of(p);
-                    *ghost = vb + no_slip[b] * (vb - velocity * inv);
+                    *ghost = vb + no_slip[b] * (vb - sums.velocity * inv);
                 } else {
                     *pressure = 0.0;
                     *density = rest_density;

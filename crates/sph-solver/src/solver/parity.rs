@@ -8,7 +8,9 @@
 //! seeded random particle sets in a box with an obstacle (walls and
 //! corners), and in a channel periodic in x, for every method option and
 //! both wall models. Wall particles are found with the walls' own query
-//! (`Boundaries::for_each_near`), which both sides share.
+//! (`Boundaries::for_each_near`), which both sides share; the dummy wall
+//! particles' extrapolated pressures and ghost velocities are checked
+//! against their own brute-force sums.
 
 use glam::{DVec2, Vec2};
 
@@ -260,6 +262,59 @@ fn reference_forces(s: &Solver, i: usize) -> ([DVec2; 3], [f64; 3]) {
     ([acc, drift, shift], scale)
 }
 
+/// The reference pressure and ghost velocity of dummy wall particle `b`
+/// (brute force over every fluid particle, in `f64`), with the magnitude
+/// scale of each.
+fn reference_wall_state(s: &Solver, b: usize) -> ((f64, DVec2), (f64, f64)) {
+    let p = &s.world.parameters;
+    let h = p.support_radius();
+    let c = PairConstants::new(h);
+    let walls = &s.world.boundaries;
+    let fluid = &s.world.particles;
+    let xb = walls.positions()[b];
+    let load = (p.gravity + s.world.body_force - walls.accelerations()[b]).as_dvec2();
+    let head_scale = 1.0 / (load.length() * f64::from(h)).max(f64::from(f32::MIN_POSITIVE));
+    let (mut weight, mut pressure, mut scale, mut velocity, mut speeds) =
+        (0.0f64, 0.0f64, 0.0f64, DVec2::ZERO, 0.0f64);
+    for j in 0..fluid.len() {
+        let r = s.world.grid.displacement(xb, fluid.positions[j]);
+        let d = r.length();
+        let on_side = walls.sides()[b]
+            .iter()
+            .all(|&(n, bound)| (-r).dot(n) > bound);
+        if d >= h || !on_side {
+            continue;
+        }
+        let w = f64::from(Poly6Shape::weight(d * d, 0.0, 1.0, &c));
+        let (p_j, rho_j) = (f64::from(fluid.pressures[j]), f64::from(fluid.densities[j]));
+        let pressed = (p_j * head_scale / rho_j).clamp(0.0, 1.0);
+        let term = (p_j + pressed * rho_j * load.dot(r.as_dvec2())) * w;
+        weight += w;
+        pressure += term;
+        // The weight (h² − r²)³ from an f32 r² (a few ulps) carries a
+        // relative error of about 3 ε h²/(h² − r²): near the edge of the
+        // support the f32 sum cannot do better than that.
+        let u = f64::from(h * h) - f64::from(d) * f64::from(d);
+        let conditioning = 4.0 * f64::from(f32::EPSILON) * f64::from(h * h) / u.max(1e-30) / 1e-5;
+        let spread = 1.0 + 3.0 * conditioning;
+        scale += term.abs() * spread;
+        velocity += w * fluid.velocities[j].as_dvec2();
+        speeds += w * f64::from(fluid.velocities[j].length()) * spread;
+    }
+    let vb = walls.velocities()[b].as_dvec2();
+    let no_slip = f64::from(walls.no_slip()[b]);
+    if weight == 0.0 {
+        return ((0.0, vb), (0.0, vb.length()));
+    }
+    let mut p_w = pressure / weight;
+    if p.clamp_negative_pressure {
+        p_w = p_w.max(0.0);
+    }
+    let ghost = vb + no_slip * (vb - velocity / weight);
+    let ghost_scale = vb.length() * (1.0 + no_slip) + no_slip * speeds / weight;
+    ((p_w, ghost), (scale / weight, ghost_scale))
+}
+
 fn check(s: &mut Solver, label: &str) {
     s.evaluate().expect("the parity scenes evaluate");
     let n = s.world.particles.len();
@@ -270,6 +325,24 @@ fn check(s: &mut Solver, label: &str) {
             (got - rho).abs() <= 1e-5 * scale + 1e-9,
             "{label}: density of particle {i}: fast {got}, reference {rho}"
         );
+    }
+    let walls = &s.world.boundaries;
+    if walls.model() == WallModel::Dummy {
+        for b in 0..walls.particle_count() {
+            let ((pressure, ghost), (p_scale, v_scale)) = reference_wall_state(s, b);
+            let (got_p, got_v) = (
+                f64::from(walls.pressures[b]),
+                walls.ghost_velocities[b].as_dvec2(),
+            );
+            assert!(
+                (got_p - pressure).abs() <= 1e-5 * p_scale + 1e-9,
+                "{label}: pressure of wall particle {b}: fast {got_p}, reference {pressure}"
+            );
+            assert!(
+                (got_v - ghost).length() <= 1e-5 * v_scale + 1e-9,
+                "{label}: ghost velocity of wall particle {b}: fast {got_v}, reference {ghost}"
+            );
+        }
     }
     let (fast_drift, fast_shift) = s.scheme.advection();
     let xsph_on = !fast_drift.is_empty();
