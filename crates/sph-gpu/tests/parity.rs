@@ -64,25 +64,24 @@ fn compare(name: &str, scene: Scene, steps: usize) {
     // amplified by the stiff equation of state, moves a pressure by
     // 7 B δρ/ρ0, about 1e-3 of a particle's acceleration.)
     let b = cpu.boundaries();
-    let dummy = b.model() == WallModel::Dummy && b.particle_count() > 0;
+    let dummy = b.dummy_state().filter(|_| b.particle_count() > 0);
     let near: Vec<bool> = g.near_wall.clone();
     gpu.set_fluid_state(c.densities(), c.pressures(), &near)
         .expect("fluid state");
-    if dummy {
+    if let Some((pressures, densities, ghosts)) = dummy {
         let all: Vec<usize> = (0..b.particle_count()).collect();
         let w = gpu.run_passes(&["wall_pressure"]).expect("wall pass");
         close(
             &format!("{name} wall pressures"),
-            worst_scalar(&w.wall_pressures, b.pressures(), &all),
+            worst_scalar(&w.wall_pressures, pressures, &all),
             p_scale.max(rest * c0 * c0),
         );
-        let (densities, ghosts) = b.dummy_state();
         close(
             &format!("{name} wall densities"),
             worst_scalar(&w.wall_densities, densities, &all),
             rest,
         );
-        gpu.set_wall_state(b.pressures(), densities, ghosts)
+        gpu.set_wall_state(pressures, densities, ghosts)
             .expect("wall state");
     }
     let f = gpu.run_passes(&["forces"]).expect("force pass");

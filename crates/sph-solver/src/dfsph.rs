@@ -876,7 +876,6 @@ impl Dfsph {
             near_wall: &world.near_wall,
             pairs: &world.wall_pairs,
             rest_density: p.rest_density,
-            viscous_scale: world.boundaries.viscous_scale(),
         };
         crate::scheme::force_passes(
             (self.force_pass, self.wall_pass),

@@ -60,9 +60,11 @@ impl Solver {
                 if pressures.len() == n && densities.len() == n && ghosts.len() == n =>
             {
                 let mut walls = self.boundaries().clone();
-                walls.pressures.copy_from_slice(pressures);
-                walls.densities.copy_from_slice(densities);
-                walls.ghost_velocities.copy_from_slice(ghosts);
+                if let Some(dummy) = walls.dummy_mut() {
+                    dummy.pressures.copy_from_slice(pressures);
+                    dummy.densities.copy_from_slice(densities);
+                    dummy.ghost_velocities.copy_from_slice(ghosts);
+                }
                 self.loads_on(particles, &walls)
             }
             _ => self.loads_on(particles, self.boundaries()),
@@ -86,7 +88,6 @@ impl Solver {
             rest_density: p.rest_density,
             viscosity: p.dynamic_viscosity * p.viscosity_calibration(),
             artificial: p.artificial_viscosity * p.sound_speed,
-            viscous_scale: boundaries.viscous_scale(),
             constants: crate::pairs::PairConstants::new(h),
             smoothing: 0.5 * h,
         };

@@ -26,7 +26,7 @@
 use glam::Vec2;
 use sph_spatial::{CellSpans, Grid};
 
-use crate::boundary::{WallPair, WallPairs};
+use crate::boundary::{AkinciData, Boundaries, DummyData, WallPair, WallPairs};
 use crate::lanes::{F8, LANES, Lanes};
 use crate::pairs::{
     DensityShape, GradientShape, MullerForm, PairConstants, Poly6Shape, PressureShape, SpikyShape,
@@ -635,8 +635,6 @@ pub(crate) struct WallInputs<'a> {
     pub pairs: &'a WallPairs,
     /// Rest density ρ0 (kg/m³).
     pub rest_density: f32,
-    /// The wall term's viscosity calibration (Akinci sheet; 1 for dummy layers).
-    pub viscous_scale: f32,
 }
 
 /// A wall force pass: adds the wall particles' pressure, viscosity,
@@ -676,22 +674,31 @@ fn wall_with_form<G: GradientShape, P: PressureShape>(p: &FluidParameters) -> Wa
     }
 }
 
-/// What one wall particle adds to a fluid particle's sums.
+/// A wall model as the force passes see it: its own data, and what one of
+/// its particles adds to a fluid particle's sums.
 trait WallForm: Copy + Send + Sync + 'static {
+    /// The model's data ([`crate::boundary::ModelData`]'s variant).
+    type Data: Sync;
+    /// The model's data in `b`. A pass is selected from the same
+    /// [`crate::params::FluidParameters::wall_model`] the walls were built
+    /// with, so the variant is always there.
+    fn data(b: &Boundaries) -> &Self::Data;
     /// Adds wall particle `w` (at separation `r`, distance `d`, pressure
     /// gradient `grad · r`, viscosity Laplacian `lap`) to `sums`.
     fn add<P: PressureShape, const AV: bool, const TVF: bool>(
+        data: &Self::Data,
         sums: &mut WallSums,
-        wall: &WallParticle<'_>,
+        wall: &WallParticle,
         i: &ParticleTerms,
     );
     /// The factor applied to the summed pressure term once per particle.
     fn finish<P: PressureShape>(inv_density_i: f32) -> f32;
+    /// The calibration of the summed viscous term.
+    fn viscous_scale(data: &Self::Data) -> f32;
 }
 
 /// One wall particle as seen from a fluid particle.
-pub(crate) struct WallParticle<'a> {
-    pub boundaries: &'a crate::boundary::Boundaries,
+pub(crate) struct WallParticle {
     pub index: usize,
     pub r: Vec2,
     pub d: f32,
@@ -736,17 +743,20 @@ struct DummyLayers;
 struct AkinciSheet;
 
 impl WallForm for DummyLayers {
+    type Data = DummyData;
+    #[inline]
+    fn data(b: &Boundaries) -> &DummyData {
+        b.dummy().expect("a dummy-layer pass runs on dummy walls")
+    }
     #[inline(always)]
     fn add<P: PressureShape, const AV: bool, const TVF: bool>(
+        data: &DummyData,
         sums: &mut WallSums,
-        w: &WallParticle<'_>,
+        w: &WallParticle,
         i: &ParticleTerms,
     ) {
         let m_w = i.rest_density * w.volume;
-        let (p_w, rho_w) = (
-            w.boundaries.pressures[w.index],
-            w.boundaries.densities[w.index],
-        );
+        let (p_w, rho_w) = (data.pressures[w.index], data.densities[w.index]);
         let inv_rho_w = 1.0 / rho_w;
         let term_w = P::term(p_w, inv_rho_w);
         sums.pressure += (m_w * P::pair(i.term, term_w, inv_rho_w) * w.grad) * w.r;
@@ -754,8 +764,7 @@ impl WallForm for DummyLayers {
             sums.shift +=
                 (m_w * (i.inv_density * i.inv_density + inv_rho_w * inv_rho_w) * w.grad) * w.r;
         }
-        sums.viscous +=
-            (m_w * inv_rho_w * w.lap) * (w.boundaries.ghost_velocities[w.index] - i.velocity);
+        sums.viscous += (m_w * inv_rho_w * w.lap) * (data.ghost_velocities[w.index] - i.velocity);
         if AV {
             let approach = (i.velocity - w.velocity).dot(w.r);
             let a = artificial_viscosity(approach, w.d * w.d, w.smoothing, i.density + rho_w);
@@ -766,13 +775,24 @@ impl WallForm for DummyLayers {
     fn finish<P: PressureShape>(inv_density_i: f32) -> f32 {
         P::finish(inv_density_i)
     }
+    #[inline(always)]
+    fn viscous_scale(_data: &DummyData) -> f32 {
+        1.0
+    }
 }
 
 impl WallForm for AkinciSheet {
+    type Data = AkinciData;
+    #[inline]
+    fn data(b: &Boundaries) -> &AkinciData {
+        b.akinci()
+            .expect("an Akinci-sheet pass runs on an Akinci sheet")
+    }
     #[inline(always)]
     fn add<P: PressureShape, const AV: bool, const TVF: bool>(
+        _data: &AkinciData,
         sums: &mut WallSums,
-        w: &WallParticle<'_>,
+        w: &WallParticle,
         i: &ParticleTerms,
     ) {
         let m_w = i.rest_density * w.volume;
@@ -790,6 +810,10 @@ impl WallForm for AkinciSheet {
     fn finish<P: PressureShape>(_inv_density_i: f32) -> f32 {
         1.0
     }
+    #[inline(always)]
+    fn viscous_scale(data: &AkinciData) -> f32 {
+        data.viscous_scale()
+    }
 }
 
 fn wall_forces<G: GradientShape, P: PressureShape, W: WallForm, const AV: bool, const TVF: bool>(
@@ -801,6 +825,8 @@ fn wall_forces<G: GradientShape, P: PressureShape, W: WallForm, const AV: bool, 
 ) {
     let c = &fluid.constants;
     let b = walls.boundaries;
+    let data = W::data(b);
+    let viscous_scale = W::viscous_scale(data);
     for s in 0..out.acceleration.len() {
         let i = first + s;
         if !walls.near_wall[i] {
@@ -824,7 +850,6 @@ fn wall_forces<G: GradientShape, P: PressureShape, W: WallForm, const AV: bool, 
                 }
                 let t = support_fraction(d, c);
                 let wall = WallParticle {
-                    boundaries: b,
                     index,
                     r,
                     d,
@@ -835,11 +860,11 @@ fn wall_forces<G: GradientShape, P: PressureShape, W: WallForm, const AV: bool, 
                     no_slip,
                     smoothing: fluid.smoothing,
                 };
-                W::add::<P, AV, TVF>(&mut sums, &wall, &terms);
+                W::add::<P, AV, TVF>(data, &mut sums, &wall, &terms);
             },
         );
         out.acceleration[s] += -W::finish::<P>(inv_rho_i) * sums.pressure
-            + (k.viscosity * inv_rho_i * walls.viscous_scale) * sums.viscous
+            + (k.viscosity * inv_rho_i * viscous_scale) * sums.viscous
             + k.artificial * sums.artificial;
         if TVF {
             out.shift[s] += -k.background * sums.shift;
@@ -862,7 +887,6 @@ pub(crate) struct WallLoadInputs<'a> {
     pub viscosity: f32,
     /// `α c0` (m/s).
     pub artificial: f32,
-    pub viscous_scale: f32,
     pub constants: PairConstants,
     pub smoothing: f32,
 }
@@ -899,6 +923,8 @@ fn wall_loads<G: GradientShape, P: PressureShape, W: WallForm, const AV: bool>(
 ) -> Vec<[Vec2; 2]> {
     let b = inputs.boundaries;
     let c = &inputs.constants;
+    let data = W::data(b);
+    let viscous_scale = W::viscous_scale(data);
     let mut loads = vec![[Vec2::ZERO; 2]; b.particle_count()];
     for i in 0..inputs.positions.len() {
         let density = inputs.densities[i];
@@ -916,7 +942,7 @@ fn wall_loads<G: GradientShape, P: PressureShape, W: WallForm, const AV: bool>(
             rest_density: inputs.rest_density,
         };
         let finish = W::finish::<P>(inv_rho_i);
-        let viscous = inputs.viscosity * inv_rho_i * inputs.viscous_scale;
+        let viscous = inputs.viscosity * inv_rho_i * viscous_scale;
         b.for_each_near(
             inputs.positions[i],
             |index, r, d, volume, velocity, no_slip| {
@@ -925,7 +951,6 @@ fn wall_loads<G: GradientShape, P: PressureShape, W: WallForm, const AV: bool>(
                 }
                 let t = support_fraction(d, c);
                 let wall = WallParticle {
-                    boundaries: b,
                     index,
                     r,
                     d,
@@ -937,7 +962,7 @@ fn wall_loads<G: GradientShape, P: PressureShape, W: WallForm, const AV: bool>(
                     smoothing: inputs.smoothing,
                 };
                 let mut sums = WallSums::default();
-                W::add::<P, AV, false>(&mut sums, &wall, &terms);
+                W::add::<P, AV, false>(data, &mut sums, &wall, &terms);
                 let load = &mut loads[index];
                 load[0] += inputs.mass * finish * sums.pressure;
                 load[1] -=

@@ -335,7 +335,6 @@ impl Wcsph {
             near_wall: &world.near_wall,
             pairs: &world.wall_pairs,
             rest_density: p.rest_density,
-            viscous_scale: world.boundaries.viscous_scale(),
         };
         force_passes(
             (self.force_pass, self.wall_pass),

@@ -168,12 +168,6 @@ pub struct Boundaries {
     velocities: Vec<Vec2>,
     /// Akinci volume ψ_b, or a dummy particle's volume (m², per metre of depth).
     volumes: Vec<f32>,
-    /// A dummy particle's volume and its edge's length as laid out: on a
-    /// caller-driven (deforming) wall the particles spread or bunch with
-    /// their edge, and their volumes scale with its length so the wall keeps
-    /// standing for the same solid.
-    laid_volumes: Vec<f32>,
-    laid_lengths: Vec<f32>,
     /// No-slip factor of the wall each particle belongs to.
     no_slip: Vec<f32>,
     /// The region a particle serves: fluid at `x` interacts with wall
@@ -187,19 +181,57 @@ pub struct Boundaries {
     sides: Vec<[(Vec2, f32); 3]>,
     /// Wall acceleration at each particle (m/s²; prescribed motions only).
     accelerations: Vec<Vec2>,
-    /// Dummy-particle pressure (Pa), density (kg/m³) and ghost velocity (m/s),
-    /// extrapolated from the fluid every evaluation ([`WallModel::Dummy`]).
-    pub(crate) pressures: Vec<f32>,
-    pub(crate) densities: Vec<f32>,
-    pub(crate) ghost_velocities: Vec<Vec2>,
-    model: WallModel,
+    /// What the wall model keeps of its own.
+    model: ModelData,
     grid: Grid,
     kernel: Kernel<Poly6, f32, 2>,
     contact_distance: f32,
-    /// The calibration γ of the Akinci volumes.
+}
+
+/// The data of one wall model, beside the wall particles every model shares
+/// (positions, velocities, volumes, sides): the passes of a model read it
+/// through their [`crate::passes`] wall form, matched once per pass.
+#[derive(Clone, Debug)]
+pub(crate) enum ModelData {
+    /// [`WallModel::Dummy`].
+    Dummy(DummyData),
+    /// [`WallModel::Akinci`].
+    Akinci(AkinciData),
+}
+
+/// The dummy layers' own data: the state extrapolated from the fluid every
+/// evaluation, and the volumes and edge lengths as laid out.
+#[derive(Clone, Debug)]
+pub(crate) struct DummyData {
+    /// Pressure (Pa) of each dummy particle.
+    pub(crate) pressures: Vec<f32>,
+    /// Density (kg/m³), by the inverse equation of state of the pressure.
+    pub(crate) densities: Vec<f32>,
+    /// Ghost velocity (m/s) for the no-slip viscosity.
+    pub(crate) ghost_velocities: Vec<Vec2>,
+    /// A particle's volume and its edge's length as laid out: on a
+    /// caller-driven (deforming) wall the particles spread or bunch with
+    /// their edge, and their volumes scale with its length so the wall keeps
+    /// standing for the same solid.
+    laid_volumes: Vec<f32>,
+    laid_lengths: Vec<f32>,
+}
+
+/// The Akinci sheet's own data: its two calibrations.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct AkinciData {
+    /// The calibration γ of the volumes `ψ_b = γ / Σ_k W_bk`.
     volume_scale: f32,
     /// The calibration of the wall term of the viscosity force.
     viscous_scale: f32,
+}
+
+impl AkinciData {
+    /// The calibration of the wall term of the viscosity force
+    /// ([`flat_wall_viscous_calibration`]).
+    pub(crate) fn viscous_scale(&self) -> f32 {
+        self.viscous_scale
+    }
 }
 
 impl Boundaries {
@@ -283,15 +315,6 @@ impl Boundaries {
             keep[k - 1]
         });
         let count = anchors.len();
-        let volume_scale = match model {
-            WallModel::Akinci => flat_wall_calibration(
-                particle_spacing,
-                support_radius,
-                particle_mass,
-                rest_density,
-            ),
-            WallModel::Dummy => 1.0,
-        };
         let no_slip = anchors
             .iter()
             .map(|a| walls[a.wall as usize].no_slip)
@@ -303,13 +326,39 @@ impl Boundaries {
             .iter()
             .map(|s| fluid_volume * s / particle_spacing)
             .collect();
-        let laid_lengths = anchors
-            .iter()
-            .map(|a| {
-                let (p, q) = walls[a.wall as usize].edge(a.edge as usize);
-                p.distance(q)
-            })
-            .collect();
+        let model_data = match model {
+            WallModel::Dummy => ModelData::Dummy(DummyData {
+                pressures: vec![0.0; count],
+                densities: vec![rest_density; count],
+                ghost_velocities: vec![Vec2::ZERO; count],
+                laid_volumes: volumes.clone(),
+                laid_lengths: anchors
+                    .iter()
+                    .map(|a| {
+                        let (p, q) = walls[a.wall as usize].edge(a.edge as usize);
+                        p.distance(q)
+                    })
+                    .collect(),
+            }),
+            WallModel::Akinci => {
+                let volume_scale = flat_wall_calibration(
+                    particle_spacing,
+                    support_radius,
+                    particle_mass,
+                    rest_density,
+                );
+                ModelData::Akinci(AkinciData {
+                    volume_scale,
+                    viscous_scale: flat_wall_viscous_calibration(
+                        particle_spacing,
+                        support_radius,
+                        particle_mass,
+                        rest_density,
+                        volume_scale,
+                    ),
+                })
+            }
+        };
         let sides = anchors
             .iter()
             .map(|a| {
@@ -330,37 +379,17 @@ impl Boundaries {
             anchors,
             positions: vec![Vec2::ZERO; count],
             velocities: vec![Vec2::ZERO; count],
-            laid_volumes: if model == WallModel::Dummy {
-                volumes.clone()
-            } else {
-                Vec::new()
-            },
-            laid_lengths,
             volumes,
             no_slip,
             sides,
             accelerations: vec![Vec2::ZERO; count],
-            pressures: vec![0.0; count],
-            densities: vec![rest_density; count],
-            ghost_velocities: vec![Vec2::ZERO; count],
-            model,
+            model: model_data,
             grid: Grid::new(GridConfig {
                 out_of_bounds: OutOfBounds::Clamp,
                 ..grid_config
             })?,
             kernel: Kernel::new(support_radius),
             contact_distance: 0.25 * particle_spacing,
-            volume_scale,
-            viscous_scale: match model {
-                WallModel::Akinci => flat_wall_viscous_calibration(
-                    particle_spacing,
-                    support_radius,
-                    particle_mass,
-                    rest_density,
-                    volume_scale,
-                ),
-                WallModel::Dummy => 1.0,
-            },
         };
         boundaries.update(0.0)?;
         Ok(boundaries)
@@ -370,7 +399,6 @@ impl Boundaries {
     /// from the walls' current vertices.
     fn update(&mut self, t: f32) -> Result<(), SolverError> {
         let walls = &self.walls;
-        let dummy = self.model == WallModel::Dummy;
         self.anchors
             .par_iter()
             .zip(
@@ -411,32 +439,40 @@ impl Boundaries {
                 }
             });
         self.grid.rebuild(&self.positions)?;
-        if dummy {
-            let (anchors, laid, lengths) = (&self.anchors, &self.laid_volumes, &self.laid_lengths);
-            self.volumes
-                .par_iter_mut()
-                .enumerate()
-                .for_each(|(b, volume)| {
-                    let anchor = anchors[b];
-                    let wall = &walls[anchor.wall as usize];
-                    if wall.motion == WallMotion::Kinematic && lengths[b] > 0.0 {
-                        let (p, q) = wall.edge(anchor.edge as usize);
-                        *volume = laid[b] * p.distance(q) / lengths[b];
-                    }
-                });
-            return Ok(());
+        match &self.model {
+            ModelData::Dummy(dummy) => {
+                let (anchors, laid, lengths) =
+                    (&self.anchors, &dummy.laid_volumes, &dummy.laid_lengths);
+                self.volumes
+                    .par_iter_mut()
+                    .enumerate()
+                    .for_each(|(b, volume)| {
+                        let anchor = anchors[b];
+                        let wall = &walls[anchor.wall as usize];
+                        if wall.motion == WallMotion::Kinematic && lengths[b] > 0.0 {
+                            let (p, q) = wall.edge(anchor.edge as usize);
+                            *volume = laid[b] * p.distance(q) / lengths[b];
+                        }
+                    });
+            }
+            ModelData::Akinci(akinci) => {
+                let (grid, positions, kernel, scale) = (
+                    &self.grid,
+                    &self.positions,
+                    &self.kernel,
+                    akinci.volume_scale,
+                );
+                let h = kernel.support_radius();
+                self.volumes
+                    .par_iter_mut()
+                    .enumerate()
+                    .for_each(|(b, volume)| {
+                        let mut sum = 0.0;
+                        grid.for_each_neighbor(positions, b, h, |_, _, r| sum += kernel.value(r));
+                        *volume = scale / sum;
+                    });
+            }
         }
-        let (grid, positions, kernel, scale) =
-            (&self.grid, &self.positions, &self.kernel, self.volume_scale);
-        let h = kernel.support_radius();
-        self.volumes
-            .par_iter_mut()
-            .enumerate()
-            .for_each(|(b, volume)| {
-                let mut sum = 0.0;
-                grid.for_each_neighbor(positions, b, h, |_, _, r| sum += kernel.value(r));
-                *volume = scale / sum;
-            });
         Ok(())
     }
 
@@ -521,13 +557,19 @@ impl Boundaries {
     /// The calibration factor γ of the Akinci wall volumes (see the module
     /// docs); 1 for dummy walls.
     pub fn volume_scale(&self) -> f32 {
-        self.volume_scale
+        match &self.model {
+            ModelData::Akinci(a) => a.volume_scale,
+            ModelData::Dummy(_) => 1.0,
+        }
     }
 
     /// The calibration factor of the Akinci wall term of the viscosity force
     /// (see [`flat_wall_viscous_calibration`]); 1 for dummy walls.
     pub fn viscous_scale(&self) -> f32 {
-        self.viscous_scale
+        match &self.model {
+            ModelData::Akinci(a) => a.viscous_scale,
+            ModelData::Dummy(_) => 1.0,
+        }
     }
 
     /// The contact distance r_c (m) the collision keeps particles at.
@@ -614,21 +656,44 @@ impl Boundaries {
         (a.wall as usize, a.edge as usize)
     }
 
-    /// Dummy-particle densities (kg/m³) and no-slip ghost velocities (m/s),
-    /// as extrapolated for the last step.
-    pub fn dummy_state(&self) -> (&[f32], &[Vec2]) {
-        (&self.densities, &self.ghost_velocities)
+    /// The dummy particles' pressures (Pa), densities (kg/m³) and no-slip
+    /// ghost velocities (m/s), as extrapolated for the last step; `None`
+    /// for the Akinci sheet, which has no state of its own.
+    pub fn dummy_state(&self) -> Option<(&[f32], &[f32], &[Vec2])> {
+        self.dummy()
+            .map(|d| (&d.pressures[..], &d.densities[..], &d.ghost_velocities[..]))
     }
 
     /// The wall model.
     pub fn model(&self) -> WallModel {
-        self.model
+        match &self.model {
+            ModelData::Dummy(_) => WallModel::Dummy,
+            ModelData::Akinci(_) => WallModel::Akinci,
+        }
     }
 
-    /// Dummy-particle pressures (Pa), as extrapolated for the last step
-    /// (zero for the Akinci model).
-    pub fn pressures(&self) -> &[f32] {
-        &self.pressures
+    /// The dummy layers' data, if the walls are dummy layers.
+    pub(crate) fn dummy(&self) -> Option<&DummyData> {
+        match &self.model {
+            ModelData::Dummy(d) => Some(d),
+            ModelData::Akinci(_) => None,
+        }
+    }
+
+    /// [`Self::dummy`], to overwrite.
+    pub(crate) fn dummy_mut(&mut self) -> Option<&mut DummyData> {
+        match &mut self.model {
+            ModelData::Dummy(d) => Some(d),
+            ModelData::Akinci(_) => None,
+        }
+    }
+
+    /// The Akinci sheet's data, if the walls are one.
+    pub(crate) fn akinci(&self) -> Option<&AkinciData> {
+        match &self.model {
+            ModelData::Akinci(a) => Some(a),
+            ModelData::Dummy(_) => None,
+        }
     }
 
     /// Fills the dummy particles' pressure, density and ghost velocity from
@@ -648,9 +713,9 @@ impl Boundaries {
         density_of: impl Fn(f32) -> f32 + Sync,
         rest_density: f32,
     ) {
-        if self.model != WallModel::Dummy {
+        let ModelData::Dummy(dummy) = &mut self.model else {
             return;
-        }
+        };
         let (positions, velocities, accelerations, sides, no_slip) = (
             &self.positions,
             &self.velocities,
@@ -659,10 +724,11 @@ impl Boundaries {
             &self.no_slip,
         );
         let h = self.kernel.support_radius();
-        self.pressures
+        dummy
+            .pressures
             .par_iter_mut()
-            .zip(self.densities.par_iter_mut())
-            .zip(self.ghost_velocities.par_iter_mut())
+            .zip(dummy.densities.par_iter_mut())
+            .zip(dummy.ghost_velocities.par_iter_mut())
             .enumerate()
             .for_each(|(b, ((pressure, density), ghost))| {
                 let load = body - accelerations[b];

@@ -207,7 +207,7 @@ fn reference_forces(s: &Solver, i: usize) -> ([DVec2; 3], [f64; 3]) {
         }
     }
     let b = &s.world.boundaries;
-    let dummy = b.model() == WallModel::Dummy;
+    let dummy = b.dummy_state();
     b.for_each_near(xi, |w, r, d, volume, vb, no_slip| {
         if d <= 0.0 {
             return;
@@ -216,8 +216,8 @@ fn reference_forces(s: &Solver, i: usize) -> ([DVec2; 3], [f64; 3]) {
         let grad = gradient(d);
         let lap = viscosity_laplacian(t, &c);
         let m_w = p.rest_density * volume;
-        if dummy {
-            let (p_w, rho_w) = (b.pressures[w], b.densities[w]);
+        if let Some((pressures, densities, ghosts)) = dummy {
+            let (p_w, rho_w) = (pressures[w], densities[w]);
             let pressure = if symmetric {
                 p_i / (rho_i * rho_i) + p_w / (rho_w * rho_w)
             } else {
@@ -227,7 +227,7 @@ fn reference_forces(s: &Solver, i: usize) -> ([DVec2; 3], [f64; 3]) {
             add(
                 0,
                 &mut acc,
-                (mu / rho_i) * m_w / rho_w * lap * (b.ghost_velocities[w] - vi),
+                (mu / rho_i) * m_w / rho_w * lap * (ghosts[w] - vi),
             );
             if p.artificial_viscosity > 0.0 {
                 let approach = (vi - vb).dot(r).min(0.0);
@@ -327,13 +327,10 @@ fn check(s: &mut Solver, label: &str) {
         );
     }
     let walls = &s.world.boundaries;
-    if walls.model() == WallModel::Dummy {
+    if let Some((pressures, _, ghosts)) = walls.dummy_state() {
         for b in 0..walls.particle_count() {
             let ((pressure, ghost), (p_scale, v_scale)) = reference_wall_state(s, b);
-            let (got_p, got_v) = (
-                f64::from(walls.pressures[b]),
-                walls.ghost_velocities[b].as_dvec2(),
-            );
+            let (got_p, got_v) = (f64::from(pressures[b]), ghosts[b].as_dvec2());
             assert!(
                 (got_p - pressure).abs() <= 1e-5 * p_scale + 1e-9,
                 "{label}: pressure of wall particle {b}: fast {got_p}, reference {pressure}"
