@@ -109,8 +109,12 @@ fn settle_and_probe(
 pub(super) fn run(settings: &Settings, backend: Backend<'_>) -> Result<Vec<Row>, CaseError> {
     let case = &backend.case("hydrostatic");
     let dir = settings.case_dir(&backend.folder("hydrostatic"));
+    // Settled means settled: the quick tank's worst probe still falls by
+    // about 0.03 % of ρ0gH per 0.1 s at 6 s (5.13 % at 5.8 s, 5.07 % at 6 s,
+    // 4.81 % at 7 s) and levels off by 8 s (4.73 % at 8 s, 4.77 % at 10 s),
+    // so it settles as long as the full tank does.
     let (width, depth, dx, settle) = if settings.quick {
-        (0.5, 0.5, 0.025, 6.0)
+        (0.5, 0.5, 0.025, 8.0)
     } else {
         (1.0, 1.0, 0.02, 8.0)
     };
