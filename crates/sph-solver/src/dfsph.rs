@@ -53,11 +53,11 @@ use crate::dfsph_passes::{self, DfsphPasses};
 use crate::error::SolverError;
 use crate::pairs::PairConstants;
 use crate::params::{DfsphParameters, FluidParameters, TimeStepLimit};
+use crate::passes::WallDensity;
 use crate::passes::{
     FluidCoefficients, FluidDensityPass, FluidForcePass, FluidInputs, WallForcePass, WallInputs,
     select_density_pass, select_force_pass, select_wall_pass,
 };
-use crate::passes::{FluidFields, WallDensity};
 use crate::scheme::Scheme;
 use crate::solver::World;
 use crate::state::StepStats;
@@ -834,34 +834,28 @@ impl Dfsph {
             }
         }
         let sc = &mut self.scratch;
-        if world.boundaries.model() == WallModel::Dummy {
-            let fluid = FluidFields {
-                grid: &world.grid,
-                velocity_x: &sc.vx,
-                velocity_y: &sc.vy,
-                density: &sc.density,
-                inv_density: &sc.inv_density,
-                pressure: &sc.zeros,
-                constants: self.pair_constants,
-            };
-            world.boundaries.extrapolate(
-                &fluid,
-                p.gravity + world.body_force,
-                p.clamp_negative_pressure,
-                |pressure| p.density_from_pressure(pressure),
-                p.rest_density,
-            );
-        }
+        // Zero pressures: the extrapolation passes the ghost velocities on,
+        // the force passes the viscosity.
         let inputs = FluidInputs {
             grid: &world.grid,
             velocity_x: &sc.vx,
             velocity_y: &sc.vy,
+            pressure: &sc.zeros,
             pressure_term: &sc.zeros,
             inv_density: &sc.inv_density,
             density: &sc.density,
             constants: self.pair_constants,
             smoothing: 0.5 * p.support_radius(),
         };
+        if world.boundaries.model() == WallModel::Dummy {
+            world.boundaries.extrapolate(
+                &inputs,
+                p.gravity + world.body_force,
+                p.clamp_negative_pressure,
+                |pressure| p.density_from_pressure(pressure),
+                p.rest_density,
+            );
+        }
         let coefficients = FluidCoefficients {
             body: p.gravity + world.body_force,
             mass: world.mass,

@@ -170,13 +170,16 @@ impl WallDensity {
     }
 }
 
-/// What the fluid force pass reads, all in slot order and padded by
-/// [`sph_spatial::SLOT_PADDING`] finite entries (positions come from the grid).
+/// What the fluid force pass and the dummy walls' extrapolation read, all in
+/// slot order and padded by [`sph_spatial::SLOT_PADDING`] finite entries
+/// (positions come from the grid).
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct FluidInputs<'a> {
     pub grid: &'a Grid,
     pub velocity_x: &'a [f32],
     pub velocity_y: &'a [f32],
+    /// Pressure (Pa; the extrapolation).
+    pub pressure: &'a [f32],
     /// The pressure form's per-particle term ([`PressureShape::term`]).
     pub pressure_term: &'a [f32],
     pub inv_density: &'a [f32],
@@ -487,19 +490,6 @@ pub(crate) fn fluid_sums<
     }
 }
 
-/// The fluid as the wall extrapolation reads it: slot order, padded by
-/// [`sph_spatial::SLOT_PADDING`] finite entries (positions from the grid).
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct FluidFields<'a> {
-    pub grid: &'a Grid,
-    pub velocity_x: &'a [f32],
-    pub velocity_y: &'a [f32],
-    pub density: &'a [f32],
-    pub inv_density: &'a [f32],
-    pub pressure: &'a [f32],
-    pub constants: PairConstants,
-}
-
 /// One dummy wall particle's sums over the fluid on the side it serves,
 /// by poly6 weights `W`: `Σ W`, `Σ (p_j + φ_j ρ_j load·r) W` and `Σ W v_j`
 /// (`r = x_b − x_j`, `φ_j = clamp(p_j head_scale/ρ_j, 0, 1)`; see
@@ -526,7 +516,7 @@ pub(crate) struct ExtrapolationPoint {
 /// [`ExtrapolationSums`] of one wall particle over the fluid in its 3 × 3
 /// cells, lane by lane as the fluid passes run.
 pub(crate) fn extrapolation_sums(
-    fluid: &FluidFields<'_>,
+    fluid: &FluidInputs<'_>,
     point: &ExtrapolationPoint,
 ) -> ExtrapolationSums {
     #[cfg(target_arch = "x86_64")]
@@ -543,7 +533,7 @@ pub(crate) fn extrapolation_sums(
 #[allow(unsafe_code)]
 #[target_feature(enable = "avx,avx2,fma")]
 unsafe fn extrapolation_sums_avx(
-    fluid: &FluidFields<'_>,
+    fluid: &FluidInputs<'_>,
     point: &ExtrapolationPoint,
 ) -> ExtrapolationSums {
     extrapolation_sums_impl::<crate::lanes::avx::Avx8>(fluid, point)
@@ -551,7 +541,7 @@ unsafe fn extrapolation_sums_avx(
 
 #[inline(always)]
 fn extrapolation_sums_impl<L: Lanes>(
-    fluid: &FluidFields<'_>,
+    fluid: &FluidInputs<'_>,
     point: &ExtrapolationPoint,
 ) -> ExtrapolationSums {
     let grid = fluid.grid;
@@ -1051,6 +1041,7 @@ mod tests {
             grid: &grid,
             velocity_x: &f[0],
             velocity_y: &f[1],
+            pressure: &f[2],
             pressure_term: &f[2],
             inv_density: &f[3],
             density: &f[4],

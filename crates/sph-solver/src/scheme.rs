@@ -19,11 +19,11 @@ use crate::boundary::WallModel;
 use crate::error::SolverError;
 use crate::pairs::PairConstants;
 use crate::params::{FluidParameters, FluidScheme, Integrator};
+use crate::passes::WallDensity;
 use crate::passes::{
     FluidCoefficients, FluidDensityPass, FluidForcePass, FluidInputs, FluidOutputs, WallForcePass,
     WallInputs, pressure_term, select_density_pass, select_force_pass, select_wall_pass,
 };
-use crate::passes::{FluidFields, WallDensity};
 use crate::solver::{Held, World};
 use crate::state::StepStats;
 
@@ -72,6 +72,27 @@ struct ForceScratch {
     pressure_term: Vec<f32>,
     inv_density: Vec<f32>,
     density: Vec<f32>,
+}
+
+impl ForceScratch {
+    /// The filled arrays as the passes read them ([`Wcsph::fill_force_inputs`]).
+    fn inputs<'a>(
+        &'a self,
+        grid: &'a sph_spatial::Grid,
+        constants: PairConstants,
+    ) -> FluidInputs<'a> {
+        FluidInputs {
+            grid,
+            velocity_x: &self.velocity_x,
+            velocity_y: &self.velocity_y,
+            pressure: &self.pressure,
+            pressure_term: &self.pressure_term,
+            inv_density: &self.inv_density,
+            density: &self.density,
+            constants,
+            smoothing: 0.5 * constants.h,
+        }
+    }
 }
 
 /// Weakly compressible SPH: density by summation, pressure from the
@@ -221,16 +242,7 @@ impl Wcsph {
         self.fill_force_inputs(world);
         let p = &world.parameters;
         if world.boundaries.model() == WallModel::Dummy {
-            let soa = &self.soa;
-            let fluid = FluidFields {
-                grid: &world.grid,
-                velocity_x: &soa.velocity_x,
-                velocity_y: &soa.velocity_y,
-                density: &soa.density,
-                inv_density: &soa.inv_density,
-                pressure: &soa.pressure,
-                constants: self.pair_constants,
-            };
+            let fluid = self.soa.inputs(&world.grid, self.pair_constants);
             world.boundaries.extrapolate(
                 &fluid,
                 p.gravity + world.body_force,
@@ -310,17 +322,7 @@ impl Wcsph {
             self.drift = Vec::new();
             self.shift = Vec::new();
         }
-        let soa = &self.soa;
-        let inputs = FluidInputs {
-            grid: &world.grid,
-            velocity_x: &soa.velocity_x,
-            velocity_y: &soa.velocity_y,
-            pressure_term: &soa.pressure_term,
-            inv_density: &soa.inv_density,
-            density: &soa.density,
-            constants: self.pair_constants,
-            smoothing: 0.5 * p.support_radius(),
-        };
+        let inputs = self.soa.inputs(&world.grid, self.pair_constants);
         let coefficients = FluidCoefficients {
             body: p.gravity + world.body_force,
             mass: world.mass,

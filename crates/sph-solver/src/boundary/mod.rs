@@ -62,7 +62,7 @@ use sph_kernels::{Kernel, Poly6};
 use sph_spatial::{Grid, GridConfig, OutOfBounds};
 
 use crate::error::SolverError;
-use crate::passes::{ExtrapolationPoint, FluidFields, extrapolation_sums};
+use crate::passes::{ExtrapolationPoint, FluidInputs, extrapolation_sums};
 
 /// Where a wall particle sits: wall, edge, parameter along the edge (outside
 /// [0, 1] for the corner particles of a dummy layer), and offset along the
@@ -707,7 +707,7 @@ impl Boundaries {
     /// ([`extrapolation_sums`], SIMD lanes over the fluid grid's cell spans).
     pub(crate) fn extrapolate(
         &mut self,
-        fluid: &FluidFields<'_>,
+        fluid: &FluidInputs<'_>,
         body: Vec2,
         clamp: bool,
         density_of: impl Fn(f32) -> f32 + Sync,
