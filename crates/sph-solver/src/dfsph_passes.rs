@@ -1,7 +1,7 @@
 //! The fluid–fluid pair loops of the DFSPH scheme ([`crate::dfsph`]), laid
 //! out as the WCSPH passes are ([`crate::passes`]): particles in the grid's
 //! slot order, the 3 × 3 cells around a particle read as contiguous slot
-//! spans, [`LANES`] candidates at a time, every lane with its own running
+//! spans, [`LANES`](crate::lanes::LANES) candidates at a time, every lane with its own running
 //! sum, the lanes added in a fixed order. Each pass is a per-particle gather
 //! (it writes only its own particle's sum), so the result does not depend
 //! on the thread count, and the AVX and portable lanes give the same bits.
@@ -16,7 +16,7 @@
 use glam::Vec2;
 use sph_spatial::{CellSpans, Grid};
 
-use crate::lanes::{F8, LANES, Lanes};
+use crate::lanes::{F8, Lanes, span_chunks};
 use crate::pairs::{GradientShape, PairConstants, Poly6Shape, Wendland, support_fraction};
 use crate::params::{DensityKernel, FluidParameters};
 
@@ -62,10 +62,11 @@ fn wall_gradient<G: GradientShape>(d: f32, c: &PairConstants) -> f32 {
     G::factor(d * d, d, support_fraction(d, c), 1.0, c)
 }
 
-/// Runs `$body` once per chunk of [`LANES`] candidates of slot `$i`'s spans,
+/// Runs `$body` once per chunk of [`LANES`](crate::lanes::LANES) candidates of slot `$i`'s spans,
 /// with `$j` the chunk's first slot, `$dx`, `$dy` the lanes' `x_i − x_j`,
 /// `$r2` their squared distance and `$grad` the gradient factor (zero out of
-/// the support and on masked lanes). A macro, not a closure, so that the body
+/// the support and on masked lanes), the full chunks and the masked last one
+/// as [`span_chunks`] runs them. A macro, not a closure, so that the body
 /// is compiled with the AVX features of the pass that expands it.
 macro_rules! for_each_chunk {
     ($L:ty, $G:ty, $grid:expr, $c:expr, $i:expr, $spans:expr,
@@ -77,24 +78,20 @@ macro_rules! for_each_chunk {
                 <$L>::splat(ys[$i] - span.shift.y),
             );
             let (start, len) = (span.start as usize, (span.end - span.start) as usize);
-            let full = len - len % LANES;
-            let mut k = 0;
-            while k < len {
-                let mask = if k < full {
-                    <$L>::splat(1.0)
-                } else {
-                    <$L>::mask(len - k)
-                };
-                let $j = start + k;
-                let $dx = qx - <$L>::load(xs, $j);
-                let $dy = qy - <$L>::load(ys, $j);
-                let $r2 = $dx * $dx + $dy * $dy;
-                let r = $r2.sqrt();
-                let t = support_fraction(r, $c) * mask;
-                let $grad = <$G>::factor($r2, r, t, mask, $c);
-                $body
-                k += LANES;
+            macro_rules! chunk {
+                ($k:expr, $mask:expr) => {{
+                    let mask = $mask;
+                    let $j = start + $k;
+                    let $dx = qx - <$L>::load(xs, $j);
+                    let $dy = qy - <$L>::load(ys, $j);
+                    let $r2 = $dx.mul_add($dx, $dy * $dy);
+                    let r = $r2.sqrt();
+                    let t = support_fraction(r, $c) * mask;
+                    let $grad = <$G>::factor($r2, r, t, mask, $c);
+                    $body
+                }};
             }
+            span_chunks!($L, len, chunk);
         }
     }};
 }
@@ -156,9 +153,9 @@ pass!(
             let zero = L::splat(0.0);
             let (mut gx, mut gy, mut ss) = (zero, zero, zero);
             for_each_chunk!(L, G, grid, c, i, cached.1, |_j, dx, dy, r2, grad| {
-                gx += grad * dx;
-                gy += grad * dy;
-                ss += grad * grad * r2;
+                gx = grad.mul_add(dx, gx);
+                gy = grad.mul_add(dy, gy);
+                ss = (grad * grad).mul_add(r2, ss);
             });
             *g = Vec2::new(gx.sum(), gy.sum());
             *s2 = ss.sum();
@@ -188,7 +185,7 @@ pass!(
             let mut acc = L::splat(0.0);
             for_each_chunk!(L, G, grid, c, i, cached.1, |j, dx, dy, _r2, grad| {
                 let (dvx, dvy) = (vxi - L::load(vx, j), vyi - L::load(vy, j));
-                acc += grad * (dvx * dx + dvy * dy);
+                acc = grad.mul_add(dvx.mul_add(dx, dvy * dy), acc);
             });
             *out = acc.sum();
         }
@@ -217,8 +214,8 @@ pass!(
             let (mut ax, mut ay) = (zero, zero);
             for_each_chunk!(L, G, grid, c, i, cached.1, |j, dx, dy, _r2, grad| {
                 let w = (ki + L::load(k, j)) * grad;
-                ax += w * dx;
-                ay += w * dy;
+                ax = w.mul_add(dx, ax);
+                ay = w.mul_add(dy, ay);
             });
             *out = Vec2::new(ax.sum(), ay.sum());
         }

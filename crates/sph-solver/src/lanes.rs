@@ -25,6 +25,28 @@ use core::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
 /// Lanes per [`F8`].
 pub const LANES: usize = 8;
 
+/// Runs `$chunk!(k, mask)` for every chunk of [`LANES`] candidates of a
+/// span of `$len`, `k` the chunk's offset: the full chunks with the
+/// constant mask 1 (the multiplications by it fold away, and x · 1 = x, so
+/// the bits are those of a real mask), then the partial last chunk with its
+/// real mask ([`Lanes::mask`]). A macro, so that the chunks are compiled with
+/// the features of the pass that expands it.
+macro_rules! span_chunks {
+    ($L:ty, $len:expr, $chunk:ident) => {{
+        let len: usize = $len;
+        let full = len - len % $crate::lanes::LANES;
+        let mut k = 0;
+        while k < full {
+            $chunk!(k, <$L as $crate::lanes::Real>::splat(1.0));
+            k += $crate::lanes::LANES;
+        }
+        if k < len {
+            $chunk!(k, <$L as $crate::lanes::Lanes>::mask(len - k));
+        }
+    }};
+}
+pub(crate) use span_chunks;
+
 /// Eight `f32` lanes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(32))]

@@ -27,7 +27,7 @@ use glam::Vec2;
 use sph_spatial::{CellSpans, Grid};
 
 use crate::boundary::{AkinciData, Boundaries, DummyData, WallPair, WallPairs};
-use crate::lanes::{F8, LANES, Lanes};
+use crate::lanes::{F8, LANES, Lanes, span_chunks};
 use crate::pairs::{
     DensityShape, GradientShape, MullerForm, PairConstants, Poly6Shape, PressureShape, SpikyShape,
     SymmetricForm, Wendland, artificial_viscosity, poly6_weight, support_fraction,
@@ -109,15 +109,7 @@ fn fluid_density_impl<L: Lanes, K: DensityShape>(
                     acc += K::weight(r2, t, mask, c);
                 }};
             }
-            let full = len - len % LANES;
-            let mut k = 0;
-            while k < full {
-                chunk!(k, L::splat(1.0));
-                k += LANES;
-            }
-            if k < len {
-                chunk!(k, L::mask(len - k));
-            }
+            span_chunks!(L, len, chunk);
         }
         *out = acc.sum();
     }
@@ -471,15 +463,7 @@ pub(crate) fn fluid_sums<
                 }
             }};
         }
-        let full = len - len % LANES;
-        let mut k = 0;
-        while k < full {
-            chunk!(k, L::splat(1.0));
-            k += LANES;
-        }
-        if k < len {
-            chunk!(k, L::mask(len - k));
-        }
+        span_chunks!(L, len, chunk);
     }
     let v = |x: L, y: L| Vec2::new(x.sum(), y.sum());
     FluidSums {
@@ -598,15 +582,7 @@ fn extrapolation_sums_impl<L: Lanes>(
                 vy = w.mul_add(L::load(wvy, k), vy);
             }};
         }
-        let full = len - len % LANES;
-        let mut k = 0;
-        while k < full {
-            chunk!(k, L::splat(1.0));
-            k += LANES;
-        }
-        if k < len {
-            chunk!(k, L::mask(len - k));
-        }
+        span_chunks!(L, len, chunk);
     }
     ExtrapolationSums {
         weight: weight.sum(),
