@@ -273,10 +273,10 @@ pub fn report(file: &SceneFile, sim: &mut dyn Scenario) -> Vec<String> {
         }
         // The spacing range is measured at the default viscosity; at the
         // range's lower end the coarsest spacings are noisier.
-        let nu = heart.blood.viscosity;
-        if nu < 2e-5 * (1.0 - 1e-6) && f64::from(p.particle_spacing) > 1.2e-3 * (1.0 + 1e-6) {
+        let (nu, default_nu) = (heart.blood.viscosity, defaults.kinematic_viscosity);
+        if nu < default_nu * (1.0 - 1e-6) && f64::from(p.particle_spacing) > 1.2e-3 * (1.0 + 1e-6) {
             lines.push(format!(
-                "warning: `heart.blood.viscosity` = {nu} m²/s below the default 2e-5 at dx = {} m: 1e-5 at 1.5 mm reached a largest density error of 3.35 % (target 3 %; 2.6 % at 1.2 mm, docs/heart.md §11)",
+                "warning: `heart.blood.viscosity` = {nu} m²/s below the default {default_nu:e} at dx = {} m: 1e-5 at 1.5 mm reached a largest density error of 3.35 % (target 3 %; 2.6 % at 1.2 mm, docs/heart.md §11)",
                 p.particle_spacing
             ));
         }

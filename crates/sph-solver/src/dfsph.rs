@@ -48,7 +48,6 @@ use glam::Vec2;
 use rayon::prelude::*;
 use sph_spatial::SLOT_PADDING;
 
-use crate::boundary::WallModel;
 use crate::dfsph_passes::{self, DfsphPasses};
 use crate::error::SolverError;
 use crate::pairs::PairConstants;
@@ -847,15 +846,7 @@ impl Dfsph {
             constants: self.pair_constants,
             smoothing: 0.5 * p.support_radius(),
         };
-        if world.boundaries.model() == WallModel::Dummy {
-            world.boundaries.extrapolate(
-                &inputs,
-                p.gravity + world.body_force,
-                p.clamp_negative_pressure,
-                |pressure| p.density_from_pressure(pressure),
-                p.rest_density,
-            );
-        }
+        world.boundaries.extrapolate(&inputs, &p, world.body_force);
         let coefficients = FluidCoefficients {
             body: p.gravity + world.body_force,
             mass: world.mass,

@@ -14,8 +14,8 @@
 //! those features) and the portable [`F8`] otherwise; both give the same
 //! bits. Since each particle's sum has a fixed order the result does not
 //! depend on the thread count either. Products that are summed are fused
-//! multiply–adds (`mul_add`): one rounding instead of two, and about a
-//! sixth fewer instructions in the force pass.
+//! multiply–adds (`mul_add`): one rounding instead of two, and fewer
+//! instructions (BENCHMARKS.md has what that gave).
 //!
 //! Which formulas a pass uses is fixed by its type parameters: the density
 //! kernel, the pressure-gradient kernel, the pressure form and three

@@ -15,7 +15,6 @@ use glam::Vec2;
 use rayon::prelude::*;
 use sph_spatial::SLOT_PADDING;
 
-use crate::boundary::WallModel;
 use crate::error::SolverError;
 use crate::pairs::PairConstants;
 use crate::params::{FluidParameters, FluidScheme, Integrator};
@@ -240,17 +239,11 @@ impl Wcsph {
         // The fluid's final densities and pressures, in slot order: for the
         // wall extrapolation and the force passes.
         self.fill_force_inputs(world);
-        let p = &world.parameters;
-        if world.boundaries.model() == WallModel::Dummy {
-            let fluid = self.soa.inputs(&world.grid, self.pair_constants);
-            world.boundaries.extrapolate(
-                &fluid,
-                p.gravity + world.body_force,
-                p.clamp_negative_pressure,
-                |pressure| p.density_from_pressure(pressure),
-                p.rest_density,
-            );
-        }
+        // Dummy walls only (the Akinci sheet has no state to extrapolate).
+        let fluid = self.soa.inputs(&world.grid, self.pair_constants);
+        world
+            .boundaries
+            .extrapolate(&fluid, &world.parameters, world.body_force);
         check_densities(world, worst)
     }
 

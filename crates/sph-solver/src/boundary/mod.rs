@@ -705,17 +705,22 @@ impl Boundaries {
     /// the wall's no-slip factor. The sums run over the fluid particles
     /// within h of the wall particle on the side it serves
     /// ([`extrapolation_sums`], SIMD lanes over the fluid grid's cell spans).
+    /// `p`'s gravity plus `body_force` is the body force; `p`'s clamp and
+    /// equation of state set the pressure's floor and the density.
     pub(crate) fn extrapolate(
         &mut self,
         fluid: &FluidInputs<'_>,
-        body: Vec2,
-        clamp: bool,
-        density_of: impl Fn(f32) -> f32 + Sync,
-        rest_density: f32,
+        p: &crate::params::FluidParameters,
+        body_force: Vec2,
     ) {
         let ModelData::Dummy(dummy) = &mut self.model else {
             return;
         };
+        let (body, clamp, rest_density) = (
+            p.gravity + body_force,
+            p.clamp_negative_pressure,
+            p.rest_density,
+        );
         let (positions, velocities, accelerations, sides, no_slip) = (
             &self.positions,
             &self.velocities,
@@ -749,12 +754,12 @@ impl Boundaries {
                 let vb = velocities[b];
                 if sums.weight > 0.0 {
                     let inv = 1.0 / sums.weight;
-                    let mut p = sums.pressure * inv;
+                    let mut p_w = sums.pressure * inv;
                     if clamp {
-                        p = p.max(0.0);
+                        p_w = p_w.max(0.0);
                     }
-                    *pressure = p;
-                    *density = density_of(p);
+                    *pressure = p_w;
+                    *density = p.density_from_pressure(p_w);
                     *ghost = vb + no_slip[b] * (vb - sums.velocity * inv);
                 } else {
                     *pressure = 0.0;
