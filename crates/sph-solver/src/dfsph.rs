@@ -48,10 +48,10 @@ use glam::Vec2;
 use rayon::prelude::*;
 use sph_spatial::SLOT_PADDING;
 
-use crate::dfsph_passes::{self, DfsphPasses};
+use crate::dfsph_passes::{self, ChunkPairs, DfsphPasses};
 use crate::error::SolverError;
 use crate::pairs::PairConstants;
-use crate::params::{DfsphParameters, FluidParameters, TimeStepLimit};
+use crate::params::{DfsphParameters, FluidParameters, TimeStep, TimeStepLimit};
 use crate::passes::WallDensity;
 use crate::passes::{
     FluidCoefficients, FluidDensityPass, FluidForcePass, FluidInputs, WallForcePass, WallInputs,
@@ -128,6 +128,9 @@ struct Scratch {
     sums: Vec<Vec2>,
     /// Pair sums of the factor pass.
     squares: Vec<f32>,
+    /// Per chunk of [`CHUNK`] slots, the fluid neighbours and their kernel
+    /// gradients (listed by the factor pass, read by the solves).
+    pairs: Vec<ChunkPairs>,
     /// Whether a particle moves freely (not held).
     free: Vec<bool>,
     /// The velocity at the start of the step.
@@ -164,9 +167,6 @@ pub(crate) struct Dfsph {
     wall_pass: WallForcePass,
     passes: DfsphPasses,
     settings: DfsphParameters,
-    /// The scene's expected flow speed (m/s; 0 if it gives none): the
-    /// particle-speed limit uses at least this speed.
-    reference_speed: f32,
     scratch: Scratch,
     caps: Caps,
 }
@@ -179,9 +179,8 @@ struct Outcome {
 }
 
 impl Dfsph {
-    /// The scheme for `p` in a scene expecting flow speeds up to
-    /// `expected_speed`, with its passes selected.
-    pub(crate) fn new(p: &FluidParameters, expected_speed: f32) -> Self {
+    /// The scheme for `p`, with its passes selected.
+    pub(crate) fn new(p: &FluidParameters) -> Self {
         let h = p.support_radius();
         Self {
             wall_density: WallDensity::new(p),
@@ -191,11 +190,6 @@ impl Dfsph {
             wall_pass: select_wall_pass(p),
             passes: dfsph_passes::select(p),
             settings: p.dfsph,
-            reference_speed: if expected_speed.is_finite() {
-                expected_speed.max(0.0)
-            } else {
-                0.0
-            },
             scratch: Scratch::default(),
             caps: Caps::default(),
         }
@@ -211,7 +205,12 @@ impl Scheme for Dfsph {
         self.evaluate_all(world)?;
 
         let start = Instant::now();
-        let divergence = self.solve(world, Solve::Divergence, 1.0)?;
+        // The divergence tolerance is a density change over the step: the
+        // step estimated from the state it starts from (the velocities and
+        // the last step's accelerations; the step itself is chosen after the
+        // non-pressure forces).
+        let (estimate, _, _) = time_step(world, &self.scratch.free, 0.0);
+        let divergence = self.solve(world, Solve::Divergence, estimate)?;
         self.store_velocities(world);
         world.phase_times.density += start.elapsed();
 
@@ -224,7 +223,7 @@ impl Scheme for Dfsph {
 
         let start = Instant::now();
         let (dt, limit, fixed_step_exceeds) =
-            time_step(world, &self.scratch.free, previous, self.reference_speed);
+            time_step(world, &self.scratch.free, previous);
         world.warn_fixed_step(dt, fixed_step_exceeds);
         self.predict(world, dt);
         world.phase_times.integrate += start.elapsed();
@@ -328,6 +327,7 @@ impl Dfsph {
         }
         sc.wall_gradient.resize(n, Vec2::ZERO);
         sc.sums.resize(n, Vec2::ZERO);
+        sc.pairs.resize_with(n.div_ceil(CHUNK), ChunkPairs::default);
         sc.free.resize(n, true);
         sc.start.resize(n, Vec2::ZERO);
 
@@ -387,10 +387,11 @@ impl Dfsph {
             .zip(sc.alpha.par_chunks_mut(CHUNK))
             .zip(sc.wall_gradient.par_chunks_mut(CHUNK))
             .zip(sc.wall_flux.par_chunks_mut(CHUNK))
+            .zip(sc.pairs.par_iter_mut())
             .enumerate()
-            .for_each(|(chunk, ((((g, s2), alpha), wg), wf))| {
+            .for_each(|(chunk, (((((g, s2), alpha), wg), wf), pairs))| {
                 let first = chunk * CHUNK;
-                factor(grid, c, first, g, s2);
+                factor(grid, c, first, g, s2, pairs);
                 for k in 0..g.len() {
                     let i = first + k;
                     let (mut gw, mut flux) = (Vec2::ZERO, 0.0f32);
@@ -426,15 +427,18 @@ impl Dfsph {
 
     /// One solve (see the module docs): warm start, then Jacobi iterations
     /// until the mean source is within the tolerance (after at least the
-    /// minimum iterations) or the cap is reached. `dt` is the step of the
-    /// density solve (1 for the divergence solve). Updates the scratch
-    /// velocities and the particles' κ.
+    /// minimum iterations) or the cap is reached. `dt` is the step (for the
+    /// divergence solve, the estimate its tolerance is a change over).
+    /// Updates the scratch velocities and the particles' κ; the error it
+    /// returns is in the tolerance's units.
     fn solve(&mut self, world: &mut World, solve: Solve, dt: f32) -> Result<Outcome, SolverError> {
         let settings = self.settings;
-        let (tolerance, scale, warm_factor) = match solve {
-            Solve::Divergence => (settings.divergence_tolerance, 1.0, 0.5),
-            Solve::Density => (settings.density_tolerance, dt, 1.0),
-        };
+        // Both warm starts take half the last step's κ, as SPlisHSPlasH does:
+        // the one-sided sweeps only add to κ, so a full warm start that
+        // overshoots is never taken back within the step (measured: a dam
+        // break at dx = 0.01 m then shot its top corner up at 10 m/s).
+        let warm_factor = 0.5;
+        let (tolerance, scale) = solve_scales(settings, solve, dt);
         // A liquid enclosed without walls (periodic, tension allowed) solves
         // the two-sided problem by conjugate gradients; every other the
         // one-sided one (the liquid only pushes) by Jacobi sweeps.
@@ -492,7 +496,7 @@ impl Dfsph {
                 break;
             }
             if iterations >= settings.max_iterations {
-                self.note_cap(world, solve, error, tolerance);
+                self.note_cap(world, solve, error, dt);
                 break;
             }
             // Δκ_i = b_i α_i / s².
@@ -520,7 +524,10 @@ impl Dfsph {
                 return Err(diverged(world, solve, iterations, error));
             }
         }
-        Ok(Outcome { iterations, error })
+        Ok(Outcome {
+            iterations,
+            error: reported(solve, error, dt),
+        })
     }
 
     /// The solve of a liquid enclosed without walls (periodic axes, negative
@@ -542,10 +549,7 @@ impl Dfsph {
         free_count: usize,
     ) -> Result<Outcome, SolverError> {
         let settings = self.settings;
-        let (tolerance, scale) = match solve {
-            Solve::Divergence => (settings.divergence_tolerance, 1.0),
-            Solve::Density => (settings.density_tolerance, dt),
-        };
+        let (tolerance, scale) = solve_scales(settings, solve, dt);
         let n = world.particles.len();
         let inv_s2 = 1.0 / (scale * scale);
         let sc = &mut self.scratch;
@@ -568,7 +572,7 @@ impl Dfsph {
                 break;
             }
             if iterations >= settings.max_iterations {
-                self.note_cap(world, solve, error, tolerance);
+                self.note_cap(world, solve, error, dt);
                 break;
             }
             if rz <= 0.0 {
@@ -615,7 +619,10 @@ impl Dfsph {
             iterations += 1;
             error = mean_magnitude(&sc.residual, free_count);
         }
-        Ok(Outcome { iterations, error })
+        Ok(Outcome {
+            iterations,
+            error: reported(solve, error, dt),
+        })
     }
 
     /// `Δv_i = −s (V Σ_j (p_i + p_j) ∇W_ij + 2 p_i Σ_b V_b ∇W_ib)` of the
@@ -626,8 +633,7 @@ impl Dfsph {
         let sc = &mut self.scratch;
         velocity_change::<false>(
             world,
-            &self.pair_constants,
-            self.passes.kappa,
+            &sc.pairs,
             (&sc.k, &sc.wall_gradient, &sc.free),
             scale,
             (&mut sc.dvx[..n], &mut sc.dvy[..n], &mut sc.sums),
@@ -639,7 +645,7 @@ impl Dfsph {
     /// the free particles removed, into `product`.
     fn operator(&mut self, world: &World, solve: Solve, dt: f32, free_count: usize) {
         let sc = &mut self.scratch;
-        let (grid, c, divergence) = (&world.grid, &self.pair_constants, self.passes.divergence);
+        let pairs = &sc.pairs;
         let volume = world.mass / world.parameters.rest_density;
         let factor = match solve {
             Solve::Divergence => 1.0,
@@ -652,7 +658,7 @@ impl Dfsph {
             .enumerate()
             .map(|(chunk, out)| {
                 let first = chunk * CHUNK;
-                divergence(grid, c, dvx, dvy, first, out);
+                dfsph_passes::divergence(&pairs[chunk], dvx, dvy, first, out);
                 let mut sum = 0.0f64;
                 for (k, b) in out.iter_mut().enumerate() {
                     let i = first + k;
@@ -688,7 +694,7 @@ impl Dfsph {
         free_count: usize,
     ) -> f32 {
         let sc = &mut self.scratch;
-        let (grid, c, divergence) = (&world.grid, &self.pair_constants, self.passes.divergence);
+        let pairs = &sc.pairs;
         let volume = world.mass / world.parameters.rest_density;
         let (vx, vy) = (&sc.vx, &sc.vy);
         let (wall_gradient, wall_flux, ratio, free) =
@@ -699,7 +705,7 @@ impl Dfsph {
             .enumerate()
             .map(|(chunk, out)| {
                 let first = chunk * CHUNK;
-                divergence(grid, c, vx, vy, first, out);
+                dfsph_passes::divergence(&pairs[chunk], vx, vy, first, out);
                 let mut sum = 0.0f64;
                 for (k, b) in out.iter_mut().enumerate() {
                     let i = first + k;
@@ -756,8 +762,7 @@ impl Dfsph {
         let sc = &mut self.scratch;
         velocity_change::<true>(
             world,
-            &self.pair_constants,
-            self.passes.kappa,
+            &sc.pairs,
             (&sc.k, &sc.wall_gradient, &sc.free),
             scale,
             (&mut sc.vx[..n], &mut sc.vy[..n], &mut sc.sums),
@@ -892,7 +897,12 @@ impl Dfsph {
 
     /// Counts a solve that stopped at its cap and says so once in the
     /// warnings, the count kept up to date there.
-    fn note_cap(&mut self, world: &mut World, solve: Solve, error: f32, tolerance: f32) {
+    fn note_cap(&mut self, world: &mut World, solve: Solve, error: f32, dt: f32) {
+        let error = reported(solve, error, dt);
+        let tolerance = match solve {
+            Solve::Divergence => self.settings.divergence_tolerance,
+            Solve::Density => self.settings.density_tolerance,
+        };
         let k = solve.index();
         let caps = &mut self.caps;
         if caps.count[k] == 0 {
@@ -936,29 +946,28 @@ fn max_free_acceleration(world: &World, free: &[bool]) -> f32 {
         .reduce(|| 0.0, f32::max)
 }
 
-/// The step: `λ_c dx/max(|v|max, v_ref)` (the particle-speed CFL; `v_ref` the
-/// scene's expected speed, so that a column at rest does not start with a
-/// step its pressure cannot build up in), the force limit
-/// `λ_f √(ℓ/|a|max)` of the non-pressure accelerations and of the last
-/// step's total ones (`previous`), the viscous limit `λ_ν ℓ²/ν` and the
-/// maximum, as [`World::time_step`] reports them; with a fixed step, also the
-/// adaptive limit it exceeds.
+/// The step: the particle-speed CFL `λ_c dx/|v|max` (wall particles
+/// included: a wall that starts to move in a liquid at rest sets the pace),
+/// the force limit
+/// `λ_f √(ℓ/|a|max)` of the non-pressure accelerations and of the last step's
+/// total ones (`previous`), the viscous limit `λ_ν ℓ²/ν` and the maximum, as
+/// [`World::time_step`] reports them; with a fixed step, also the adaptive
+/// limit it exceeds. Besides, the body force may move a particle by at most
+/// the density tolerance of a spacing in one step, `|g| dt² ≤ η dx` (reported
+/// as the force limit): a column at rest has no pressure yet, and its solve
+/// builds one up only a few rows per iteration (measured: a 2 m column at
+/// dx = 0.01 m started with the CFL's 8 ms step blew up within 0.03 s).
 fn time_step(
     world: &World,
     free: &[bool],
     previous: f32,
-    reference_speed: f32,
 ) -> (f32, TimeStepLimit, Option<TimeStepLimit>) {
     let p = &world.parameters;
-    let max_speed = world
-        .particles
-        .velocities
-        .par_iter()
-        .map(|v| v.length())
-        .reduce(|| 0.0, f32::max)
-        .max(reference_speed);
+    let speed = |v: &[Vec2]| v.par_iter().map(|v| v.length()).reduce(|| 0.0, f32::max);
+    let max_speed = speed(&world.particles.velocities).max(speed(world.boundaries.velocities()));
     let max_acceleration = max_free_acceleration(world, free).max(previous);
-    crate::solver::choose_step(
+    let body = (p.gravity + world.body_force).length();
+    let (dt, limit, exceeds) = crate::solver::choose_step(
         p,
         |courant| {
             let limit = if max_speed > 0.0 {
@@ -969,7 +978,38 @@ fn time_step(
             (limit, TimeStepLimit::ParticleSpeed)
         },
         max_acceleration,
-    )
+    );
+    let start_up = if body > 0.0 {
+        (p.dfsph.density_tolerance * p.particle_spacing / body).sqrt()
+    } else {
+        f32::INFINITY
+    };
+    match p.time_step {
+        TimeStep::Adaptive { .. } if start_up < dt => (start_up, TimeStepLimit::Force, None),
+        TimeStep::Fixed(_) if start_up < dt && exceeds.is_none() => {
+            (dt, limit, Some(TimeStepLimit::Force))
+        }
+        _ => (dt, limit, exceeds),
+    }
+}
+
+/// The tolerance of `solve` in the units its sources are in, and the scale
+/// `s` of its velocity change: the density solve's sources are density
+/// changes over the step, the divergence solve's are rates, and its
+/// tolerance is a change over the step `dt`.
+fn solve_scales(settings: DfsphParameters, solve: Solve, dt: f32) -> (f32, f32) {
+    match solve {
+        Solve::Divergence => (settings.divergence_tolerance / dt, 1.0),
+        Solve::Density => (settings.density_tolerance, dt),
+    }
+}
+
+/// A solve's error in its tolerance's units (see [`solve_scales`]).
+fn reported(solve: Solve, error: f32, dt: f32) -> f32 {
+    match solve {
+        Solve::Divergence => error * dt,
+        Solve::Density => error,
+    }
 }
 
 /// `z_i = r_i α_i / s²`: the inverse diagonal of the solve's operator.
@@ -1005,17 +1045,15 @@ fn mean_magnitude(residual: &[f32], count: usize) -> f32 {
 
 /// The velocity change `Δv_i = −s (V Σ_j (k_i + k_j) ∇W_ij + 2 k_i Σ_b V_b ∇W_ib)`
 /// of the stiffnesses `k` for every free particle (zero for a held one):
-/// added to `(x, y)` with `ADD`, else written there. `sums` is the pair
-/// pass's scratch.
+/// added to `(x, y)` with `ADD`, else written there, from the step's
+/// neighbour lists `pairs`. `sums` is the pair pass's scratch.
 fn velocity_change<const ADD: bool>(
     world: &World,
-    c: &PairConstants,
-    kappa: dfsph_passes::KappaPass,
+    pairs: &[ChunkPairs],
     (k, wall_gradient, free): (&[f32], &[Vec2], &[bool]),
     scale: f32,
     (x, y, sums): (&mut [f32], &mut [f32], &mut [Vec2]),
 ) {
-    let grid = &world.grid;
     let volume = world.mass / world.parameters.rest_density;
     x.par_chunks_mut(CHUNK)
         .zip(y.par_chunks_mut(CHUNK))
@@ -1023,7 +1061,7 @@ fn velocity_change<const ADD: bool>(
         .enumerate()
         .for_each(|(chunk, ((x, y), sums))| {
             let first = chunk * CHUNK;
-            kappa(grid, c, k, first, sums);
+            dfsph_passes::kappa(&pairs[chunk], k, first, sums);
             for (s, sum) in sums.iter().enumerate() {
                 let i = first + s;
                 let dv = if free[i] {

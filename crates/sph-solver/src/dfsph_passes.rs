@@ -1,42 +1,92 @@
-//! The fluid–fluid pair loops of the DFSPH scheme ([`crate::dfsph`]), laid
-//! out as the WCSPH passes are ([`crate::passes`]): particles in the grid's
-//! slot order, the 3 × 3 cells around a particle read as contiguous slot
-//! spans, [`LANES`](crate::lanes::LANES) candidates at a time, every lane with its own running
-//! sum, the lanes added in a fixed order. Each pass is a per-particle gather
-//! (it writes only its own particle's sum), so the result does not depend
-//! on the thread count, and the AVX and portable lanes give the same bits.
+//! The fluid–fluid pair loops of the DFSPH scheme ([`crate::dfsph`]).
+//!
+//! Once per step, the factor pass walks the 3 × 3 cells around each particle
+//! as the WCSPH passes do ([`crate::passes`]): particles in the grid's slot
+//! order, the cells read as contiguous slot spans,
+//! [`LANES`](crate::lanes::LANES) candidates at a time, every lane with its
+//! own running sum, the lanes added in a fixed order. Besides the sums of the
+//! factor α it lists, per chunk of slots, every neighbour within the support
+//! with its kernel gradient ([`ChunkPairs`]). The solver iterations then read
+//! that list instead of searching the cells and evaluating the kernel again:
+//! a cell search offers about three candidates per neighbour, and the
+//! iterations are most of a DFSPH step (BENCHMARKS.md, "DFSPH: the solves
+//! read a neighbour list"). Each pass is a per-particle gather (it writes
+//! only its own particle's sum, in the list's fixed order), so the result
+//! does not depend on the thread count, and the AVX and portable paths give
+//! the same bits (the list passes' multiply–adds are fused on both).
 //!
 //! Three sums, all over the density kernel's gradient `∇W_ij = f(r) (x_i − x_j)`:
-//! - [`FactorPass`]: `Σ_j ∇W_ij` and `Σ_j |∇W_ij|²`, for the factor α_i;
-//! - [`DivergencePass`]: `Σ_j (v_i − v_j)·∇W_ij`, the rate of density change;
-//! - [`KappaPass`]: `Σ_j (κ_i + κ_j) ∇W_ij`, the pressure's velocity change.
+//! - [`FactorPass`]: `Σ_j ∇W_ij` and `Σ_j |∇W_ij|²`, for the factor α_i,
+//!   and the list;
+//! - [`divergence`]: `Σ_j (v_i − v_j)·∇W_ij`, the rate of density change;
+//! - [`kappa`]: `Σ_j (κ_i + κ_j) ∇W_ij`, the pressure's velocity change.
 //!
-//! The kernel is a type parameter, matched once per run ([`select`]).
+//! The kernel is a type parameter of the factor pass, matched once per run
+//! ([`select`]); the list passes do not depend on it.
+
+use std::ops::Range;
 
 use glam::Vec2;
 use sph_spatial::{CellSpans, Grid};
 
-use crate::lanes::{F8, Lanes, span_chunks};
+use crate::lanes::{F8, LANES, Lanes, span_chunks};
 use crate::pairs::{GradientShape, PairConstants, Poly6Shape, Wendland, support_fraction};
 use crate::params::{DensityKernel, FluidParameters};
 
-/// `Σ_j ∇W_ij` and `Σ_j |∇W_ij|²` for the slots `first .. first + g.len()`.
-pub(crate) type FactorPass = fn(&Grid, &PairConstants, usize, &mut [Vec2], &mut [f32]);
+/// One chunk of slots' fluid neighbours within the support, with their
+/// kernel gradients `∇W_ij`, in a fixed order (the cell spans' order).
+/// Written by the factor pass at the step's positions, read by every
+/// iteration of both solves.
+#[derive(Debug, Default)]
+pub(crate) struct ChunkPairs {
+    /// Per slot of the chunk, one past its last entry.
+    ends: Vec<u32>,
+    /// Each entry's neighbour slot.
+    slots: Vec<u32>,
+    /// Each entry's `∇W_ij`, x and y.
+    gradient_x: Vec<f32>,
+    gradient_y: Vec<f32>,
+}
 
-/// `Σ_j (v_i − v_j)·∇W_ij` from the slot-ordered, padded velocity components,
-/// for the slots `first .. first + out.len()`.
-pub(crate) type DivergencePass = fn(&Grid, &PairConstants, &[f32], &[f32], usize, &mut [f32]);
+impl ChunkPairs {
+    /// Empties the ends; the entries keep their storage (overwritten).
+    fn clear(&mut self) {
+        self.ends.clear();
+    }
 
-/// `Σ_j (κ_i + κ_j) ∇W_ij` from the slot-ordered, padded κ, for the slots
-/// `first .. first + out.len()`.
-pub(crate) type KappaPass = fn(&Grid, &PairConstants, &[f32], usize, &mut [Vec2]);
+    /// The entries of the chunk's slot `s`.
+    #[inline(always)]
+    fn entries(&self, s: usize) -> Range<usize> {
+        let start = if s == 0 { 0 } else { self.ends[s - 1] as usize };
+        start..self.ends[s] as usize
+    }
 
-/// The three passes of one density kernel.
+    /// The number of listed pairs.
+    #[cfg(test)]
+    pub(crate) fn len(&self) -> usize {
+        self.ends.last().map_or(0, |&e| e as usize)
+    }
+
+    /// Room for `extra` more entries after the first `len`.
+    fn reserve(&mut self, len: usize, extra: usize) {
+        if self.slots.len() < len + extra {
+            let grown = 2 * (len + extra);
+            self.slots.resize(grown, 0);
+            self.gradient_x.resize(grown, 0.0);
+            self.gradient_y.resize(grown, 0.0);
+        }
+    }
+}
+
+/// `Σ_j ∇W_ij` and `Σ_j |∇W_ij|²` for the slots `first .. first + g.len()`,
+/// and their neighbours listed into the [`ChunkPairs`].
+pub(crate) type FactorPass =
+    fn(&Grid, &PairConstants, usize, &mut [Vec2], &mut [f32], &mut ChunkPairs);
+
+/// The factor pass of one density kernel.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct DfsphPasses {
     pub factor: FactorPass,
-    pub divergence: DivergencePass,
-    pub kappa: KappaPass,
     /// The gradient factor `f(r)` of one wall pair (`∇W = f(r) r⃗`).
     pub wall_gradient: fn(f32, &PairConstants) -> f32,
 }
@@ -52,8 +102,6 @@ pub(crate) fn select(p: &FluidParameters) -> DfsphPasses {
 fn passes_for<G: GradientShape>() -> DfsphPasses {
     DfsphPasses {
         factor: factor::<G>,
-        divergence: divergence::<G>,
-        kappa: kappa::<G>,
         wall_gradient: wall_gradient::<G>,
     }
 }
@@ -137,7 +185,14 @@ pass!(
     factor,
     factor_avx,
     factor_impl,
-    (grid: &Grid, c: &PairConstants, first: usize, g: &mut [Vec2], s2: &mut [f32]),
+    (
+        grid: &Grid,
+        c: &PairConstants,
+        first: usize,
+        g: &mut [Vec2],
+        s2: &mut [f32],
+        pairs: &mut ChunkPairs
+    ),
     #[inline(always)]
     fn factor_impl<L: Lanes, G: GradientShape>(
         grid: &Grid,
@@ -145,82 +200,142 @@ pass!(
         first: usize,
         g: &mut [Vec2],
         s2: &mut [f32],
+        pairs: &mut ChunkPairs,
     ) {
+        pairs.clear();
+        let mut len = 0usize;
         let mut cached = ((u32::MAX, u32::MAX), CellSpans::default());
         for (s, (g, s2)) in g.iter_mut().zip(s2.iter_mut()).enumerate() {
             let i = first + s;
             spans_of(grid, i, &mut cached);
+            // Every lane of a chunk is written and the count advances past
+            // the listed ones only (no branch per lane), into room for all
+            // of the particle's candidates.
+            let room: usize = cached
+                .1
+                .as_slice()
+                .iter()
+                .map(|span| ((span.end - span.start) as usize).div_ceil(LANES) * LANES)
+                .sum();
+            pairs.reserve(len, room);
+            let slots = &mut pairs.slots[len..len + room];
+            let gradient_x = &mut pairs.gradient_x[len..len + room];
+            let gradient_y = &mut pairs.gradient_y[len..len + room];
+            let mut k = 0usize;
             let zero = L::splat(0.0);
             let (mut gx, mut gy, mut ss) = (zero, zero, zero);
-            for_each_chunk!(L, G, grid, c, i, cached.1, |_j, dx, dy, r2, grad| {
+            for_each_chunk!(L, G, grid, c, i, cached.1, |j, dx, dy, r2, grad| {
                 gx = grad.mul_add(dx, gx);
                 gy = grad.mul_add(dy, gy);
                 ss = (grad * grad).mul_add(r2, ss);
+                // Zero out of the support and on masked lanes: not listed.
+                let (f, x, y) = (grad.to_array(), (grad * dx).to_array(), (grad * dy).to_array());
+                let (slots, gradient_x, gradient_y) = (
+                    &mut slots[k..k + LANES],
+                    &mut gradient_x[k..k + LANES],
+                    &mut gradient_y[k..k + LANES],
+                );
+                let mut listed = 0usize;
+                for lane in 0..LANES {
+                    slots[listed] = (j + lane) as u32;
+                    gradient_x[listed] = x[lane];
+                    gradient_y[listed] = y[lane];
+                    listed += usize::from(f[lane] != 0.0 && j + lane != i);
+                }
+                k += listed;
             });
             *g = Vec2::new(gx.sum(), gy.sum());
             *s2 = ss.sum();
+            len += k;
+            pairs.ends.push(len as u32);
         }
     }
 );
 
-pass!(
+/// Declares a list pass: the dispatcher (the body compiled with FMA when the
+/// CPU has it; `f32::mul_add` is fused on both paths, so the bits agree) and
+/// its FMA instantiation.
+macro_rules! list_pass {
+    ($name:ident, $fma:ident, $imp:ident, ($($arg:ident: $ty:ty),*)) => {
+        pub(crate) fn $name($($arg: $ty),*) {
+            #[cfg(target_arch = "x86_64")]
+            if crate::lanes::avx::available() {
+                // SAFETY: AVX2 and FMA were detected.
+                #[allow(unsafe_code)]
+                unsafe {
+                    $fma($($arg),*)
+                };
+                return;
+            }
+            $imp($($arg),*);
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[allow(unsafe_code)]
+        #[target_feature(enable = "avx,avx2,fma")]
+        unsafe fn $fma($($arg: $ty),*) {
+            $imp($($arg),*);
+        }
+    };
+}
+
+list_pass!(
     divergence,
-    divergence_avx,
+    divergence_fma,
     divergence_impl,
-    (grid: &Grid, c: &PairConstants, vx: &[f32], vy: &[f32], first: usize, out: &mut [f32]),
-    #[inline(always)]
-    fn divergence_impl<L: Lanes, G: GradientShape>(
-        grid: &Grid,
-        c: &PairConstants,
-        vx: &[f32],
-        vy: &[f32],
-        first: usize,
-        out: &mut [f32],
-    ) {
-        let mut cached = ((u32::MAX, u32::MAX), CellSpans::default());
-        for (s, out) in out.iter_mut().enumerate() {
-            let i = first + s;
-            spans_of(grid, i, &mut cached);
-            let (vxi, vyi) = (L::splat(vx[i]), L::splat(vy[i]));
-            let mut acc = L::splat(0.0);
-            for_each_chunk!(L, G, grid, c, i, cached.1, |j, dx, dy, _r2, grad| {
-                let (dvx, dvy) = (vxi - L::load(vx, j), vyi - L::load(vy, j));
-                acc = grad.mul_add(dvx.mul_add(dx, dvy * dy), acc);
-            });
-            *out = acc.sum();
-        }
-    }
+    (pairs: &ChunkPairs, vx: &[f32], vy: &[f32], first: usize, out: &mut [f32])
 );
 
-pass!(
-    kappa,
-    kappa_avx,
-    kappa_impl,
-    (grid: &Grid, c: &PairConstants, k: &[f32], first: usize, out: &mut [Vec2]),
-    #[inline(always)]
-    fn kappa_impl<L: Lanes, G: GradientShape>(
-        grid: &Grid,
-        c: &PairConstants,
-        k: &[f32],
-        first: usize,
-        out: &mut [Vec2],
-    ) {
-        let mut cached = ((u32::MAX, u32::MAX), CellSpans::default());
-        for (s, out) in out.iter_mut().enumerate() {
-            let i = first + s;
-            spans_of(grid, i, &mut cached);
-            let ki = L::splat(k[i]);
-            let zero = L::splat(0.0);
-            let (mut ax, mut ay) = (zero, zero);
-            for_each_chunk!(L, G, grid, c, i, cached.1, |j, dx, dy, _r2, grad| {
-                let w = (ki + L::load(k, j)) * grad;
-                ax = w.mul_add(dx, ax);
-                ay = w.mul_add(dy, ay);
-            });
-            *out = Vec2::new(ax.sum(), ay.sum());
+/// `Σ_j (v_i − v_j)·∇W_ij` from the slot-ordered, padded velocity components,
+/// for the slots `first .. first + out.len()` of the chunk `pairs` lists.
+#[inline(always)]
+fn divergence_impl(pairs: &ChunkPairs, vx: &[f32], vy: &[f32], first: usize, out: &mut [f32]) {
+    for (s, out) in out.iter_mut().enumerate() {
+        let i = first + s;
+        let (vxi, vyi) = (vx[i], vy[i]);
+        let mut acc = 0.0f32;
+        let range = pairs.entries(s);
+        let (slots, gx, gy) = (
+            &pairs.slots[range.clone()],
+            &pairs.gradient_x[range.clone()],
+            &pairs.gradient_y[range],
+        );
+        for ((&j, &gx), &gy) in slots.iter().zip(gx).zip(gy) {
+            let j = j as usize;
+            acc = gx.mul_add(vxi - vx[j], gy.mul_add(vyi - vy[j], acc));
         }
+        *out = acc;
     }
+}
+
+list_pass!(
+    kappa,
+    kappa_fma,
+    kappa_impl,
+    (pairs: &ChunkPairs, k: &[f32], first: usize, out: &mut [Vec2])
 );
+
+/// `Σ_j (κ_i + κ_j) ∇W_ij` from the slot-ordered, padded κ, for the slots
+/// `first .. first + out.len()` of the chunk `pairs` lists.
+#[inline(always)]
+fn kappa_impl(pairs: &ChunkPairs, k: &[f32], first: usize, out: &mut [Vec2]) {
+    for (s, out) in out.iter_mut().enumerate() {
+        let ki = k[first + s];
+        let (mut ax, mut ay) = (0.0f32, 0.0f32);
+        let range = pairs.entries(s);
+        let (slots, gx, gy) = (
+            &pairs.slots[range.clone()],
+            &pairs.gradient_x[range.clone()],
+            &pairs.gradient_y[range],
+        );
+        for ((&j, &gx), &gy) in slots.iter().zip(gx).zip(gy) {
+            let w = ki + k[j as usize];
+            ax = w.mul_add(gx, ax);
+            ay = w.mul_add(gy, ay);
+        }
+        *out = Vec2::new(ax, ay);
+    }
+}
 
 #[cfg(all(test, target_arch = "x86_64"))]
 mod tests {
@@ -277,22 +392,24 @@ mod tests {
                 vec![0.0; n],
                 vec![Vec2::ZERO; n],
             );
+            let mut pairs = ChunkPairs::default();
             if avx {
                 // SAFETY: only called when AVX2 and FMA were detected.
                 #[allow(unsafe_code)]
                 unsafe {
-                    factor_avx::<Wendland>(&grid, &c, 0, &mut g, &mut s2);
-                    divergence_avx::<Wendland>(&grid, &c, &vx, &vy, 0, &mut div);
-                    kappa_avx::<Wendland>(&grid, &c, &k, 0, &mut kap);
+                    factor_avx::<Wendland>(&grid, &c, 0, &mut g, &mut s2, &mut pairs);
+                    divergence_fma(&pairs, &vx, &vy, 0, &mut div);
+                    kappa_fma(&pairs, &k, 0, &mut kap);
                 }
             } else {
-                factor_impl::<F8, Wendland>(&grid, &c, 0, &mut g, &mut s2);
-                divergence_impl::<F8, Wendland>(&grid, &c, &vx, &vy, 0, &mut div);
-                kappa_impl::<F8, Wendland>(&grid, &c, &k, 0, &mut kap);
+                factor_impl::<F8, Wendland>(&grid, &c, 0, &mut g, &mut s2, &mut pairs);
+                divergence_impl(&pairs, &vx, &vy, 0, &mut div);
+                kappa_impl(&pairs, &k, 0, &mut kap);
             }
-            (g, s2, div, kap)
+            (g, s2, div, kap, pairs.len())
         };
         let portable = run(false);
+        let mut listed = 0;
         for i in 0..n {
             let (mut g, mut s2, mut div, mut kap) = (Vec2::ZERO, 0.0f32, 0.0f32, Vec2::ZERO);
             let mut scale = (0.0f32, 0.0f32, 0.0f32);
@@ -300,6 +417,7 @@ mod tests {
                 let r = pos(i) - pos(j);
                 let d = r.length();
                 let grad = wall_gradient::<Wendland>(d, &c) * r;
+                listed += usize::from(j != i && d < h);
                 let v = Vec2::new(vx[i] - vx[j], vy[i] - vy[j]);
                 g += grad;
                 s2 += grad.length_squared();
@@ -317,6 +435,8 @@ mod tests {
                 close(portable.3[i].x, kap.x, scale.2) && close(portable.3[i].y, kap.y, scale.2)
             );
         }
+        // Every pair within the support is listed once per side, none beyond.
+        assert_eq!(portable.4, listed);
         if crate::lanes::avx::available() {
             let avx = run(true);
             let bits = |v: &[Vec2]| {

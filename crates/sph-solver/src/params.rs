@@ -151,8 +151,12 @@ pub struct DfsphParameters {
     /// Mean compression `⟨max(ρ*/ρ0 − 1, 0)⟩` the density solve stops at (a
     /// fraction: 1e-3 = 0.1 %).
     pub density_tolerance: f32,
-    /// Mean compression rate `⟨max(Dρ/Dt, 0)⟩/ρ0` the divergence solve stops
-    /// at (1/s: 1e-3 = 0.1 % of ρ0 per second).
+    /// Mean compression rate times the step, `⟨max(Dρ/Dt, 0)⟩ Δt/ρ0`, the
+    /// divergence solve stops at: the density change the divergence left
+    /// would make over one step (a fraction; default 1e-4 = 0.01 %).
+    /// SPlisHSPlasH's `maxErrorV` and salva's `max_divergence_error` count
+    /// the same quantity, 0.1 % by default; at 0.1 % a settled tank's
+    /// pressure misses ρ0 g H by 6 % (docs/physics.md § Pressure solvers).
     pub divergence_tolerance: f32,
     /// Iterations each solve does at least.
     pub min_iterations: u32,
@@ -165,7 +169,7 @@ impl Default for DfsphParameters {
     fn default() -> Self {
         Self {
             density_tolerance: 1e-3,
-            divergence_tolerance: 1e-3,
+            divergence_tolerance: 1e-4,
             min_iterations: 2,
             max_iterations: 100,
         }

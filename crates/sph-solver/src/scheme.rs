@@ -53,12 +53,11 @@ pub(crate) trait Scheme: std::fmt::Debug + Send + Sync {
     fn set_advection(&mut self, drift: Vec<Vec2>, shift: Vec<Vec2>);
 }
 
-/// The scheme for `parameters` ([`FluidParameters::scheme`]) in a scene
-/// whose flow speed is expected to reach `expected_speed` (m/s).
-pub(crate) fn for_parameters(parameters: &FluidParameters, expected_speed: f32) -> Box<dyn Scheme> {
+/// The scheme for `parameters` ([`FluidParameters::scheme`]).
+pub(crate) fn for_parameters(parameters: &FluidParameters) -> Box<dyn Scheme> {
     match parameters.scheme {
         FluidScheme::Wcsph => Box::new(Wcsph::new(parameters)),
-        FluidScheme::Dfsph => Box::new(crate::dfsph::Dfsph::new(parameters, expected_speed)),
+        FluidScheme::Dfsph => Box::new(crate::dfsph::Dfsph::new(parameters)),
     }
 }
 

@@ -274,7 +274,7 @@ impl Solver {
             lanes: Vec::new(),
         };
         Ok(Self {
-            scheme: scheme::for_parameters(p, scene.expected_speed),
+            scheme: scheme::for_parameters(p),
             world,
         })
     }

@@ -278,8 +278,9 @@ pub struct StepStats {
     pub contacts: usize,
     /// DFSPH: iterations of the step's divergence solve (0 under WCSPH).
     pub divergence_iterations: u32,
-    /// DFSPH: the mean compression rate `⟨max(Dρ/Dt, 0)⟩/ρ0` the divergence
-    /// solve reached (1/s; 0 under WCSPH).
+    /// DFSPH: the mean compression rate times the step estimate,
+    /// `⟨max(Dρ/Dt, 0)⟩ Δt/ρ0`, the divergence solve reached (in the units of
+    /// `fluid.dfsph.divergence_tolerance`; 0 under WCSPH).
     pub divergence_error: f32,
     /// DFSPH: iterations of the step's density solve (0 under WCSPH).
     pub density_iterations: u32,
