@@ -296,7 +296,7 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<ExitCode> {
             if fluid.scheme == sph_solver::FluidScheme::Dfsph {
                 let d = fluid.dfsph;
                 outln!(
-                    "  scheme: {scheme} (density tolerance {}, divergence tolerance {} 1/s, {}–{} iterations)",
+                    "  scheme: {scheme} (density tolerance {}, divergence tolerance {} a step, {}–{} iterations)",
                     d.density_tolerance,
                     d.divergence_tolerance,
                     d.min_iterations,

@@ -848,7 +848,7 @@ pub struct FluidSection {
 pub struct DfsphSection {
     /// Mean predicted compression the density solve stops at (fraction).
     pub density_tolerance: Option<f32>,
-    /// Mean compression rate the divergence solve stops at (1/s, of ρ0).
+    /// Mean compression rate times the step the divergence solve stops at (of ρ0).
     pub divergence_tolerance: Option<f32>,
     /// Iterations each solve does at least.
     pub min_iterations: Option<u32>,

@@ -197,7 +197,7 @@ pub struct DiagnosticsRow {
     pub escaped: u64,
     /// DFSPH: iterations of the step's divergence solve (0 under WCSPH).
     pub divergence_iterations: u32,
-    /// DFSPH: mean compression rate the divergence solve reached (1/s).
+    /// DFSPH: mean compression rate times the step the divergence solve reached.
     pub divergence_error: f64,
     /// DFSPH: iterations of the step's density solve (0 under WCSPH).
     pub density_iterations: u32,

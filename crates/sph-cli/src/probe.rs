@@ -209,7 +209,7 @@ pub fn report(file: &SceneFile, sim: &mut dyn Scenario) -> Vec<String> {
         // steps say what it takes.
         (TimeStep::Adaptive { .. }, Ok(probe)) if dfsph && probe.mean_dt > 0.0 => (
             probe.mean_dt,
-            "DFSPH's mean step over the timed probe (the particle-speed limit λ_c·dx/v); a faster flow shortens it",
+            "DFSPH's mean step over the timed probe (the particle-speed limit λ_c·dx/v and, from rest, the start-up limit √(η·dx/g)); a faster flow shortens it",
         ),
         (TimeStep::Adaptive { .. }, _) => (
             acoustic,

@@ -1318,8 +1318,9 @@ fn check_estimates_steps_wall_time_and_disk_and_warns() {
     );
     assert!(text.contains("steps: about 300 "), "{text}");
     // DFSPH steps at the flow's speed: the estimate takes the probe's step,
-    // 0.4 × 0.1 m / √(2 g 2 m) = 6.39e-3 s, ten times the acoustic one,
-    // and a fixed step above the acoustic limit is no warning there.
+    // from rest the start-up limit √(η dx/g) = √(1e-3 × 0.1 m / 9.81 m/s²)
+    // = 3.19e-3 s, five times the acoustic one, and a fixed step above the
+    // acoustic limit is no warning there.
     let dfsph = |extra: &[&str]| {
         let mut args = vec![
             "check",
@@ -1339,7 +1340,7 @@ fn check_estimates_steps_wall_time_and_disk_and_warns() {
         text.contains("DFSPH's mean step over the timed probe"),
         "{text}"
     );
-    assert!(text.contains("dt = 6.38"), "{text}");
+    assert!(text.contains("dt = 3.19"), "{text}");
     let text = dfsph(&["--set", "fluid.time_step.fixed=1e-3"]);
     assert!(!text.contains("above the acoustic limit"), "{text}");
 }

@@ -222,8 +222,7 @@ impl Scheme for Dfsph {
         world.phase_times.forces += start.elapsed();
 
         let start = Instant::now();
-        let (dt, limit, fixed_step_exceeds) =
-            time_step(world, &self.scratch.free, previous);
+        let (dt, limit, fixed_step_exceeds) = time_step(world, &self.scratch.free, previous);
         world.warn_fixed_step(dt, fixed_step_exceeds);
         self.predict(world, dt);
         world.phase_times.integrate += start.elapsed();
