@@ -475,3 +475,59 @@ fn the_transport_velocity_shifts_dfsph_particles() {
         .fold(0.0f32, f32::max);
     assert!(moved > 0.0 && moved.is_finite(), "largest shift {moved}");
 }
+
+/// From rest the step is the start-up limit `√(η dx/|g|)` (η the density
+/// tolerance): the body force moves a particle by at most η of a spacing in a
+/// step while the solves build the column's pressure, and no later step is
+/// longer (at dx = 0.05 m the particle speed never binds before it).
+#[test]
+fn a_column_at_rest_starts_with_the_start_up_step() {
+    let scene = small_dam_break();
+    let (eta, dx, g) = (
+        scene.fluid.dfsph.density_tolerance,
+        scene.fluid.particle_spacing,
+        scene.fluid.gravity.length(),
+    );
+    let mut solver = Solver::new(scene).unwrap();
+    let first = solver.step().unwrap();
+    let expected = (eta * dx / g).sqrt();
+    assert_eq!(first.limit, TimeStepLimit::Force);
+    assert!(
+        (first.dt - expected).abs() <= 1e-6 * expected,
+        "{} against {expected}",
+        first.dt
+    );
+    for _ in 0..100 {
+        let stats = solver.step().unwrap();
+        assert!(stats.dt <= expected * (1.0 + 1e-6), "{stats:?}");
+    }
+}
+
+/// The divergence solve stops at its tolerance counted per step: the error it
+/// reports is the mean compression rate times the step estimate, at most
+/// `divergence_tolerance` whenever it stopped before its cap; a much finer
+/// tolerance takes more iterations.
+#[test]
+fn the_divergence_tolerance_is_a_change_per_step() {
+    let iterations = |tolerance: f32| {
+        let mut scene = small_dam_break();
+        scene.fluid.dfsph.divergence_tolerance = tolerance;
+        let max = scene.fluid.dfsph.max_iterations;
+        let mut solver = Solver::new(scene).unwrap();
+        let mut total = 0u64;
+        for _ in 0..60 {
+            let stats = solver.step().unwrap();
+            if stats.divergence_iterations < max {
+                assert!(
+                    stats.divergence_error <= tolerance,
+                    "{} > {tolerance}",
+                    stats.divergence_error
+                );
+            }
+            total += u64::from(stats.divergence_iterations);
+        }
+        total
+    };
+    let (coarse, fine) = (iterations(1e-4), iterations(1e-6));
+    assert!(fine > coarse, "{fine} ≤ {coarse}");
+}
