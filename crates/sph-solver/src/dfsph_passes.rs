@@ -208,9 +208,7 @@ pass!(
         for (s, (g, s2)) in g.iter_mut().zip(s2.iter_mut()).enumerate() {
             let i = first + s;
             spans_of(grid, i, &mut cached);
-            // Every lane of a chunk is written and the count advances past
-            // the listed ones only (no branch per lane), into room for all
-            // of the particle's candidates.
+            // Room for all of the particle's candidates.
             let room: usize = cached
                 .1
                 .as_slice()
@@ -228,21 +226,23 @@ pass!(
                 gx = grad.mul_add(dx, gx);
                 gy = grad.mul_add(dy, gy);
                 ss = (grad * grad).mul_add(r2, ss);
-                // Zero out of the support and on masked lanes: not listed.
-                let (f, x, y) = (grad.to_array(), (grad * dx).to_array(), (grad * dy).to_array());
-                let (slots, gradient_x, gradient_y) = (
-                    &mut slots[k..k + LANES],
-                    &mut gradient_x[k..k + LANES],
-                    &mut gradient_y[k..k + LANES],
-                );
-                let mut listed = 0usize;
-                for lane in 0..LANES {
-                    slots[listed] = (j + lane) as u32;
-                    gradient_x[listed] = x[lane];
-                    gradient_y[listed] = y[lane];
-                    listed += usize::from(f[lane] != 0.0 && j + lane != i);
+                // Zero out of the support and on masked lanes: not listed;
+                // the listed lanes are visited by their bits, in lane order.
+                let mut bits = grad.nonzero_bits();
+                if (j..j + LANES).contains(&i) {
+                    bits &= !(1 << (i - j));
                 }
-                k += listed;
+                if bits != 0 {
+                    let (x, y) = ((grad * dx).to_array(), (grad * dy).to_array());
+                    while bits != 0 {
+                        let lane = bits.trailing_zeros() as usize;
+                        slots[k] = (j + lane) as u32;
+                        gradient_x[k] = x[lane];
+                        gradient_y[k] = y[lane];
+                        k += 1;
+                        bits &= bits - 1;
+                    }
+                }
             });
             *g = Vec2::new(gx.sum(), gy.sum());
             *s2 = ss.sum();

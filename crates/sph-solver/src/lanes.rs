@@ -88,6 +88,8 @@ pub(crate) trait Lanes: Real {
     fn lt_mask(self, other: Self) -> Self;
     /// The lanes as an array.
     fn to_array(self) -> [f32; LANES];
+    /// Bit `l` set where lane `l` is not zero (NaN included).
+    fn nonzero_bits(self) -> u32;
     /// The lanes added in a fixed tree order: `a_l + a_(l+4)`, then
     /// `b_l + b_(l+2)`, then `c_0 + c_1` (what two AVX shuffles and adds do).
     #[inline(always)]
@@ -178,6 +180,14 @@ impl Lanes for F8 {
         F8(out)
     }
     #[inline(always)]
+    fn nonzero_bits(self) -> u32 {
+        let mut bits = 0;
+        for l in 0..LANES {
+            bits |= u32::from(self.0[l] != 0.0) << l;
+        }
+        bits
+    }
+    #[inline(always)]
     fn mask(valid: usize) -> F8 {
         let v = valid.min(LANES) as f32;
         let mut out = [0.0; LANES];
@@ -237,10 +247,11 @@ impl Real for F8 {
 #[allow(unsafe_code)]
 pub(crate) mod avx {
     use core::arch::x86_64::{
-        __m256, _CMP_LT_OQ, _mm_add_ps, _mm_add_ss, _mm_cvtss_f32, _mm_movehl_ps, _mm_shuffle_ps,
-        _mm256_add_ps, _mm256_and_ps, _mm256_castps256_ps128, _mm256_cmp_ps, _mm256_div_ps,
-        _mm256_extractf128_ps, _mm256_fmadd_ps, _mm256_loadu_ps, _mm256_max_ps, _mm256_min_ps,
-        _mm256_mul_ps, _mm256_set1_ps, _mm256_sqrt_ps, _mm256_storeu_ps, _mm256_sub_ps,
+        __m256, _CMP_LT_OQ, _CMP_NEQ_UQ, _mm_add_ps, _mm_add_ss, _mm_cvtss_f32, _mm_movehl_ps,
+        _mm_shuffle_ps, _mm256_add_ps, _mm256_and_ps, _mm256_castps256_ps128, _mm256_cmp_ps,
+        _mm256_div_ps, _mm256_extractf128_ps, _mm256_fmadd_ps, _mm256_loadu_ps, _mm256_max_ps,
+        _mm256_min_ps, _mm256_movemask_ps, _mm256_mul_ps, _mm256_set1_ps, _mm256_setzero_ps,
+        _mm256_sqrt_ps, _mm256_storeu_ps, _mm256_sub_ps,
     };
     use core::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
 
@@ -336,6 +347,13 @@ pub(crate) mod avx {
             })
         }
         #[inline(always)]
+        fn nonzero_bits(self) -> u32 {
+            // SAFETY: see the type. The sign bits of the lanes' `≠ 0` masks.
+            unsafe {
+                _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_NEQ_UQ>(self.0, _mm256_setzero_ps())) as u32
+            }
+        }
+        #[inline(always)]
         fn lt_mask(self, other: Self) -> Self {
             // SAFETY: see the type. All bits of 1.0 where `self < other`.
             Avx8(unsafe {
@@ -400,6 +418,11 @@ mod tests {
         assert_eq!(F8::mask(0).0, [0.0; 8]);
         assert_eq!(F8::mask(100).0, [1.0; 8]);
         assert_eq!(F8::splat(1.0).sum(), 8.0);
+        assert_eq!(portable_ops()[5], 0b1111_0111 as f32);
+        assert_eq!(
+            F8([0.0, f32::NAN, -0.0, 1.0, 0.0, 0.0, 0.0, 2.0]).nonzero_bits(),
+            0b1000_1010
+        );
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -434,6 +457,8 @@ mod tests {
         let mut out = x.to_array();
         out[6] = (x * L::splat(1.37)).sum();
         out[7] = x.sum() + (-x).sum();
+        // The nonzero lanes of `a` (lanes 3 and 8.. are zero): bits 0b1111_0111.
+        out[5] = a.nonzero_bits() as f32;
         out
     }
 
