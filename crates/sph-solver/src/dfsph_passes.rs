@@ -54,11 +54,16 @@ impl ChunkPairs {
         self.ends.clear();
     }
 
-    /// The entries of the chunk's slot `s`.
+    /// The entries of the chunk's slot `s`: neighbour slots, `∂W/∂x`, `∂W/∂y`.
     #[inline(always)]
-    fn entries(&self, s: usize) -> Range<usize> {
+    fn of(&self, s: usize) -> (&[u32], &[f32], &[f32]) {
         let start = if s == 0 { 0 } else { self.ends[s - 1] as usize };
-        start..self.ends[s] as usize
+        let range: Range<usize> = start..self.ends[s] as usize;
+        (
+            &self.slots[range.clone()],
+            &self.gradient_x[range.clone()],
+            &self.gradient_y[range],
+        )
     }
 
     /// The number of listed pairs.
@@ -294,12 +299,7 @@ fn divergence_impl(pairs: &ChunkPairs, vx: &[f32], vy: &[f32], first: usize, out
         let i = first + s;
         let (vxi, vyi) = (vx[i], vy[i]);
         let mut acc = 0.0f32;
-        let range = pairs.entries(s);
-        let (slots, gx, gy) = (
-            &pairs.slots[range.clone()],
-            &pairs.gradient_x[range.clone()],
-            &pairs.gradient_y[range],
-        );
+        let (slots, gx, gy) = pairs.of(s);
         for ((&j, &gx), &gy) in slots.iter().zip(gx).zip(gy) {
             let j = j as usize;
             acc = gx.mul_add(vxi - vx[j], gy.mul_add(vyi - vy[j], acc));
@@ -322,12 +322,7 @@ fn kappa_impl(pairs: &ChunkPairs, k: &[f32], first: usize, out: &mut [Vec2]) {
     for (s, out) in out.iter_mut().enumerate() {
         let ki = k[first + s];
         let (mut ax, mut ay) = (0.0f32, 0.0f32);
-        let range = pairs.entries(s);
-        let (slots, gx, gy) = (
-            &pairs.slots[range.clone()],
-            &pairs.gradient_x[range.clone()],
-            &pairs.gradient_y[range],
-        );
+        let (slots, gx, gy) = pairs.of(s);
         for ((&j, &gx), &gy) in slots.iter().zip(gx).zip(gy) {
             let w = ki + k[j as usize];
             ax = w.mul_add(gx, ax);
