@@ -51,7 +51,7 @@ use sph_spatial::SLOT_PADDING;
 use crate::dfsph_passes::{self, ChunkPairs, DfsphPasses};
 use crate::error::SolverError;
 use crate::pairs::PairConstants;
-use crate::params::{DfsphParameters, FluidParameters, TimeStep, TimeStepLimit};
+use crate::params::{DfsphParameters, FluidParameters, TimeStepLimit};
 use crate::passes::WallDensity;
 use crate::passes::{
     FluidCoefficients, FluidDensityPass, FluidForcePass, FluidInputs, WallForcePass, WallInputs,
@@ -205,24 +205,26 @@ impl Scheme for Dfsph {
         self.evaluate_all(world)?;
 
         let start = Instant::now();
+        // The last step's total acceleration (pressure included, still in
+        // the particles' accelerations) limits this step as the non-pressure
+        // one does.
+        let previous = max_free_acceleration(world, &self.scratch.free);
         // The divergence tolerance is a density change over the step: the
         // step estimated from the state it starts from (the velocities and
         // the last step's accelerations; the step itself is chosen after the
         // non-pressure forces).
-        let (estimate, _, _) = time_step(world, &self.scratch.free, 0.0);
+        let (estimate, _, _) = time_step(world, previous);
         let divergence = self.solve(world, Solve::Divergence, estimate)?;
         self.store_velocities(world);
         world.phase_times.density += start.elapsed();
 
-        // The last step's total acceleration (pressure included) limits this
-        // step as the non-pressure one does.
-        let previous = max_free_acceleration(world, &self.scratch.free);
         let start = Instant::now();
         self.non_pressure_forces(world);
         world.phase_times.forces += start.elapsed();
 
         let start = Instant::now();
-        let (dt, limit, fixed_step_exceeds) = time_step(world, &self.scratch.free, previous);
+        let non_pressure = max_free_acceleration(world, &self.scratch.free);
+        let (dt, limit, fixed_step_exceeds) = time_step(world, non_pressure.max(previous));
         world.warn_fixed_step(dt, fixed_step_exceeds);
         self.predict(world, dt);
         world.phase_times.integrate += start.elapsed();
@@ -495,7 +497,9 @@ impl Dfsph {
                 break;
             }
             if iterations >= settings.max_iterations {
-                self.note_cap(world, solve, error, dt);
+                let (error, tolerance) =
+                    (reported(solve, error, dt), reported(solve, tolerance, dt));
+                self.note_cap(world, solve, error, tolerance);
                 break;
             }
             // Δκ_i = b_i α_i / s².
@@ -571,7 +575,9 @@ impl Dfsph {
                 break;
             }
             if iterations >= settings.max_iterations {
-                self.note_cap(world, solve, error, dt);
+                let (error, tolerance) =
+                    (reported(solve, error, dt), reported(solve, tolerance, dt));
+                self.note_cap(world, solve, error, tolerance);
                 break;
             }
             if rz <= 0.0 {
@@ -896,12 +902,8 @@ impl Dfsph {
 
     /// Counts a solve that stopped at its cap and says so once in the
     /// warnings, the count kept up to date there.
-    fn note_cap(&mut self, world: &mut World, solve: Solve, error: f32, dt: f32) {
-        let error = reported(solve, error, dt);
-        let tolerance = match solve {
-            Solve::Divergence => self.settings.divergence_tolerance,
-            Solve::Density => self.settings.density_tolerance,
-        };
+    /// `error` and `tolerance` in the tolerance's units ([`reported`]).
+    fn note_cap(&mut self, world: &mut World, solve: Solve, error: f32, tolerance: f32) {
         let k = solve.index();
         let caps = &mut self.caps;
         if caps.count[k] == 0 {
@@ -947,49 +949,41 @@ fn max_free_acceleration(world: &World, free: &[bool]) -> f32 {
 
 /// The step: the particle-speed CFL `λ_c dx/|v|max` (wall particles
 /// included: a wall that starts to move in a liquid at rest sets the pace),
-/// the force limit
-/// `λ_f √(ℓ/|a|max)` of the non-pressure accelerations and of the last step's
-/// total ones (`previous`), the viscous limit `λ_ν ℓ²/ν` and the maximum, as
-/// [`World::time_step`] reports them; with a fixed step, also the adaptive
-/// limit it exceeds. Besides, the body force may move a particle by at most
-/// the density tolerance of a spacing in one step, `|g| dt² ≤ η dx` (reported
-/// as the force limit): a column at rest has no pressure yet, and its solve
-/// builds one up only a few rows per iteration (measured: a 2 m column at
-/// dx = 0.01 m started with the CFL's 8 ms step blew up within 0.03 s).
-fn time_step(
-    world: &World,
-    free: &[bool],
-    previous: f32,
-) -> (f32, TimeStepLimit, Option<TimeStepLimit>) {
+/// the force limit `λ_f √(ℓ/|a|max)` of `max_acceleration` (the larger of the
+/// non-pressure accelerations and the last step's total ones), the viscous
+/// limit `λ_ν ℓ²/ν` and the maximum, as [`World::time_step`] reports them;
+/// with a fixed step, also the adaptive limit it exceeds. Besides, the body
+/// force may move a particle by at most the density tolerance of a spacing in
+/// one step, `|g| dt² ≤ η dx` (reported as the force limit): a column at rest
+/// has no pressure yet, and its solve builds one up only a few rows per
+/// iteration (measured: a 2 m column at dx = 0.01 m started with the CFL's
+/// 8 ms step blew up within 0.03 s).
+fn time_step(world: &World, max_acceleration: f32) -> (f32, TimeStepLimit, Option<TimeStepLimit>) {
     let p = &world.parameters;
     let speed = |v: &[Vec2]| v.par_iter().map(|v| v.length()).reduce(|| 0.0, f32::max);
     let max_speed = speed(&world.particles.velocities).max(speed(world.boundaries.velocities()));
-    let max_acceleration = max_free_acceleration(world, free).max(previous);
     let body = (p.gravity + world.body_force).length();
-    let (dt, limit, exceeds) = crate::solver::choose_step(
-        p,
-        |courant| {
-            let limit = if max_speed > 0.0 {
-                courant * p.particle_spacing / max_speed
-            } else {
-                f32::INFINITY
-            };
-            (limit, TimeStepLimit::ParticleSpeed)
-        },
-        max_acceleration,
-    );
     let start_up = if body > 0.0 {
         (p.dfsph.density_tolerance * p.particle_spacing / body).sqrt()
     } else {
         f32::INFINITY
     };
-    match p.time_step {
-        TimeStep::Adaptive { .. } if start_up < dt => (start_up, TimeStepLimit::Force, None),
-        TimeStep::Fixed(_) if start_up < dt && exceeds.is_none() => {
-            (dt, limit, Some(TimeStepLimit::Force))
-        }
-        _ => (dt, limit, exceeds),
-    }
+    crate::solver::choose_step(
+        p,
+        |courant| {
+            let cfl = if max_speed > 0.0 {
+                courant * p.particle_spacing / max_speed
+            } else {
+                f32::INFINITY
+            };
+            if start_up < cfl {
+                (start_up, TimeStepLimit::Force)
+            } else {
+                (cfl, TimeStepLimit::ParticleSpeed)
+            }
+        },
+        max_acceleration,
+    )
 }
 
 /// The tolerance of `solve` in the units its sources are in, and the scale

@@ -24,8 +24,6 @@
 //! The kernel is a type parameter of the factor pass, matched once per run
 //! ([`select`]); the list passes do not depend on it.
 
-use std::ops::Range;
-
 use glam::Vec2;
 use sph_spatial::{CellSpans, Grid};
 
@@ -58,7 +56,7 @@ impl ChunkPairs {
     #[inline(always)]
     fn of(&self, s: usize) -> (&[u32], &[f32], &[f32]) {
         let start = if s == 0 { 0 } else { self.ends[s - 1] as usize };
-        let range: Range<usize> = start..self.ends[s] as usize;
+        let range = start..self.ends[s] as usize;
         (
             &self.slots[range.clone()],
             &self.gradient_x[range.clone()],
