@@ -8,7 +8,8 @@
 //!      layers of particles at depths `(k + ½) dx` on the solid side of every
 //!      wall, at spacing ≈ dx, each layer the edge offset by its depth and
 //!      mitred to its neighbours, so a box corner is filled by a lattice that
-//!      continues the fluid's. A particle has the fluid's volume m/ρ0 (scaled by
+//!      continues the fluid's (a straight wall across a whole period, which has
+//!      no ends, is sampled at the centres of its intervals for the same reason). A particle has the fluid's volume m/ρ0 (scaled by
 //!      its spacing along the layer), so it adds `m W_ib` to a fluid density
 //!      exactly as the missing fluid row would. Every evaluation its pressure
 //!      is extrapolated from the fluid around it,
@@ -253,10 +254,25 @@ impl Boundaries {
         let mut anchors = Vec::new();
         let mut sizes = Vec::new();
         if model == WallModel::Dummy {
+            let period = grid_config.max - grid_config.min;
+            let spans_period = |wall: &Wall| {
+                let (first, last) = (
+                    wall.vertices()[0],
+                    wall.vertices()[wall.vertices().len() - 1],
+                );
+                let d = (last - first).abs();
+                let across = |periodic: bool, d: f32, p: f32, other: f32| {
+                    periodic && (d - p).abs() <= 1e-6 * p && other <= 1e-6 * p
+                };
+                !wall.is_closed()
+                    && (across(grid_config.periodic.x, d.x, period.x, d.y)
+                        || across(grid_config.periodic.y, d.y, period.y, d.x))
+            };
             dummy_layers(
                 &walls,
                 particle_spacing,
                 support_radius,
+                spans_period,
                 &mut anchors,
                 &mut sizes,
             );
@@ -1018,9 +1034,26 @@ pub fn dummy_layer_count(support_ratio: f32) -> usize {
 /// offsets (a mitre), sampled at spacing ≈ dx. A box corner is then filled
 /// by a square lattice continuing the fluid's. Pushes the anchors and each
 /// particle's size along its line (m) into `sizes`.
-fn dummy_layers(walls: &[Wall], dx: f32, h: f32, anchors: &mut Vec<Anchor>, sizes: &mut Vec<f32>) {
+fn dummy_layers(
+    walls: &[Wall],
+    dx: f32,
+    h: f32,
+    spans_period: impl Fn(&Wall) -> bool,
+    anchors: &mut Vec<Anchor>,
+    sizes: &mut Vec<f32>,
+) {
     let layers = dummy_layer_count(h / dx);
     for (w, wall) in walls.iter().enumerate() {
+        // A straight wall across a whole period has no ends: its samples sit
+        // at the centres of their intervals, as a fill puts the fluid at cell
+        // centres, so each layer continues the fluid's lattice (at the ends,
+        // staggered by dx/2, the first row would sit 0.1 % above ρ0 for
+        // Wendland C2 at h/dx = 2).
+        let phase = if spans_period(wall) && wall.edge_count() == 1 {
+            0.5
+        } else {
+            0.0
+        };
         let edges = wall.edge_count();
         let closed = wall.is_closed();
         let signs: &[f32] = if wall.side() == FluidSide::Both {
@@ -1047,13 +1080,13 @@ fn dummy_layers(walls: &[Wall], dx: f32, h: f32, anchors: &mut Vec<Anchor>, size
                     }
                     let count = (line / dx).round().max(1.0) as usize;
                     let size = line / count as f32;
-                    let last = if !closed && e + 1 == edges {
+                    let last = if !closed && e + 1 == edges && phase == 0.0 {
                         count
                     } else {
                         count - 1
                     };
                     for i in 0..=last {
-                        let along = (-start + size * i as f32) / length;
+                        let along = (-start + size * (i as f32 + phase)) / length;
                         anchors.push(Anchor {
                             wall: w as u32,
                             edge: e as u32,
@@ -1309,6 +1342,25 @@ mod tests {
             .expect("same vertex count");
         let after = total(&solver);
         assert!((after / before - 2.0).abs() < 1e-4, "{before} → {after}");
+    }
+
+    /// A channel wall across the whole period continues the fluid's lattice:
+    /// the first row next to it sits at ρ0, as every other row (sampled at the
+    /// vertices, staggered by dx/2 against the fluid's columns, the row sat
+    /// 0.095 % above ρ0 and DFSPH's density solve pushed on it every step).
+    #[test]
+    fn a_wall_across_a_period_continues_the_fluid_lattice() {
+        let scene = crate::scene::couette(5e-5);
+        let rho0 = scene.fluid.rest_density;
+        let mut solver = Solver::new(scene).expect("valid scene");
+        solver.evaluate().expect("finite densities");
+        let worst = solver
+            .particles()
+            .densities()
+            .iter()
+            .map(|rho| (rho / rho0 - 1.0).abs())
+            .fold(0.0f32, f32::max);
+        assert!(worst < 1e-5, "largest |ρ/ρ0 − 1| = {worst}");
     }
 
     /// Both calibrations against an independent computation of the same sums
