@@ -128,7 +128,8 @@ fn hydrostatic(settings: &Settings, csv: &mut String) -> Result<Vec<Row>, Solver
         if solver.time() < next {
             continue;
         }
-        next += window / 50.0;
+        // Every step (as the hydrostatic case samples on the CPU).
+        next = solver.time();
         let particles = solver.particles();
         for (x, pressure) in particles.positions().iter().zip(particles.pressures()) {
             let (x, y) = (f64::from(x.x), f64::from(x.y));

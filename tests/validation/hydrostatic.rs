@@ -56,6 +56,13 @@ fn settle_and_probe(
     let mut samples = 0usize;
     let end = settle + window;
     let mut next = settle;
+    // The CPU samples every step of the window: DFSPH's pressure is the
+    // step's impulse and moves by ±20 % from one step to the next (its
+    // iteration counts do), so 50 snapshots of the full tank averaged to
+    // 6.4 % off against 0.77 % over every step; WCSPH's settled pressure is
+    // steady (2.53 % either way). The GPU, which steps in batches, keeps 50
+    // snapshots.
+    let interval = if backend.is_gpu() { window / 50.0 } else { 0.0 };
     while solver.time() < end {
         // Exactly the steps of a step-by-step loop that samples at the first
         // step at or past `next` (the GPU in batches).
@@ -63,7 +70,7 @@ fn settle_and_probe(
         if solver.time() < next {
             continue;
         }
-        next += window / 50.0;
+        next += interval;
         let particles = solver.particles();
         // The free surface: mean height of the top row of particles plus dx/2.
         let top = particles

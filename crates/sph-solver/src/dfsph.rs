@@ -20,15 +20,21 @@
 //! stiffness κ per particle: an
 //! iteration computes each particle's source from its neighbours' velocities
 //! (one gather), turns it into `Δκ_i = b_i α_i / s²`, and moves every free
-//! particle by `Δv_i = −s (V Σ_j (Δκ_i + Δκ_j) ∇W_ij + 2 Δκ_i Σ_b V_b ∇W_ib)`
+//! particle by `Δv_i = −s (V Σ_j (Δκ_i + Δκ_j) ∇W_ij + Σ_b V_b (Δκ_i + Δκ_b) ∇W_ib)`
 //! (a second gather; s = dt for the density solve, 1 for the divergence
-//! solve, whose κ is stored times its step). A wall particle carries the
-//! fluid particle's own κ (mirrored, `κ_b = κ_i`, in the symmetric pair form,
-//! hence the 2); dummy layers and the Akinci sheet both enter by their
-//! volumes `V_b`. No pass scatters, so the result is the same for any thread
-//! count. Held particles ([`Hold`](crate::Hold), inflow buffers) keep their
+//! solve, whose κ is stored times its step). A dummy particle's `Δκ_b` is
+//! the Shepard average of the fluid's `Δκ` around it, as its pressure is
+//! under WCSPH ([`WallStiffness::Extrapolated`]); the Akinci sheet's is the
+//! fluid particle's own (`Δκ_b = Δκ_i`, [`WallStiffness::Mirrored`]). Both
+//! walls enter by their volumes `V_b`. No pass scatters, so the result is
+//! the same for any thread count. Held particles ([`Hold`](crate::Hold), inflow buffers) keep their
 //! prescribed velocity and have no κ of their own: the fluid next to them
 //! sees them as it sees a wall.
+//!
+//! A liquid with no free surface this step (every free particle at least
+//! [`SEALED_RATIO`] of ρ0: a channel, a closed chamber) cannot change its
+//! volume, so both solves drive the deviations of their sources from the
+//! mean to zero (then clamped), not the sources themselves.
 //!
 //! A liquid that fills a periodic domain with no wall and may pull
 //! (`clamp_negative_pressure = false`) solves the two-sided problem instead
@@ -64,9 +70,53 @@ use crate::state::StepStats;
 /// Particles per parallel task (and per partial sum of the mean errors).
 const CHUNK: usize = 2048;
 
-/// A wall particle carries the fluid particle's own κ, in the symmetric pair
-/// form `(κ_i + κ_b) V_b ∇W_ib` with `κ_b = κ_i`: twice its κ.
+/// A mirrored wall particle carries the fluid particle's own κ, in the
+/// symmetric pair form `(κ_i + κ_b) V_b ∇W_ib` with `κ_b = κ_i`: twice its κ.
+/// The factors α count a wall so for both wall models (for dummy layers an
+/// upper bound of the particle's own share, so the sweeps there are slightly
+/// under-relaxed).
 const MIRROR: f32 = 2.0;
+
+/// A liquid counts as sealed in a step when every free particle's density
+/// ratio `ρ_i/ρ0` at the step's start is at least this: no particle has the
+/// truncated neighbourhood of a free surface (whose rows sit at 0.5–0.8 of
+/// ρ0). Its volume is then the container's, so a uniform compression is out
+/// of reach of any pressure: both solves drive the sources' deviations from
+/// their mean to zero instead of the sources themselves (as the enclosed
+/// periodic liquid does). Chasing the uniform part made a channel's summation
+/// density creep up (its mean compression 6e-8 → 4e-5 over 1 s) and its
+/// pressure slow the flow by 19 % (docs/validation.md).
+const SEALED_RATIO: f32 = 0.9;
+
+/// Which stiffness a wall particle carries in the solves' velocity change.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum WallStiffness {
+    /// Dummy layers: the Shepard average of the fluid's κ around the wall
+    /// particle, one value every fluid neighbour sees. Mirroring instead
+    /// (each fluid particle meeting the wall at its own κ) drove a settled
+    /// tank into a steady flow of about 6 cm/s, largest along its side walls,
+    /// and into splashing without artificial viscosity (docs/validation.md).
+    Extrapolated,
+    /// The Akinci sheet: the fluid particle's own κ (`κ_b = κ_i`).
+    Mirrored,
+}
+
+impl WallStiffness {
+    fn for_model(model: crate::WallModel) -> Self {
+        match model {
+            crate::WallModel::Dummy => Self::Extrapolated,
+            crate::WallModel::Akinci => Self::Mirrored,
+        }
+    }
+
+    /// The factor of the particle's own `κ_i Σ_b V_b ∇W_ib` in its velocity change.
+    fn own_factor(self) -> f32 {
+        match self {
+            Self::Extrapolated => 1.0,
+            Self::Mirrored => MIRROR,
+        }
+    }
+}
 
 /// Iterations in a row whose error grows, ending above [`DIVERGED_GROWTH`]
 /// times the solve's first error, before a solve counts as diverged. A
@@ -111,6 +161,13 @@ struct Scratch {
     vy: Vec<f32>,
     /// The κ (or Δκ) the velocity pass reads.
     k: Vec<f32>,
+    /// The dummy particles' κ (or Δκ), averaged from `k`.
+    wall_kappa: Vec<f32>,
+    /// Per dummy particle, the fluid slots it serves and their Shepard
+    /// weights ([`WallNeighbours`]).
+    wall_neighbours: WallNeighbours,
+    /// Whether the liquid has no free surface this step ([`SEALED_RATIO`]).
+    sealed: bool,
     density: Vec<f32>,
     inv_density: Vec<f32>,
     /// Zero pressure terms (the force pass) and pressures (the wall extrapolation).
@@ -149,6 +206,80 @@ struct Scratch {
     dvy: Vec<f32>,
 }
 
+/// The fluid neighbours of every wall particle, the recorded fluid-to-wall
+/// pairs turned around once per step (in slot order, so deterministic):
+/// wall particle `b`'s run is `starts[b]..starts[b + 1]` of `slots` and
+/// `weights`, the weights `(1 − r²/h²)³` normalised to sum to one (poly6, the
+/// weight the WCSPH extrapolation uses).
+#[derive(Debug, Default)]
+struct WallNeighbours {
+    starts: Vec<u32>,
+    slots: Vec<u32>,
+    weights: Vec<f32>,
+}
+
+impl WallNeighbours {
+    /// Rebuilds the lists from `world`'s recorded wall pairs.
+    fn rebuild(&mut self, world: &World, h2: f32) {
+        let walls = world.boundaries.positions().len();
+        let n = world.particles.len();
+        let (pairs, near_wall) = (&world.wall_pairs, &world.near_wall);
+        self.starts.clear();
+        self.starts.resize(walls + 1, 0);
+        for i in (0..n).filter(|&i| near_wall[i]) {
+            for pair in pairs.of(i) {
+                self.starts[pair.b as usize + 1] += 1;
+            }
+        }
+        for b in 0..walls {
+            self.starts[b + 1] += self.starts[b];
+        }
+        let total = self.starts[walls] as usize;
+        self.slots.clear();
+        self.slots.resize(total, 0);
+        self.weights.clear();
+        self.weights.resize(total, 0.0);
+        let mut next: Vec<u32> = self.starts[..walls].to_vec();
+        let inv_h2 = 1.0 / h2;
+        for i in (0..n).filter(|&i| near_wall[i]) {
+            for pair in pairs.of(i) {
+                let at = next[pair.b as usize] as usize;
+                next[pair.b as usize] += 1;
+                self.slots[at] = i as u32;
+                let u = (1.0 - pair.d * pair.d * inv_h2).max(0.0);
+                self.weights[at] = u * u * u;
+            }
+        }
+        for b in 0..walls {
+            let run = self.starts[b] as usize..self.starts[b + 1] as usize;
+            let sum: f32 = self.weights[run.clone()].iter().sum();
+            // A wall particle whose fluid all sits at the edge of its
+            // support carries nothing (and 1/sum would overflow).
+            let inv = if sum > 1e-12 { 1.0 / sum } else { 0.0 };
+            self.weights[run].iter_mut().for_each(|w| *w *= inv);
+        }
+    }
+
+    /// `out[b] = Σ_f w_bf k_f` (zero for a wall particle with no fluid near).
+    fn average(&self, k: &[f32], out: &mut Vec<f32>) {
+        let walls = self.starts.len().saturating_sub(1);
+        out.clear();
+        out.resize(walls, 0.0);
+        out.par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(chunk, out)| {
+                for (o, average) in out.iter_mut().enumerate() {
+                    let b = chunk * CHUNK + o;
+                    let run = self.starts[b] as usize..self.starts[b + 1] as usize;
+                    *average = self.slots[run.clone()]
+                        .iter()
+                        .zip(&self.weights[run])
+                        .fold(0.0f32, |sum, (i, w)| w.mul_add(k[*i as usize], sum));
+                }
+            });
+    }
+}
+
 /// How often each solve stopped at its iteration cap, and where its warning is.
 #[derive(Debug, Default)]
 struct Caps {
@@ -166,6 +297,7 @@ pub(crate) struct Dfsph {
     force_pass: FluidForcePass,
     wall_pass: WallForcePass,
     passes: DfsphPasses,
+    walls: WallStiffness,
     settings: DfsphParameters,
     scratch: Scratch,
     caps: Caps,
@@ -189,6 +321,7 @@ impl Dfsph {
             force_pass: select_force_pass(p),
             wall_pass: select_wall_pass(p),
             passes: dfsph_passes::select(p),
+            walls: WallStiffness::for_model(p.wall_model),
             settings: p.dfsph,
             scratch: Scratch::default(),
             caps: Caps::default(),
@@ -375,6 +508,15 @@ impl Dfsph {
                 *ratio = d / rest_density;
             });
 
+        if self.walls == WallStiffness::Extrapolated {
+            sc.wall_neighbours.rebuild(world, self.pair_constants.h2);
+        }
+        let sc = &mut self.scratch;
+        sc.sealed = sc
+            .ratio
+            .par_iter()
+            .zip(sc.free.par_iter())
+            .all(|(ratio, free)| !*free || *ratio >= SEALED_RATIO);
         let (grid, c, factor) = (&world.grid, &self.pair_constants, self.passes.factor);
         let wall_gradient = self.passes.wall_gradient;
         let volume = world.mass / rest_density;
@@ -640,6 +782,7 @@ impl Dfsph {
             world,
             &sc.pairs,
             (&sc.k, &sc.wall_gradient, &sc.free),
+            self.walls.own_factor(),
             scale,
             (&mut sc.dvx[..n], &mut sc.dvy[..n], &mut sc.sums),
         );
@@ -691,6 +834,9 @@ impl Dfsph {
 
     /// The sources `b_i` of `solve` from the scratch velocities, and their
     /// mean over the free particles (summed in fixed chunks: deterministic).
+    /// With `CLAMP` they are clamped at zero (for a sealed liquid after their
+    /// mean is removed, [`SEALED_RATIO`]); without, the enclosed liquid's
+    /// deviations from the mean.
     fn sources<const CLAMP: bool>(
         &mut self,
         world: &World,
@@ -704,6 +850,8 @@ impl Dfsph {
         let (vx, vy) = (&sc.vx, &sc.vy);
         let (wall_gradient, wall_flux, ratio, free) =
             (&sc.wall_gradient, &sc.wall_flux, &sc.ratio, &sc.free);
+        // A sealed liquid's sources are clamped after their mean is removed.
+        let clamp_now = CLAMP && !sc.sealed;
         let sums: Vec<f64> = sc
             .source
             .par_chunks_mut(CHUNK)
@@ -725,7 +873,7 @@ impl Dfsph {
                         Solve::Divergence => rate,
                         Solve::Density => ratio[i] + dt * rate - 1.0,
                     };
-                    *b = if CLAMP { b_i.max(0.0) } else { b_i };
+                    *b = if clamp_now { b_i.max(0.0) } else { b_i };
                     sum += f64::from(*b);
                 }
                 sum
@@ -733,8 +881,29 @@ impl Dfsph {
             .collect();
         let total: f64 = sums.iter().sum();
         let mean = (total / free_count.max(1) as f64) as f32;
-        if CLAMP {
+        if clamp_now {
             return mean;
+        }
+        if CLAMP {
+            // Sealed: the deviations from the mean, clamped; the error is
+            // their mean.
+            let sums: Vec<f64> = sc
+                .source
+                .par_chunks_mut(CHUNK)
+                .enumerate()
+                .map(|(chunk, out)| {
+                    let first = chunk * CHUNK;
+                    let mut sum = 0.0f64;
+                    for (k, b) in out.iter_mut().enumerate() {
+                        if free[first + k] {
+                            *b = (*b - mean).max(0.0);
+                            sum += f64::from(*b);
+                        }
+                    }
+                    sum
+                })
+                .collect();
+            return (sums.iter().sum::<f64>() / free_count.max(1) as f64) as f32;
         }
         // Enclosed liquid: a uniform compression is out of reach of any
         // pressure (a uniform κ exerts no force), so the solve drives the
@@ -769,9 +938,47 @@ impl Dfsph {
             world,
             &sc.pairs,
             (&sc.k, &sc.wall_gradient, &sc.free),
+            self.walls.own_factor(),
             scale,
             (&mut sc.vx[..n], &mut sc.vy[..n], &mut sc.sums),
         );
+        if self.walls == WallStiffness::Extrapolated && !world.boundaries.positions().is_empty() {
+            self.wall_stiffness_change(world, scale);
+        }
+    }
+
+    /// The dummy layers' part `−s Σ_b V_b k_b ∇W_ib` of the velocity change,
+    /// with `k_b` the Shepard average of the scratch `k` at each dummy
+    /// particle, added for every free particle next to a wall.
+    fn wall_stiffness_change(&mut self, world: &World, scale: f32) {
+        let n = world.particles.len();
+        let (c, gradient) = (self.pair_constants, self.passes.wall_gradient);
+        let sc = &mut self.scratch;
+        sc.wall_neighbours.average(&sc.k, &mut sc.wall_kappa);
+        let (wall_kappa, free) = (&sc.wall_kappa, &sc.free);
+        let (near_wall, wall_pairs, boundaries) =
+            (&world.near_wall, &world.wall_pairs, &world.boundaries);
+        sc.vx[..n]
+            .par_chunks_mut(CHUNK)
+            .zip(sc.vy[..n].par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(chunk, (x, y))| {
+                let first = chunk * CHUNK;
+                for (s, (x, y)) in x.iter_mut().zip(y.iter_mut()).enumerate() {
+                    let i = first + s;
+                    if !free[i] || !near_wall[i] {
+                        continue;
+                    }
+                    let mut sum = Vec2::ZERO;
+                    boundaries.for_each_recorded(wall_pairs.of(i), |b, r, d, v_b, _, _| {
+                        if d > 0.0 {
+                            sum += (v_b * gradient(d, &c) * wall_kappa[b]) * r;
+                        }
+                    });
+                    *x -= scale * sum.x;
+                    *y -= scale * sum.y;
+                }
+            });
     }
 
     /// The step's total acceleration `(v − v_start)/dt` of every free particle
@@ -1036,7 +1243,9 @@ fn mean_magnitude(residual: &[f32], count: usize) -> f32 {
     (sums.iter().sum::<f64>() / count.max(1) as f64) as f32
 }
 
-/// The velocity change `Δv_i = −s (V Σ_j (k_i + k_j) ∇W_ij + 2 k_i Σ_b V_b ∇W_ib)`
+/// The velocity change `Δv_i = −s (V Σ_j (k_i + k_j) ∇W_ij + c k_i Σ_b V_b ∇W_ib)`
+/// (`c = own_wall`: 2 for a mirrored wall, 1 where the wall's own κ is added
+/// after, [`Dfsph::wall_stiffness_change`])
 /// of the stiffnesses `k` for every free particle (zero for a held one):
 /// added to `(x, y)` with `ADD`, else written there, from the step's
 /// neighbour lists `pairs`. `sums` is the pair pass's scratch.
@@ -1044,6 +1253,7 @@ fn velocity_change<const ADD: bool>(
     world: &World,
     pairs: &[ChunkPairs],
     (k, wall_gradient, free): (&[f32], &[Vec2], &[bool]),
+    own_wall: f32,
     scale: f32,
     (x, y, sums): (&mut [f32], &mut [f32], &mut [Vec2]),
 ) {
@@ -1058,7 +1268,7 @@ fn velocity_change<const ADD: bool>(
             for (s, sum) in sums.iter().enumerate() {
                 let i = first + s;
                 let dv = if free[i] {
-                    -scale * (volume * *sum + (MIRROR * k[i]) * wall_gradient[i])
+                    -scale * (volume * *sum + (own_wall * k[i]) * wall_gradient[i])
                 } else {
                     Vec2::ZERO
                 };

@@ -531,3 +531,87 @@ fn the_divergence_tolerance_is_a_change_per_step() {
     let (coarse, fine) = (iterations(1e-4), iterations(1e-6));
     assert!(fine > coarse, "{fine} ≤ {coarse}");
 }
+
+/// RMS speed over all particles (m/s).
+fn rms_speed(solver: &Solver) -> f32 {
+    let v = solver.particles().velocities();
+    (v.iter().map(|v| v.length_squared()).sum::<f32>() / v.len() as f32).sqrt()
+}
+
+/// A tank at rest with no artificial viscosity stays calm: the dummy layers
+/// carry the Shepard average of the fluid's κ. Mirroring each fluid
+/// particle's own κ onto them instead pumped energy in: the same tank held an
+/// RMS speed of 6.5 cm/s with the artificial viscosity and splashed to the lid
+/// (40 J/m, about 0.5 m/s) within 2 s without it. Measured with the
+/// extrapolated κ: 2.5 cm/s at 3 s; the tolerance is twice that.
+#[test]
+fn a_tank_without_artificial_viscosity_stays_calm() {
+    let mut scene = dfsph(scene::hydrostatic_tank(0.5, 0.5, 0.025));
+    scene.fluid.artificial_viscosity = 0.0;
+    let mut solver = Solver::new(scene).unwrap();
+    run(&mut solver, 3.0);
+    let speed = rms_speed(&solver);
+    let top = solver
+        .particles()
+        .positions()
+        .iter()
+        .map(|x| x.y)
+        .fold(f32::NEG_INFINITY, f32::max);
+    assert!(speed < 0.05, "RMS speed {speed} m/s at 3 s (≤ 0.05)");
+    assert!(
+        top < 0.5,
+        "highest particle at {top} m (the surface sits at 0.49 m)"
+    );
+}
+
+/// A sealed channel (no free surface) solves for the deviations from its mean
+/// density: the Poiseuille start-up stays on the series solution to 1 s.
+/// Against the plain sources its summation density crept up and the centre
+/// ran 19 % slow at 1 s; measured now: 0.3 % RMS of u_max (the tolerance, as
+/// in the validation case, is 5 %).
+#[test]
+fn a_sealed_channel_follows_the_poiseuille_start_up() {
+    let (width, force, nu) = (1e-3f64, 2e-4f64, 1e-6f64);
+    let rows = 20usize;
+    let dx = (width / rows as f64) as f32;
+    let mut solver = Solver::new(dfsph(scene::poiseuille(dx))).unwrap();
+    run(&mut solver, 1.0);
+    let t = solver.time();
+    let exact = |y: f64| {
+        let steady = force / (2.0 * nu) * y * (width - y);
+        let transient: f64 = (0..100)
+            .map(|k| f64::from(2 * k + 1))
+            .map(|n| {
+                4.0 * force * width * width / (nu * std::f64::consts::PI.powi(3) * n.powi(3))
+                    * (n * std::f64::consts::PI * y / width).sin()
+                    * (-n * n * std::f64::consts::PI.powi(2) * nu * t / (width * width)).exp()
+            })
+            .sum();
+        steady - transient
+    };
+    let u_max = force * width * width / (8.0 * nu);
+    let mut sums = vec![(0.0f64, 0.0f64, 0usize); rows];
+    let particles = solver.particles();
+    for (x, v) in particles.positions().iter().zip(particles.velocities()) {
+        let row = (f64::from(x.y) / f64::from(dx)).floor();
+        if (0.0..rows as f64).contains(&row) {
+            let s = &mut sums[row as usize];
+            s.0 += f64::from(x.y);
+            s.1 += f64::from(v.x);
+            s.2 += 1;
+        }
+    }
+    let squares: f64 = sums
+        .iter()
+        .filter(|s| s.2 > 0)
+        .map(|&(y, u, n)| {
+            let (y, u) = (y / n as f64, u / n as f64);
+            ((u - exact(y)) / u_max).powi(2)
+        })
+        .sum();
+    let error = (squares / rows as f64).sqrt();
+    assert!(
+        error < 0.05,
+        "RMS(u − u_exact)/u_max = {error} at t = {t} s (≤ 0.05)"
+    );
+}
