@@ -884,53 +884,14 @@ impl Dfsph {
         if clamp_now {
             return mean;
         }
-        if CLAMP {
-            // Sealed: the deviations from the mean, clamped; the error is
-            // their mean.
-            let sums: Vec<f64> = sc
-                .source
-                .par_chunks_mut(CHUNK)
-                .enumerate()
-                .map(|(chunk, out)| {
-                    let first = chunk * CHUNK;
-                    let mut sum = 0.0f64;
-                    for (k, b) in out.iter_mut().enumerate() {
-                        if free[first + k] {
-                            *b = (*b - mean).max(0.0);
-                            sum += f64::from(*b);
-                        }
-                    }
-                    sum
-                })
-                .collect();
-            return (sums.iter().sum::<f64>() / free_count.max(1) as f64) as f32;
-        }
-        // Enclosed liquid: a uniform compression is out of reach of any
-        // pressure (a uniform κ exerts no force), so the solve drives the
-        // deviations from the mean source to zero, and its error is their
-        // mean magnitude.
-        let sums: Vec<f64> = sc
-            .source
-            .par_chunks_mut(CHUNK)
-            .enumerate()
-            .map(|(chunk, out)| {
-                let first = chunk * CHUNK;
-                let mut sum = 0.0f64;
-                for (k, b) in out.iter_mut().enumerate() {
-                    if free[first + k] {
-                        *b -= mean;
-                        sum += f64::from(b.abs());
-                    }
-                }
-                sum
-            })
-            .collect();
-        let total: f64 = sums.iter().sum();
-        (total / free_count.max(1) as f64) as f32
+        // Sealed (clamped) or enclosed (two-sided): a uniform compression is
+        // out of reach of any pressure, so the solve drives the deviations
+        // from the mean source to zero.
+        deviations::<CLAMP>(&mut sc.source, free, mean, free_count)
     }
 
-    /// `v_i −= s (V Σ_j (k_i + k_j) ∇W_ij + 2 k_i Σ_b V_b ∇W_ib)` for every
-    /// free particle, with the scratch `k`.
+    /// `v_i −= s (V Σ_j (k_i + k_j) ∇W_ij + Σ_b V_b (k_i + k_b) ∇W_ib)` for
+    /// every free particle, with the scratch `k` (`k_b` per [`WallStiffness`]).
     fn apply(&mut self, world: &World, scale: f32) {
         let n = world.particles.len();
         let sc = &mut self.scratch;
@@ -1241,6 +1202,37 @@ fn mean_magnitude(residual: &[f32], count: usize) -> f32 {
         .map(|r| r.iter().map(|x| f64::from(x.abs())).sum())
         .collect();
     (sums.iter().sum::<f64>() / count.max(1) as f64) as f32
+}
+
+/// Subtracts `mean` from every free particle's source and returns the
+/// solve's error: with `CLAMP` (a sealed liquid) the deviations are clamped at
+/// zero and the error is their mean; without (an enclosed liquid that may
+/// pull) the error is their mean magnitude. Summed in fixed chunks.
+fn deviations<const CLAMP: bool>(
+    source: &mut [f32],
+    free: &[bool],
+    mean: f32,
+    free_count: usize,
+) -> f32 {
+    let sums: Vec<f64> = source
+        .par_chunks_mut(CHUNK)
+        .enumerate()
+        .map(|(chunk, out)| {
+            let first = chunk * CHUNK;
+            let mut sum = 0.0f64;
+            for (k, b) in out.iter_mut().enumerate() {
+                if free[first + k] {
+                    *b -= mean;
+                    if CLAMP {
+                        *b = b.max(0.0);
+                    }
+                    sum += f64::from(b.abs());
+                }
+            }
+            sum
+        })
+        .collect();
+    (sums.iter().sum::<f64>() / free_count.max(1) as f64) as f32
 }
 
 /// The velocity change `Δv_i = −s (V Σ_j (k_i + k_j) ∇W_ij + c k_i Σ_b V_b ∇W_ib)`
