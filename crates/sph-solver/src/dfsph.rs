@@ -554,7 +554,8 @@ impl Dfsph {
                     wg[k] = gw;
                     wf[k] = flux;
                     // Δv_i of its own κ: −s κ_i (V Σ_j ∇W_ij + 2 Σ_b V_b ∇W_ib)
-                    // (the wall mirrors κ_i); its density rate moves along
+                    // (a mirrored wall; for dummy layers, whose κ_b only
+                    // partly follows κ_i, an upper bound); its density rate moves along
                     // V Σ_j ∇W_ij + Σ_b V_b ∇W_ib; its neighbours, by V² Σ|∇W|².
                     let own = volume * g[k] + MIRROR * gw;
                     let rate = volume * g[k] + gw;
