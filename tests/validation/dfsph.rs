@@ -121,15 +121,10 @@ fn hydrostatic(settings: &Settings, csv: &mut String) -> Result<Vec<Row>, Solver
     let bins = (depth / bin_height).ceil() as usize + 2;
     let mut sums = vec![(0.0f64, 0.0f64, 0usize); bins];
     let end = settle + window;
-    let mut next = settle;
+    // Every step of the window (as the hydrostatic case samples on the CPU).
     while solver.time() < end {
         let stats = solver.step()?;
         tally.add(&solver, &stats);
-        if solver.time() < next {
-            continue;
-        }
-        // Every step (as the hydrostatic case samples on the CPU).
-        next = solver.time();
         let particles = solver.particles();
         for (x, pressure) in particles.positions().iter().zip(particles.pressures()) {
             let (x, y) = (f64::from(x.x), f64::from(x.y));

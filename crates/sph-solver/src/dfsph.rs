@@ -216,6 +216,8 @@ struct WallNeighbours {
     starts: Vec<u32>,
     slots: Vec<u32>,
     weights: Vec<f32>,
+    /// Each run's next free entry while filling (kept for its capacity).
+    cursor: Vec<u32>,
 }
 
 impl WallNeighbours {
@@ -239,12 +241,13 @@ impl WallNeighbours {
         self.slots.resize(total, 0);
         self.weights.clear();
         self.weights.resize(total, 0.0);
-        let mut next: Vec<u32> = self.starts[..walls].to_vec();
+        self.cursor.clear();
+        self.cursor.extend_from_slice(&self.starts[..walls]);
         let inv_h2 = 1.0 / h2;
         for i in (0..n).filter(|&i| near_wall[i]) {
             for pair in pairs.of(i) {
-                let at = next[pair.b as usize] as usize;
-                next[pair.b as usize] += 1;
+                let at = self.cursor[pair.b as usize] as usize;
+                self.cursor[pair.b as usize] += 1;
                 self.slots[at] = i as u32;
                 let u = (1.0 - pair.d * pair.d * inv_h2).max(0.0);
                 self.weights[at] = u * u * u;
@@ -779,11 +782,17 @@ impl Dfsph {
     fn direction(&mut self, world: &World, scale: f32) {
         let n = world.particles.len();
         let sc = &mut self.scratch;
+        let wall = WallTerm {
+            own: self.walls.own_factor(),
+            kappa: &[],
+            gradient: self.passes.wall_gradient,
+            constants: self.pair_constants,
+        };
         velocity_change::<false>(
             world,
             &sc.pairs,
             (&sc.k, &sc.wall_gradient, &sc.free),
-            self.walls.own_factor(),
+            &wall,
             scale,
             (&mut sc.dvx[..n], &mut sc.dvy[..n], &mut sc.sums),
         );
@@ -896,51 +905,26 @@ impl Dfsph {
     fn apply(&mut self, world: &World, scale: f32) {
         let n = world.particles.len();
         let sc = &mut self.scratch;
+        // Dummy layers: each wall particle's k_b, the Shepard average of `k`.
+        let extrapolated =
+            self.walls == WallStiffness::Extrapolated && !world.boundaries.positions().is_empty();
+        if extrapolated {
+            sc.wall_neighbours.average(&sc.k, &mut sc.wall_kappa);
+        }
+        let wall = WallTerm {
+            own: self.walls.own_factor(),
+            kappa: if extrapolated { &sc.wall_kappa } else { &[] },
+            gradient: self.passes.wall_gradient,
+            constants: self.pair_constants,
+        };
         velocity_change::<true>(
             world,
             &sc.pairs,
             (&sc.k, &sc.wall_gradient, &sc.free),
-            self.walls.own_factor(),
+            &wall,
             scale,
             (&mut sc.vx[..n], &mut sc.vy[..n], &mut sc.sums),
         );
-        if self.walls == WallStiffness::Extrapolated && !world.boundaries.positions().is_empty() {
-            self.wall_stiffness_change(world, scale);
-        }
-    }
-
-    /// The dummy layers' part `−s Σ_b V_b k_b ∇W_ib` of the velocity change,
-    /// with `k_b` the Shepard average of the scratch `k` at each dummy
-    /// particle, added for every free particle next to a wall.
-    fn wall_stiffness_change(&mut self, world: &World, scale: f32) {
-        let n = world.particles.len();
-        let (c, gradient) = (self.pair_constants, self.passes.wall_gradient);
-        let sc = &mut self.scratch;
-        sc.wall_neighbours.average(&sc.k, &mut sc.wall_kappa);
-        let (wall_kappa, free) = (&sc.wall_kappa, &sc.free);
-        let (near_wall, wall_pairs, boundaries) =
-            (&world.near_wall, &world.wall_pairs, &world.boundaries);
-        sc.vx[..n]
-            .par_chunks_mut(CHUNK)
-            .zip(sc.vy[..n].par_chunks_mut(CHUNK))
-            .enumerate()
-            .for_each(|(chunk, (x, y))| {
-                let first = chunk * CHUNK;
-                for (s, (x, y)) in x.iter_mut().zip(y.iter_mut()).enumerate() {
-                    let i = first + s;
-                    if !free[i] || !near_wall[i] {
-                        continue;
-                    }
-                    let mut sum = Vec2::ZERO;
-                    boundaries.for_each_recorded(wall_pairs.of(i), |b, r, d, v_b, _, _| {
-                        if d > 0.0 {
-                            sum += (v_b * gradient(d, &c) * wall_kappa[b]) * r;
-                        }
-                    });
-                    *x -= scale * sum.x;
-                    *y -= scale * sum.y;
-                }
-            });
     }
 
     /// The step's total acceleration `(v − v_start)/dt` of every free particle
@@ -1236,9 +1220,18 @@ fn deviations<const CLAMP: bool>(
     (sums.iter().sum::<f64>() / free_count.max(1) as f64) as f32
 }
 
-/// The velocity change `Δv_i = −s (V Σ_j (k_i + k_j) ∇W_ij + c k_i Σ_b V_b ∇W_ib)`
-/// (`c = own_wall`: 2 for a mirrored wall, 1 where the wall's own κ is added
-/// after, [`Dfsph::wall_stiffness_change`])
+/// How the walls enter a velocity change: the factor of the particle's own
+/// `k_i Σ_b V_b ∇W_ib` ([`WallStiffness::own_factor`]) and, for dummy layers,
+/// the wall particles' own `k_b` (empty for a mirrored wall or none).
+struct WallTerm<'a> {
+    own: f32,
+    kappa: &'a [f32],
+    gradient: fn(f32, &PairConstants) -> f32,
+    constants: PairConstants,
+}
+
+/// The velocity change `Δv_i = −s (V Σ_j (k_i + k_j) ∇W_ij + Σ_b V_b (c k_i + k_b) ∇W_ib)`
+/// (`c = wall.own`, `k_b = wall.kappa[b]` where given)
 /// of the stiffnesses `k` for every free particle (zero for a held one):
 /// added to `(x, y)` with `ADD`, else written there, from the step's
 /// neighbour lists `pairs`. `sums` is the pair pass's scratch.
@@ -1246,11 +1239,14 @@ fn velocity_change<const ADD: bool>(
     world: &World,
     pairs: &[ChunkPairs],
     (k, wall_gradient, free): (&[f32], &[Vec2], &[bool]),
-    own_wall: f32,
+    wall: &WallTerm<'_>,
     scale: f32,
     (x, y, sums): (&mut [f32], &mut [f32], &mut [Vec2]),
 ) {
     let volume = world.mass / world.parameters.rest_density;
+    let own_wall = wall.own;
+    let (near_wall, wall_pairs, boundaries) =
+        (&world.near_wall, &world.wall_pairs, &world.boundaries);
     x.par_chunks_mut(CHUNK)
         .zip(y.par_chunks_mut(CHUNK))
         .zip(sums.par_chunks_mut(CHUNK))
@@ -1270,6 +1266,16 @@ fn velocity_change<const ADD: bool>(
                     y[s] += dv.y;
                 } else {
                     (x[s], y[s]) = (dv.x, dv.y);
+                }
+                if !wall.kappa.is_empty() && free[i] && near_wall[i] {
+                    let mut sum = Vec2::ZERO;
+                    boundaries.for_each_recorded(wall_pairs.of(i), |b, r, d, v_b, _, _| {
+                        if d > 0.0 {
+                            sum += (v_b * (wall.gradient)(d, &wall.constants) * wall.kappa[b]) * r;
+                        }
+                    });
+                    x[s] -= scale * sum.x;
+                    y[s] -= scale * sum.y;
                 }
             }
         });

@@ -265,6 +265,7 @@ impl Boundaries {
                     periodic && (d - p).abs() <= 1e-6 * p && other <= 1e-6 * p
                 };
                 !wall.is_closed()
+                    && wall.edge_count() == 1
                     && (across(grid_config.periodic.x, d.x, period.x, d.y)
                         || across(grid_config.periodic.y, d.y, period.y, d.x))
             };
@@ -1038,6 +1039,7 @@ fn dummy_layers(
     walls: &[Wall],
     dx: f32,
     h: f32,
+    // Whether a wall is one straight segment across a whole periodic axis.
     spans_period: impl Fn(&Wall) -> bool,
     anchors: &mut Vec<Anchor>,
     sizes: &mut Vec<f32>,
@@ -1049,11 +1051,7 @@ fn dummy_layers(
         // centres, so each layer continues the fluid's lattice (at the ends,
         // staggered by dx/2, the first row would sit 0.1 % above ρ0 for
         // Wendland C2 at h/dx = 2).
-        let phase = if spans_period(wall) && wall.edge_count() == 1 {
-            0.5
-        } else {
-            0.0
-        };
+        let phase = if spans_period(wall) { 0.5 } else { 0.0 };
         let edges = wall.edge_count();
         let closed = wall.is_closed();
         let signs: &[f32] = if wall.side() == FluidSide::Both {
