@@ -119,13 +119,11 @@ pub enum Backend<'a> {
 }
 
 /// The scene a run on `backend` starts from: as built, or with DFSPH as its
-/// pressure scheme for [`Backend::Dfsph`] (every other setting kept, but
-/// the transport velocity: its background pressure is set for WCSPH's steps,
-/// and DFSPH's are 5–10 times longer, so Taylor–Green runs without it there).
+/// pressure scheme for [`Backend::Dfsph`] (every other setting kept; DFSPH
+/// scales the transport velocity to its own steps).
 pub fn prepare(mut scene: Scene, backend: Backend<'_>) -> Scene {
     if let Backend::Dfsph = backend {
         scene.fluid.scheme = sph_solver::FluidScheme::Dfsph;
-        scene.fluid.transport_pressure = 0.0;
     }
     scene
 }

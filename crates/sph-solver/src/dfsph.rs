@@ -57,7 +57,7 @@ use sph_spatial::SLOT_PADDING;
 use crate::dfsph_passes::{self, ChunkPairs, DfsphPasses};
 use crate::error::SolverError;
 use crate::pairs::PairConstants;
-use crate::params::{DfsphParameters, FluidParameters, TimeStepLimit};
+use crate::params::{DfsphParameters, FluidParameters, TimeStep, TimeStepLimit};
 use crate::passes::WallDensity;
 use crate::passes::{
     FluidCoefficients, FluidDensityPass, FluidForcePass, FluidInputs, WallForcePass, WallInputs,
@@ -362,6 +362,7 @@ impl Scheme for Dfsph {
         let non_pressure = max_free_acceleration(world, &self.scratch.free);
         let (dt, limit, fixed_step_exceeds) = time_step(world, non_pressure.max(previous));
         world.warn_fixed_step(dt, fixed_step_exceeds);
+        self.scale_transport(world, dt);
         self.predict(world, dt);
         world.phase_times.integrate += start.elapsed();
 
@@ -946,6 +947,35 @@ impl Dfsph {
                     Vec2::ZERO
                 };
             });
+    }
+
+    /// Scales the transport shift so that it moves a particle as far in one
+    /// step as under WCSPH: the shift is `Δt² δa`, and WCSPH's step is the
+    /// acoustic one `Δt_c = C (h/2)/(c0 + v_max)`, so a background pressure
+    /// chosen for WCSPH (`ρ0 c0²` moves a particle a fixed fraction of a
+    /// spacing per step whatever c0) is applied here as `p_b (Δt_c/Δt)²`.
+    /// Unscaled, DFSPH's 5–10 times longer steps made it 25–100 times
+    /// stronger per step, and the Taylor–Green vortex blew up within four
+    /// steps at `ρ0 c0²` (docs/physics.md, "Transport velocity").
+    fn scale_transport(&mut self, world: &World, dt: f32) {
+        let shift = &mut self.scratch.shift;
+        if shift.is_empty() {
+            return;
+        }
+        let p = &world.parameters;
+        let max_speed = world
+            .particles
+            .velocities
+            .par_iter()
+            .map(|v| v.length())
+            .reduce(|| 0.0, f32::max);
+        let courant = match p.time_step {
+            TimeStep::Adaptive { courant, .. } => courant,
+            TimeStep::Fixed(_) => 0.4,
+        };
+        let acoustic = courant * 0.5 * p.support_radius() / (p.sound_speed + max_speed);
+        let scale = (acoustic / dt).powi(2).min(1.0);
+        shift.par_iter_mut().for_each(|a| *a *= scale);
     }
 
     /// Copies the scratch velocities back to the particles.

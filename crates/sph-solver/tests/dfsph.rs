@@ -476,6 +476,28 @@ fn the_transport_velocity_shifts_dfsph_particles() {
     assert!(moved > 0.0 && moved.is_finite(), "largest shift {moved}");
 }
 
+/// The scene's own background pressure (`ρ0 c0²`, set for WCSPH's acoustic
+/// steps) is scaled to DFSPH's longer steps: unscaled, this vortex blew up
+/// at step 4 (density ratio 1.52); scaled it runs and keeps its energy
+/// within a few per cent of the exact decay over a fifth of a second.
+#[test]
+fn the_transport_velocity_is_scaled_to_dfsph_steps() {
+    let scene = dfsph(scene::taylor_green(100.0, 40));
+    assert!(scene.fluid.transport_pressure > 1e4);
+    let mut solver = Solver::new(scene).unwrap();
+    let e0 = solver.energies().0;
+    while solver.time() < 0.2 {
+        let stats = solver.step().unwrap_or_else(|e| panic!("{e}"));
+        let exact = (-16.0 * std::f64::consts::PI.powi(2) / 100.0 * stats.time).exp();
+        let off = (stats.kinetic_energy / e0 / exact - 1.0).abs();
+        assert!(
+            off < 0.05,
+            "t = {:.3} s: E/E0 off the exact decay by {off:.4}",
+            stats.time
+        );
+    }
+}
+
 /// From rest the step is the start-up limit `√(η dx/|g|)` (η the density
 /// tolerance): the body force moves a particle by at most η of a spacing in a
 /// step while the solves build the column's pressure, and no later step is
