@@ -54,7 +54,7 @@ use glam::Vec2;
 use rayon::prelude::*;
 use sph_spatial::SLOT_PADDING;
 
-use crate::dfsph_passes::{self, ChunkPairs, DfsphPasses};
+use crate::dfsph_passes::{self, ChunkPairs, DfsphPasses, TransportInputs};
 use crate::error::SolverError;
 use crate::pairs::PairConstants;
 use crate::params::{DfsphParameters, FluidParameters, TimeStep, TimeStepLimit};
@@ -153,6 +153,10 @@ impl Solve {
     }
 }
 
+/// The most transport sub-steps a step takes (a step at most this many
+/// acoustic steps long is sub-stepped in full).
+const MAX_TRANSPORT_SUBSTEPS: usize = 64;
+
 /// The scheme's per-step arrays, in slot order (`vx`, `vy`, `k`, `density`,
 /// `inv_density`, `zeros` padded by [`SLOT_PADDING`] finite entries).
 #[derive(Debug, Default)]
@@ -196,6 +200,9 @@ struct Scratch {
     /// when `transport_pressure` is on; empty otherwise.
     drift: Vec<Vec2>,
     shift: Vec<Vec2>,
+    /// The transport sub-steps' positions and sums.
+    transport_positions: Vec<Vec2>,
+    transport_sums: Vec<Vec2>,
     /// Conjugate gradients (enclosed liquids): the residual, the
     /// preconditioned residual, the operator applied to the direction (the
     /// direction itself is `k`) and the direction's velocity change.
@@ -301,6 +308,10 @@ pub(crate) struct Dfsph {
     wall_pass: WallForcePass,
     passes: DfsphPasses,
     walls: WallStiffness,
+    /// The transport velocity's background pressure p_b (Pa; 0 = off),
+    /// applied in sub-steps ([`Dfsph::transport_shift`]), not by the force
+    /// passes.
+    transport_pressure: f32,
     settings: DfsphParameters,
     scratch: Scratch,
     caps: Caps,
@@ -317,14 +328,20 @@ impl Dfsph {
     /// The scheme for `p`, with its passes selected.
     pub(crate) fn new(p: &FluidParameters) -> Self {
         let h = p.support_radius();
+        // The force passes without the transport term: it is sub-stepped here.
+        let forces = FluidParameters {
+            transport_pressure: 0.0,
+            ..*p
+        };
         Self {
             wall_density: WallDensity::new(p),
             pair_constants: PairConstants::new(h),
             density_pass: select_density_pass(p),
-            force_pass: select_force_pass(p),
-            wall_pass: select_wall_pass(p),
+            force_pass: select_force_pass(&forces),
+            wall_pass: select_wall_pass(&forces),
             passes: dfsph_passes::select(p),
             walls: WallStiffness::for_model(p.wall_model),
+            transport_pressure: p.transport_pressure,
             settings: p.dfsph,
             scratch: Scratch::default(),
             caps: Caps::default(),
@@ -362,7 +379,7 @@ impl Scheme for Dfsph {
         let non_pressure = max_free_acceleration(world, &self.scratch.free);
         let (dt, limit, fixed_step_exceeds) = time_step(world, non_pressure.max(previous));
         world.warn_fixed_step(dt, fixed_step_exceeds);
-        self.scale_transport(world, dt);
+        self.transport_shift(world, dt);
         self.predict(world, dt);
         world.phase_times.integrate += start.elapsed();
 
@@ -949,17 +966,31 @@ impl Dfsph {
             });
     }
 
-    /// Scales the transport shift so that it moves a particle as far in one
-    /// step as under WCSPH: the shift is `Δt² δa`, and WCSPH's step is the
-    /// acoustic one `Δt_c = C (h/2)/(c0 + v_max)`, so a background pressure
-    /// chosen for WCSPH (`ρ0 c0²` moves a particle a fixed fraction of a
-    /// spacing per step whatever c0) is applied here as `p_b (Δt_c/Δt)²`.
-    /// Unscaled, DFSPH's 5–10 times longer steps made it 25–100 times
-    /// stronger per step, and the Taylor–Green vortex blew up within four
-    /// steps at `ρ0 c0²` (docs/physics.md, "Transport velocity").
-    fn scale_transport(&mut self, world: &World, dt: f32) {
-        let shift = &mut self.scratch.shift;
-        if shift.is_empty() {
+    /// The transport velocity's shift over the step, into the scratch
+    /// `shift` (as the acceleration `Δr/Δt²` the integration adds).
+    ///
+    /// The shift keeps particles spread by moving them down the gradient
+    /// of their concentration, `δa_i = −p_b (Σ_j m (1/ρ_i² + 1/ρ_j²) ∇W_ij +
+    /// Σ_b m_b (1/ρ_i² + 1/ρ_b²) ∇W_ib)`, and WCSPH applies it once per
+    /// acoustic step `Δt_c = C (h/2)/(c0 + v_max)` as `Δt_c² δa`. What it
+    /// must keep up with is the flow's shearing of the particles, a rate
+    /// per second, not per step: DFSPH's steps are 5–10 Δt_c, and the same
+    /// displacement once per step regularised 5–10 times less (the
+    /// Taylor–Green vortex lost energy twice as fast as WCSPH's), while one
+    /// displacement 25–100 times larger is unstable. So the step is cut into
+    /// `n = ⌈Δt/Δt_c⌉` sub-steps of `τ = Δt/n ≤ Δt_c`, each moving the
+    /// particles by `τ Δt_c δa` (WCSPH's transport velocity `Δt_c δa` for
+    /// a time `τ`) re-evaluated at the positions the last one left (the
+    /// step's neighbour list and wall pairs, their separations updated;
+    /// densities as at the step's start), and the sum is added to the
+    /// step's drift.
+    fn transport_shift(&mut self, world: &World, dt: f32) {
+        let background = self.transport_pressure;
+        let n = world.particles.len();
+        let sc = &mut self.scratch;
+        if background <= 0.0 {
+            sc.drift.clear();
+            sc.shift.clear();
             return;
         }
         let p = &world.parameters;
@@ -974,8 +1005,89 @@ impl Dfsph {
             TimeStep::Fixed(_) => 0.4,
         };
         let acoustic = courant * 0.5 * p.support_radius() / (p.sound_speed + max_speed);
-        let scale = (acoustic / dt).powi(2).min(1.0);
-        shift.par_iter_mut().for_each(|a| *a *= scale);
+        let substeps = (dt / acoustic)
+            .ceil()
+            .clamp(1.0, MAX_TRANSPORT_SUBSTEPS as f32) as usize;
+        let tau = dt / substeps as f32;
+        let (mass, rest_density) = (world.mass, p.rest_density);
+        let extent = world.domain_max - world.domain_min;
+        let period = Vec2::new(
+            if world.periodic.x { extent.x } else { 0.0 },
+            if world.periodic.y { extent.y } else { 0.0 },
+        );
+        let start = &world.particles.positions;
+        sc.transport_positions.clear();
+        sc.transport_positions.extend_from_slice(start);
+        sc.transport_sums.resize(n, Vec2::ZERO);
+        let dummy = if self.walls == WallStiffness::Extrapolated {
+            world.boundaries.dummy().map(|d| d.densities.as_slice())
+        } else {
+            None
+        };
+        let (c, transport, wall_gradient) = (
+            &self.pair_constants,
+            self.passes.transport,
+            self.passes.wall_gradient,
+        );
+        let (boundaries, near_wall, wall_pairs) =
+            (&world.boundaries, &world.near_wall, &world.wall_pairs);
+        let scale = -background * tau * acoustic;
+        for _ in 0..substeps {
+            let inputs = TransportInputs {
+                positions: &sc.transport_positions,
+                inv_density: &sc.inv_density,
+                free: &sc.free,
+                mass,
+                period,
+            };
+            sc.transport_sums
+                .par_chunks_mut(CHUNK)
+                .zip(sc.pairs.par_iter())
+                .enumerate()
+                .for_each(|(chunk, (out, pairs))| {
+                    let first = chunk * CHUNK;
+                    transport(pairs, &inputs, first, c, out);
+                    let Some(wall_densities) = dummy else {
+                        return;
+                    };
+                    for (k, out) in out.iter_mut().enumerate() {
+                        let i = first + k;
+                        if !(inputs.free[i] && near_wall[i]) {
+                            continue;
+                        }
+                        let moved = inputs.positions[i] - start[i];
+                        let inv_rho_i2 = inputs.inv_density[i] * inputs.inv_density[i];
+                        let mut wall = Vec2::ZERO;
+                        boundaries.for_each_recorded(wall_pairs.of(i), |b, r, d, v_b, _, _| {
+                            if d <= 0.0 {
+                                return;
+                            }
+                            let r = r + moved;
+                            let inv_rho_b = 1.0 / wall_densities[b];
+                            let m_b = rest_density * v_b;
+                            wall += (m_b
+                                * inv_rho_b.mul_add(inv_rho_b, inv_rho_i2)
+                                * wall_gradient(r.length(), c))
+                                * r;
+                        });
+                        *out += wall;
+                    }
+                });
+            sc.transport_positions
+                .par_iter_mut()
+                .zip(sc.transport_sums.par_iter())
+                .for_each(|(x, s)| *x += scale * *s);
+        }
+        let inv_dt2 = 1.0 / (dt * dt);
+        sc.drift.clear();
+        sc.drift.resize(n, Vec2::ZERO);
+        sc.shift.clear();
+        sc.shift.extend(
+            sc.transport_positions
+                .iter()
+                .zip(start)
+                .map(|(x, x0)| (*x - *x0) * inv_dt2),
+        );
     }
 
     /// Copies the scratch velocities back to the particles.
@@ -1016,16 +1128,10 @@ impl Dfsph {
     /// extrapolated from the fluid's velocities after the divergence solve).
     fn non_pressure_forces(&mut self, world: &mut World) {
         let p = world.parameters;
-        let n = world.particles.len();
-        let tvf = p.transport_pressure > 0.0;
         let sc = &mut self.scratch;
-        for v in [&mut sc.drift, &mut sc.shift] {
-            v.clear();
-            if tvf {
-                v.resize(n, Vec2::ZERO);
-            }
-        }
-        let sc = &mut self.scratch;
+        // The transport shift is set after the step is chosen.
+        sc.drift.clear();
+        sc.shift.clear();
         // Zero pressures: the extrapolation passes the ghost velocities on,
         // the force passes the viscosity.
         let inputs = FluidInputs {
@@ -1046,7 +1152,7 @@ impl Dfsph {
             viscosity: p.dynamic_viscosity * world.viscosity_calibration,
             artificial: p.artificial_viscosity * p.sound_speed,
             xsph: 0.0,
-            background: p.transport_pressure,
+            background: 0.0,
         };
         let walls = WallInputs {
             boundaries: &world.boundaries,

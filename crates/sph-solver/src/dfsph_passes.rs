@@ -86,12 +86,31 @@ impl ChunkPairs {
 pub(crate) type FactorPass =
     fn(&Grid, &PairConstants, usize, &mut [Vec2], &mut [f32], &mut ChunkPairs);
 
+/// The transport sums `Σ_j m (1/ρ_i² + 1/ρ_j²) ∇W_ij` over the listed
+/// neighbours at the positions given, for the slots `first ..` of the chunk.
+pub(crate) type TransportPass =
+    fn(&ChunkPairs, &TransportInputs<'_>, usize, &PairConstants, &mut [Vec2]);
+
+/// What a transport sub-step reads: positions and inverse densities in slot
+/// order, which particles move, and the periods of the periodic axes.
+pub(crate) struct TransportInputs<'a> {
+    pub positions: &'a [Vec2],
+    pub inv_density: &'a [f32],
+    pub free: &'a [bool],
+    /// A fluid particle's mass (kg/m).
+    pub mass: f32,
+    /// The domain's extent on each periodic axis (0 where it is not
+    /// periodic); a pair's separation is taken to its nearest image.
+    pub period: Vec2,
+}
+
 /// The factor pass of one density kernel.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct DfsphPasses {
     pub factor: FactorPass,
     /// The gradient factor `f(r)` of one wall pair (`∇W = f(r) r⃗`).
     pub wall_gradient: fn(f32, &PairConstants) -> f32,
+    pub transport: TransportPass,
 }
 
 /// The passes for the run's density kernel: matched once, here.
@@ -106,6 +125,49 @@ fn passes_for<G: GradientShape>() -> DfsphPasses {
     DfsphPasses {
         factor: factor::<G>,
         wall_gradient: wall_gradient::<G>,
+        transport: transport::<G>,
+    }
+}
+
+/// The nearest image of `d` on the periodic axes (`period` 0 elsewhere).
+#[inline(always)]
+fn nearest_image(d: f32, period: f32) -> f32 {
+    if period > 0.0 {
+        d - period * (d / period).round()
+    } else {
+        d
+    }
+}
+
+fn transport<G: GradientShape>(
+    pairs: &ChunkPairs,
+    inputs: &TransportInputs<'_>,
+    first: usize,
+    c: &PairConstants,
+    out: &mut [Vec2],
+) {
+    let (x, inv_rho) = (inputs.positions, inputs.inv_density);
+    for (s, out) in out.iter_mut().enumerate() {
+        let i = first + s;
+        if !inputs.free[i] {
+            *out = Vec2::ZERO;
+            continue;
+        }
+        let inv_rho_i2 = inv_rho[i] * inv_rho[i];
+        let (mut sx, mut sy) = (0.0f32, 0.0f32);
+        let (slots, _, _) = pairs.of(s);
+        for &j in slots {
+            let j = j as usize;
+            let dx = nearest_image(x[i].x - x[j].x, inputs.period.x);
+            let dy = nearest_image(x[i].y - x[j].y, inputs.period.y);
+            let r2 = dx.mul_add(dx, dy * dy);
+            let r = r2.sqrt();
+            let t = support_fraction(r, c);
+            let f = inv_rho[j].mul_add(inv_rho[j], inv_rho_i2) * G::factor(r2, r, t, 1.0, c);
+            sx = f.mul_add(dx, sx);
+            sy = f.mul_add(dy, sy);
+        }
+        *out = inputs.mass * Vec2::new(sx, sy);
     }
 }
 

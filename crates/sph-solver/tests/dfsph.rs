@@ -477,25 +477,30 @@ fn the_transport_velocity_shifts_dfsph_particles() {
 }
 
 /// The scene's own background pressure (`ρ0 c0²`, set for WCSPH's acoustic
-/// steps) is scaled to DFSPH's longer steps: unscaled, this vortex blew up
-/// at step 4 (density ratio 1.52); scaled it runs and keeps its energy
-/// within a few per cent of the exact decay over a fifth of a second.
+/// steps) moves DFSPH's particles as far per second as WCSPH's, in
+/// sub-steps of the acoustic length: measured, the 40² vortex ends 1 s at
+/// 0.86 of the exact energy `exp(−16π² t/Re)`; the same shift once per
+/// DFSPH step left 0.69, none 0.62, and the background pressure applied
+/// once per step unscaled blew up at step 4.
 #[test]
-fn the_transport_velocity_is_scaled_to_dfsph_steps() {
+fn the_transport_velocity_keeps_up_with_the_flow_per_second() {
     let scene = dfsph(scene::taylor_green(100.0, 40));
     assert!(scene.fluid.transport_pressure > 1e4);
     let mut solver = Solver::new(scene).unwrap();
     let e0 = solver.energies().0;
-    while solver.time() < 0.2 {
+    let mut last = (0.0, 1.0);
+    while solver.time() < 1.0 {
         let stats = solver.step().unwrap_or_else(|e| panic!("{e}"));
-        let exact = (-16.0 * std::f64::consts::PI.powi(2) / 100.0 * stats.time).exp();
-        let off = (stats.kinetic_energy / e0 / exact - 1.0).abs();
-        assert!(
-            off < 0.05,
-            "t = {:.3} s: E/E0 off the exact decay by {off:.4}",
-            stats.time
-        );
+        last = (stats.time, stats.kinetic_energy / e0);
     }
+    let exact = (-16.0 * std::f64::consts::PI.powi(2) / 100.0 * last.0).exp();
+    let kept = last.1 / exact;
+    assert!(
+        (0.8..1.05).contains(&kept),
+        "t = {:.3} s: E/E0 = {:.4} is {kept:.3} of the exact decay",
+        last.0,
+        last.1
+    );
 }
 
 /// From rest the step is the start-up limit `√(η dx/|g|)` (η the density
