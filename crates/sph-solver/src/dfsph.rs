@@ -1019,11 +1019,11 @@ impl Dfsph {
         sc.transport_positions.clear();
         sc.transport_positions.extend_from_slice(start);
         sc.transport_sums.resize(n, Vec2::ZERO);
-        let dummy = if self.walls == WallStiffness::Extrapolated {
-            world.boundaries.dummy().map(|d| d.densities.as_slice())
-        } else {
-            None
-        };
+        // Dummy layers take part at rest density, as in the solves (their
+        // extrapolated densities follow WCSPH's pressures, zero here); the
+        // Akinci sheet has no transport term, as under WCSPH.
+        let dummy_walls = self.walls == WallStiffness::Extrapolated;
+        let inv_rho_b = 1.0 / rest_density;
         let (c, transport, wall_gradient) = (
             &self.pair_constants,
             self.passes.transport,
@@ -1047,9 +1047,9 @@ impl Dfsph {
                 .for_each(|(chunk, (out, pairs))| {
                     let first = chunk * CHUNK;
                     transport(pairs, &inputs, first, c, out);
-                    let Some(wall_densities) = dummy else {
+                    if !dummy_walls {
                         return;
-                    };
+                    }
                     for (k, out) in out.iter_mut().enumerate() {
                         let i = first + k;
                         if !(inputs.free[i] && near_wall[i]) {
@@ -1058,12 +1058,11 @@ impl Dfsph {
                         let moved = inputs.positions[i] - start[i];
                         let inv_rho_i2 = inputs.inv_density[i] * inputs.inv_density[i];
                         let mut wall = Vec2::ZERO;
-                        boundaries.for_each_recorded(wall_pairs.of(i), |b, r, d, v_b, _, _| {
+                        boundaries.for_each_recorded(wall_pairs.of(i), |_, r, d, v_b, _, _| {
                             if d <= 0.0 {
                                 return;
                             }
                             let r = r + moved;
-                            let inv_rho_b = 1.0 / wall_densities[b];
                             let m_b = rest_density * v_b;
                             wall += (m_b
                                 * inv_rho_b.mul_add(inv_rho_b, inv_rho_i2)
