@@ -379,13 +379,13 @@ impl Scheme for Dfsph {
         let non_pressure = max_free_acceleration(world, &self.scratch.free);
         let (dt, limit, fixed_step_exceeds) = time_step(world, non_pressure.max(previous));
         world.warn_fixed_step(dt, fixed_step_exceeds);
-        self.transport_shift(world, dt);
         self.predict(world, dt);
         world.phase_times.integrate += start.elapsed();
 
         let start = Instant::now();
         let density = self.solve(world, Solve::Density, dt)?;
         self.store_velocities(world);
+        self.transport_shift(world, dt);
         self.store_pressures(world, dt);
         world.phase_times.density += start.elapsed();
 
@@ -978,12 +978,15 @@ impl Dfsph {
     /// displacement once per step regularised 5–10 times less (the
     /// Taylor–Green vortex lost energy twice as fast as WCSPH's), while one
     /// displacement 25–100 times larger is unstable. So the step is cut into
-    /// `n = ⌈Δt/Δt_c⌉` sub-steps of `τ = Δt/n ≤ Δt_c`, each moving the
-    /// particles by `τ Δt_c δa` (WCSPH's transport velocity `Δt_c δa` for
-    /// a time `τ`) re-evaluated at the positions the last one left (the
-    /// step's neighbour list and wall pairs, their separations updated;
-    /// densities as at the step's start), and the sum is added to the
-    /// step's drift.
+    /// `n = ⌈Δt/Δt_c⌉` sub-steps of `τ = Δt/n ≤ Δt_c` that follow the
+    /// particles through the step as WCSPH's steps do: each moves them by
+    /// `τ v + τ Δt_c δa` (the step's final velocity, and WCSPH's transport
+    /// velocity `Δt_c δa` for a time `τ`), with `δa` re-evaluated where the
+    /// last one left them (the step's neighbour list and wall pairs, their
+    /// separations updated, the walls moved at their velocities; densities
+    /// as at the step's start). The shifts' sum is added to the step's
+    /// drift, so the collision with the walls still sees it. Called after
+    /// the density solve, when the velocity is final.
     fn transport_shift(&mut self, world: &World, dt: f32) {
         let background = self.transport_pressure;
         let n = world.particles.len();
@@ -1032,7 +1035,8 @@ impl Dfsph {
         let (boundaries, near_wall, wall_pairs) =
             (&world.boundaries, &world.near_wall, &world.wall_pairs);
         let scale = -background * tau * acoustic;
-        for _ in 0..substeps {
+        for substep in 0..substeps {
+            let elapsed = tau * substep as f32;
             let inputs = TransportInputs {
                 positions: &sc.transport_positions,
                 inv_density: &sc.inv_density,
@@ -1058,11 +1062,11 @@ impl Dfsph {
                         let moved = inputs.positions[i] - start[i];
                         let inv_rho_i2 = inputs.inv_density[i] * inputs.inv_density[i];
                         let mut wall = Vec2::ZERO;
-                        boundaries.for_each_recorded(wall_pairs.of(i), |_, r, d, v_b, _, _| {
+                        boundaries.for_each_recorded(wall_pairs.of(i), |_, r, d, v_b, u_b, _| {
                             if d <= 0.0 {
                                 return;
                             }
-                            let r = r + moved;
+                            let r = r + moved - elapsed * u_b;
                             let m_b = rest_density * v_b;
                             wall += (m_b
                                 * inv_rho_b.mul_add(inv_rho_b, inv_rho_i2)
@@ -1075,7 +1079,8 @@ impl Dfsph {
             sc.transport_positions
                 .par_iter_mut()
                 .zip(sc.transport_sums.par_iter())
-                .for_each(|(x, s)| *x += scale * *s);
+                .zip(world.particles.velocities.par_iter())
+                .for_each(|((x, s), v)| *x += scale * *s + tau * *v);
         }
         let inv_dt2 = 1.0 / (dt * dt);
         sc.drift.clear();
@@ -1085,7 +1090,8 @@ impl Dfsph {
             sc.transport_positions
                 .iter()
                 .zip(start)
-                .map(|(x, x0)| (*x - *x0) * inv_dt2),
+                .zip(&world.particles.velocities)
+                .map(|((x, x0), v)| (*x - *x0 - dt * *v) * inv_dt2),
         );
     }
 

@@ -478,8 +478,9 @@ fn the_transport_velocity_shifts_dfsph_particles() {
 
 /// The scene's own background pressure (`ρ0 c0²`, set for WCSPH's acoustic
 /// steps) moves DFSPH's particles as far per second as WCSPH's, in
-/// sub-steps of the acoustic length: measured, the 40² vortex ends 1 s at
-/// 0.86 of the exact energy `exp(−16π² t/Re)`; the same shift once per
+/// sub-steps of the acoustic length that follow the particles: measured,
+/// the 40² vortex ends 1 s at 0.88 of the exact energy `exp(−16π² t/Re)`
+/// (sub-steps on the step's first positions 0.86); WCSPH's shift once per
 /// DFSPH step left 0.69, none 0.62, and the background pressure applied
 /// once per step unscaled blew up at step 4.
 #[test]
