@@ -45,8 +45,8 @@
 //! conjugate gradients ([`Dfsph::conjugate_gradient`]).
 //!
 //! The transport velocity (`transport_pressure` > 0) shifts the particles
-//! as under WCSPH: `x += dt (v + dt δa)`, with `δa` from the background
-//! pressure; the velocity itself is the solves'.
+//! as far per second as under WCSPH, in sub-steps of WCSPH's acoustic step
+//! ([`Dfsph::transport_shift`]); the velocity itself is the solves'.
 
 use std::time::Instant;
 
@@ -983,8 +983,9 @@ impl Dfsph {
     /// `τ v + τ Δt_c δa` (the step's final velocity, and WCSPH's transport
     /// velocity `Δt_c δa` for a time `τ`), with `δa` re-evaluated where the
     /// last one left them (the step's neighbour list and wall pairs, their
-    /// separations updated, the walls moved at their velocities; densities
-    /// as at the step's start). The shifts' sum is added to the step's
+    /// separations updated, the walls moved at their velocities; the
+    /// density kernel's gradient, as in the solves; densities as at the
+    /// step's start). The shifts' sum is added to the step's
     /// drift, so the collision with the walls still sees it. Called after
     /// the density solve, when the velocity is final.
     fn transport_shift(&mut self, world: &World, dt: f32) {
@@ -1134,7 +1135,8 @@ impl Dfsph {
     fn non_pressure_forces(&mut self, world: &mut World) {
         let p = world.parameters;
         let sc = &mut self.scratch;
-        // The transport shift is set after the step is chosen.
+        // The transport shift is set after the density solve
+        // (`transport_shift`), the force passes leave it out.
         sc.drift.clear();
         sc.shift.clear();
         // Zero pressures: the extrapolation passes the ghost velocities on,
