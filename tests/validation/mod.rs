@@ -120,7 +120,7 @@ pub enum Backend<'a> {
 
 /// The scene a run on `backend` starts from: as built, or with DFSPH as its
 /// pressure scheme for [`Backend::Dfsph`] (every other setting kept; DFSPH
-/// scales the transport velocity to its own steps).
+/// sub-steps the transport velocity to WCSPH's acoustic step).
 pub fn prepare(mut scene: Scene, backend: Backend<'_>) -> Scene {
     if let Backend::Dfsph = backend {
         scene.fluid.scheme = sph_solver::FluidScheme::Dfsph;

@@ -21,6 +21,9 @@
 //! - [`divergence`]: `Σ_j (v_i − v_j)·∇W_ij`, the rate of density change;
 //! - [`kappa`]: `Σ_j (κ_i + κ_j) ∇W_ij`, the pressure's velocity change.
 //!
+//! The transport velocity's sub-steps ([`TransportPass`]) walk the same list
+//! but evaluate the gradient again at the positions the sub-step reached.
+//!
 //! The kernel is a type parameter of the factor pass, matched once per run
 //! ([`select`]); the list passes do not depend on it.
 
@@ -104,12 +107,13 @@ pub(crate) struct TransportInputs<'a> {
     pub period: Vec2,
 }
 
-/// The factor pass of one density kernel.
+/// The passes of one density kernel.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct DfsphPasses {
     pub factor: FactorPass,
     /// The gradient factor `f(r)` of one wall pair (`∇W = f(r) r⃗`).
     pub wall_gradient: fn(f32, &PairConstants) -> f32,
+    /// The transport sums of a sub-step ([`TransportPass`]).
     pub transport: TransportPass,
 }
 
@@ -505,5 +509,77 @@ mod tests {
             assert_eq!(fbits(&portable.2), fbits(&avx.2));
             assert_eq!(bits(&portable.3), bits(&avx.3));
         }
+    }
+
+    /// The transport sums read the listed neighbours at new positions, each
+    /// pair at its nearest periodic image: they match a brute-force sum over
+    /// every image, vanish on the undisturbed lattice (the seam included),
+    /// and push a displaced particle back towards its place.
+    #[test]
+    fn transport_sums_take_the_nearest_image_and_match_a_reference() {
+        let (h, dx) = (0.02f32, 0.01f32);
+        let side = 10;
+        let period = Vec2::splat(side as f32 * dx);
+        let mut grid = Grid::new(GridConfig {
+            min: Vec2::ZERO,
+            max: period,
+            cell_size: h,
+            out_of_bounds: OutOfBounds::Clamp,
+            periodic: Periodic { x: true, y: true },
+        })
+        .unwrap();
+        let lattice: Vec<Vec2> = (0..side * side)
+            .map(|k| (Vec2::new((k % side) as f32, (k / side) as f32) + 0.5) * dx)
+            .collect();
+        grid.rebuild(&lattice).unwrap();
+        let n = lattice.len();
+        let c = PairConstants::new(h);
+        let (mut g, mut s2, mut pairs) = (vec![Vec2::ZERO; n], vec![0.0; n], ChunkPairs::default());
+        factor_impl::<F8, Wendland>(&grid, &c, 0, &mut g, &mut s2, &mut pairs);
+        let slot = |k: usize| Vec2::new(grid.slot_x()[k], grid.slot_y()[k]);
+        let at_lattice: Vec<Vec2> = (0..n).map(slot).collect();
+        let inv_density = vec![1e-3f32; n + sph_spatial::SLOT_PADDING];
+        let free = vec![true; n];
+        let sums = |positions: &[Vec2]| {
+            let inputs = TransportInputs {
+                positions,
+                inv_density: &inv_density,
+                free: &free,
+                mass: 0.1,
+                period,
+            };
+            let mut out = vec![Vec2::ZERO; n];
+            transport::<Wendland>(&pairs, &inputs, 0, &c, &mut out);
+            out
+        };
+        let scale = 0.1 * 2e-6 * (wall_gradient::<Wendland>(0.5 * h, &c).abs() * h) * 30.0;
+        for s in sums(&at_lattice) {
+            assert!(s.length() <= 1e-5 * scale, "lattice sum {s}");
+        }
+        // One particle moved by a fifth of a spacing: every sum against the
+        // brute force over the nine images of every particle.
+        let mut moved = at_lattice.clone();
+        moved[37] += Vec2::new(0.2 * dx, -0.1 * dx);
+        let got = sums(&moved);
+        for i in 0..n {
+            let mut want = Vec2::ZERO;
+            for j in 0..n {
+                for (ox, oy) in (-1..=1).flat_map(|a| (-1..=1).map(move |b| (a, b))) {
+                    let r = moved[i] - moved[j] - Vec2::new(ox as f32, oy as f32) * period;
+                    let d = r.length();
+                    if j != i && d < h {
+                        want += (0.1 * 2e-6 * wall_gradient::<Wendland>(d, &c)) * r;
+                    }
+                }
+            }
+            assert!(
+                (got[i] - want).length() <= 1e-4 * scale,
+                "{i}: {} vs {want}",
+                got[i]
+            );
+        }
+        // The moved particle's sum points along its displacement, so the
+        // shift `−p_b × sum` takes it back.
+        assert!(got[37].dot(Vec2::new(0.2, -0.1)) > 0.0, "{}", got[37]);
     }
 }
