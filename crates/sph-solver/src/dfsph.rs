@@ -998,12 +998,7 @@ impl Dfsph {
             return;
         }
         let p = &world.parameters;
-        let max_speed = world
-            .particles
-            .velocities
-            .par_iter()
-            .map(|v| v.length())
-            .reduce(|| 0.0, f32::max);
+        let max_speed = world.max_speed();
         let courant = match p.time_step {
             TimeStep::Adaptive { courant, .. } => courant,
             TimeStep::Fixed(_) => 0.4,

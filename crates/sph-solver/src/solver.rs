@@ -482,17 +482,21 @@ impl World {
         }
     }
 
+    /// The largest particle speed (m/s).
+    pub(crate) fn max_speed(&self) -> f32 {
+        self.particles
+            .velocities
+            .par_iter()
+            .map(|v| v.length())
+            .reduce(|| 0.0, f32::max)
+    }
+
     /// The step size and the limit that set it; with a fixed step, also the
     /// adaptive limit it exceeds (if any).
     pub(crate) fn time_step(&self) -> (f32, TimeStepLimit, Option<TimeStepLimit>) {
         let p = &self.parameters;
         let smoothing = 0.5 * p.support_radius();
-        let max_speed = self
-            .particles
-            .velocities
-            .par_iter()
-            .map(|v| v.length())
-            .reduce(|| 0.0, f32::max);
+        let max_speed = self.max_speed();
         // Held particles move as told: their acceleration limits nothing.
         let held = self.held();
         let max_acceleration = self
