@@ -231,6 +231,17 @@ impl Solver {
             kappas: vec![0.0; n],
             divergence_kappas: vec![0.0; n],
         };
+        if p.scheme == crate::params::FluidScheme::Dfsph
+            && !p.clamp_negative_pressure
+            && !scene.walls.is_empty()
+        {
+            warnings.push(
+                "fluid.clamp_negative_pressure = false: DFSPH lets a liquid pull only where it has no \
+                 walls (a periodic box); among walls its liquid only pushes, so a wake or a stretched \
+                 region may open up where WCSPH's would hold (docs/physics.md, \"Pressure solvers\")"
+                    .into(),
+            );
+        }
         if let TimeStep::Fixed(dt) = p.time_step {
             let limit = 0.5 * h / dt;
             if scene.expected_speed > limit {

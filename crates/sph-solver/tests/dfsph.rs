@@ -504,6 +504,26 @@ fn the_transport_velocity_keeps_up_with_the_flow_per_second() {
     );
 }
 
+/// A liquid allowed to pull among walls is not what DFSPH solves (it only
+/// pushes there): the solver says so instead of ignoring the setting.
+#[test]
+fn tension_among_walls_is_reported_as_unsupported() {
+    let warned = |clamp: bool| {
+        let mut scene = small_dam_break();
+        scene.fluid.clamp_negative_pressure = clamp;
+        let solver = Solver::new(scene).unwrap();
+        solver
+            .warnings()
+            .iter()
+            .any(|w| w.contains("fluid.clamp_negative_pressure = false"))
+    };
+    assert!(warned(false));
+    assert!(!warned(true));
+    // Without walls (the periodic vortex) the two-sided solve runs: no warning.
+    let solver = Solver::new(taylor_green(20)).unwrap();
+    assert!(solver.warnings().iter().all(|w| !w.contains("clamp_negative_pressure")));
+}
+
 /// From rest the step is the start-up limit `√(η dx/|g|)` (η the density
 /// tolerance): the body force moves a particle by at most η of a spacing in a
 /// step while the solves build the column's pressure, and no later step is
