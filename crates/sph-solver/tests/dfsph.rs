@@ -521,7 +521,12 @@ fn tension_among_walls_is_reported_as_unsupported() {
     assert!(!warned(true));
     // Without walls (the periodic vortex) the two-sided solve runs: no warning.
     let solver = Solver::new(taylor_green(20)).unwrap();
-    assert!(solver.warnings().iter().all(|w| !w.contains("clamp_negative_pressure")));
+    assert!(
+        solver
+            .warnings()
+            .iter()
+            .all(|w| !w.contains("clamp_negative_pressure"))
+    );
 }
 
 /// From rest the step is the start-up limit `√(η dx/|g|)` (η the density
