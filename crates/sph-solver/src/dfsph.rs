@@ -998,12 +998,11 @@ impl Dfsph {
             return;
         }
         let p = &world.parameters;
-        let max_speed = world.max_speed();
         let courant = match p.time_step {
             TimeStep::Adaptive { courant, .. } => courant,
             TimeStep::Fixed(_) => 0.4,
         };
-        let acoustic = courant * 0.5 * p.support_radius() / (p.sound_speed + max_speed);
+        let acoustic = crate::solver::acoustic_step(p, courant, world.max_speed());
         let substeps = (dt / acoustic)
             .ceil()
             .clamp(1.0, MAX_TRANSPORT_SUBSTEPS as f32) as usize;

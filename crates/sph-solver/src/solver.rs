@@ -506,7 +506,6 @@ impl World {
     /// adaptive limit it exceeds (if any).
     pub(crate) fn time_step(&self) -> (f32, TimeStepLimit, Option<TimeStepLimit>) {
         let p = &self.parameters;
-        let smoothing = 0.5 * p.support_radius();
         let max_speed = self.max_speed();
         // Held particles move as told: their acceleration limits nothing.
         let held = self.held();
@@ -523,10 +522,14 @@ impl World {
                 }
             })
             .reduce(|| 0.0, f32::max);
-        let sound = p.sound_speed + max_speed;
         choose_step(
             p,
-            |courant| (courant * smoothing / sound, TimeStepLimit::SoundSpeed),
+            |courant| {
+                (
+                    acoustic_step(p, courant, max_speed),
+                    TimeStepLimit::SoundSpeed,
+                )
+            },
             max_acceleration,
         )
     }
@@ -822,6 +825,12 @@ fn grid_config(scene: &Scene, h: f32) -> GridConfig {
         out_of_bounds: OutOfBounds::Clamp,
         periodic: d.periodic,
     }
+}
+
+/// WCSPH's acoustic step limit `C (h/2)/(c0 + v_max)` at Courant number
+/// `courant` (DFSPH's transport sub-steps are as long).
+pub(crate) fn acoustic_step(p: &FluidParameters, courant: f32, max_speed: f32) -> f32 {
+    courant * (0.5 * p.support_radius()) / (p.sound_speed + max_speed)
 }
 
 /// The step from its limits, the binding one, and for a fixed step the
