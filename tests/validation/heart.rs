@@ -70,61 +70,93 @@ pub(super) fn run_sph(settings: &Settings) -> Result<Vec<Row>, sph_solver::Solve
 /// The spacing sweep: one whole SPH beat at each spacing of [`SWEEP`] with
 /// the default h/dx and c0, every SPH check of docs/heart.md §7 judged at
 /// each, and 2 mm (outside the validated range) reported; writes
-/// `heart_sweep/sweep.csv` and prints the table.
+/// `heart_sweep/sweep.csv` and prints the table. With `--scheme dfsph` or
+/// `both` the blood also runs under DFSPH (rows `heart_sweep [dfsph]`, its
+/// density target 1 %), side by side with WCSPH in the table: the runner
+/// does not offer it, and the rows say how far it is (docs/heart.md §8).
 pub(super) fn run_sweep(settings: &Settings) -> Result<Vec<Row>, sph_solver::SolverError> {
+    use sph_solver::FluidScheme;
     let case = "heart_sweep";
     let spacings: &[f64] = if settings.quick { &SWEEP_QUICK } else { &SWEEP };
+    let schemes = [
+        (
+            settings.schemes.wcsph(),
+            FluidScheme::Wcsph,
+            case.to_string(),
+        ),
+        (
+            settings.schemes.dfsph(),
+            FluidScheme::Dfsph,
+            format!("{case} [dfsph]"),
+        ),
+    ];
     let mut rows = Vec::new();
     let mut checks_csv = Vec::new();
     let mut table = String::from(
-        "dx_mm,h_over_dx,c0_m_s,particles,steps,wall_s,max_density_error,p99_density_error,steps_at_or_above_3pct,area_tracking,leaks,shut_port_crossings,bookkeeping_exact,judged\n",
+        "scheme,dx_mm,h_over_dx,c0_m_s,particles,steps,wall_s,max_density_error,p99_density_error,steps_at_or_above_3pct,area_tracking,leaks,shut_port_crossings,bookkeeping_exact,judged\n",
     );
-    let points = spacings
+    for (dx, judged) in spacings
         .iter()
         .map(|dx| (*dx, true))
-        .chain(std::iter::once((SWEEP_OUTSIDE, false)));
-    for (dx, judged) in points {
-        eprintln!("validate: heart_sweep at dx = {:.2} mm …", dx * 1e3);
-        let start = std::time::Instant::now();
-        let sim = match sph_heart::sph::sph_run(dx, 0.0, BEAT) {
-            Ok(sim) => sim,
-            Err(e) => {
-                rows.push(Row::failure(case, &format!("dx {:.2} mm: {e}", dx * 1e3)));
-                continue;
+        .chain(std::iter::once((SWEEP_OUTSIDE, false)))
+    {
+        for (_, scheme, label) in schemes.iter().filter(|(runs, _, _)| *runs) {
+            let name = sph_solver::variant_name(scheme).unwrap_or("?");
+            eprintln!("validate: {label} at dx = {:.2} mm …", dx * 1e3);
+            let start = std::time::Instant::now();
+            let sim = match sph_heart::sph::sph_run_with(*scheme, dx, 0.0, BEAT) {
+                Ok(sim) => sim,
+                Err(e) => {
+                    let mut row = Row::failure(label, &format!("dx {:.2} mm: {e}", dx * 1e3));
+                    if !judged {
+                        row.metric =
+                            format!("{} (outside the validated spacings: reported)", row.metric);
+                        row.tolerance = Tolerance::Report;
+                        row.pass = true;
+                    }
+                    rows.push(row);
+                    let _ = writeln!(
+                        table,
+                        "{name},{:.2},,,,,,,,,,,,,{judged} (failed: {e})",
+                        dx * 1e3
+                    );
+                    continue;
+                }
+            };
+            let wall = start.elapsed().as_secs_f64();
+            let checks = sph_heart::sph::checks_of(&sim, 0.0, BEAT);
+            let sph = sim.sph_parameters();
+            let errors = sim.step_density_errors();
+            let _ = writeln!(
+                table,
+                "{name},{:.2},{},{},{},{},{:.1},{:.5},{:.5},{},{:.5},{},{},{},{}",
+                dx * 1e3,
+                sph.support_ratio(),
+                sph.sound_speed,
+                sim.initial_particles(),
+                sim.solver().step_count(),
+                wall,
+                sim.max_density_error(),
+                sim.density_error_quantile(0.99),
+                errors.iter().filter(|e| **e >= 0.03).count(),
+                sim.worst_area_tracking(),
+                sim.worst_leak(),
+                sim.closed_port_crossings(),
+                sim.bookkeeping_exact(),
+                judged
+            );
+            for check in &checks {
+                let mut row = row(label, check);
+                if !judged {
+                    row.metric =
+                        format!("{} (outside the validated spacings: reported)", row.metric);
+                    row.tolerance = Tolerance::Report;
+                    row.pass = true;
+                }
+                rows.push(row);
             }
-        };
-        let wall = start.elapsed().as_secs_f64();
-        let checks = sph_heart::sph::checks_of(&sim, 0.0, BEAT);
-        let sph = sim.sph_parameters();
-        let errors = sim.step_density_errors();
-        let _ = writeln!(
-            table,
-            "{:.2},{},{},{},{},{:.1},{:.5},{:.5},{},{:.5},{},{},{},{}",
-            dx * 1e3,
-            sph.support_ratio(),
-            sph.sound_speed,
-            sim.initial_particles(),
-            sim.solver().step_count(),
-            wall,
-            sim.max_density_error(),
-            sim.density_error_quantile(0.99),
-            errors.iter().filter(|e| **e >= 0.03).count(),
-            sim.worst_area_tracking(),
-            sim.worst_leak(),
-            sim.closed_port_crossings(),
-            sim.bookkeeping_exact(),
-            judged
-        );
-        for check in &checks {
-            let mut row = row(case, check);
-            if !judged {
-                row.metric = format!("{} (outside the validated spacings: reported)", row.metric);
-                row.tolerance = Tolerance::Report;
-                row.pass = true;
-            }
-            rows.push(row);
+            checks_csv.extend(checks);
         }
-        checks_csv.extend(checks);
     }
     let dir = settings.case_dir(case);
     if let Err(e) = write_atomic(&dir.join("sweep.csv"), &table) {

@@ -24,8 +24,8 @@
 //! Windkessel, beat under way and running figures), so that a heart resumes
 //! without replaying from t = 0; 5 adds the FHN time unit to the heart's
 //! electrophysiology parameters (the heart rate of the scene); 6 adds the DFSPH warm-start stiffnesses
-//! to the particles. A file of an older version is refused like any other
-//! version.
+//! to the particles; 7 adds the pressure scheme to the heart's SPH settings.
+//! A file of an older version is refused like any other version.
 
 use serde::{Deserialize, Serialize};
 use sph_solver::SolverSnapshot;
@@ -34,7 +34,7 @@ use crate::config::input_error;
 
 const MAGIC: &[u8; 8] = b"SPH2DCKP";
 /// The format version; a file of another version is refused.
-pub const FORMAT_VERSION: u32 = 6;
+pub const FORMAT_VERSION: u32 = 7;
 const HEADER: usize = 8 + 4 + 8 + 4;
 
 /// The runner's progress at the checkpoint.

@@ -337,6 +337,11 @@ impl Heart {
 
 /// The heart takes its blood properties from docs/heart.md; only `fluid.dx`, `fluid.support_ratio` and `fluid.sound_speed` are read.
 fn reject_unused_fluid_fields(fluid: &FluidSection) -> anyhow::Result<()> {
+    if fluid.scheme == Some(sph_solver::FluidScheme::Dfsph) {
+        return Err(input_error(
+            "fluid.scheme = \"dfsph\": the heart runs WCSPH only; under DFSPH its blood misses the heart's 1 % density target (docs/heart.md §8; `cargo xtask validate --case heart_sweep --scheme both` runs both side by side); remove `fluid.scheme`",
+        ));
+    }
     let unused = FluidSection {
         dx: None,
         support_ratio: None,

@@ -824,6 +824,15 @@ fn bad_input_gets_exit_code_2_and_a_message_naming_the_problem() {
         (
             vec![
                 "check".into(),
+                "heart".into(),
+                "--set".into(),
+                "fluid.scheme=dfsph".into(),
+            ],
+            "the heart runs WCSPH only; under DFSPH its blood misses the heart's 1 % density target",
+        ),
+        (
+            vec![
+                "check".into(),
                 "drop_into_pool".into(),
                 "--set".into(),
                 "scene.height=0.2".into(),

@@ -4,7 +4,7 @@
 
 use glam::{DVec2, Vec2};
 use sph_solver::boundary::{FluidSide, Wall, WallMotion};
-use sph_solver::{Domain, FluidParameters, Periodic, Scene, TimeStep};
+use sph_solver::{Domain, FluidParameters, FluidScheme, Periodic, Scene, TimeStep};
 
 use super::SphParameters;
 use super::ports::{PortLayout, SceneHandles};
@@ -93,6 +93,13 @@ fn fluid_parameters(sph: &SphParameters) -> FluidParameters {
     fluid.clamp_negative_pressure = false;
     fluid.transport_pressure = fluid.rest_density * fluid.sound_speed * fluid.sound_speed;
     fluid.time_step = TimeStep::adaptive(dt as f32);
+    fluid.scheme = sph.scheme;
+    if sph.scheme == FluidScheme::Dfsph {
+        // Under DFSPH the transport velocity carried a particle out of the
+        // atrial buffer's edge by 0.05 dx a step until the run blew up
+        // (docs/heart.md §8): left out there.
+        fluid.transport_pressure = 0.0;
+    }
     fluid
 }
 
@@ -174,4 +181,25 @@ pub(super) fn scene(
 fn push<T>(list: &mut Vec<T>, item: T) -> usize {
     list.push(item);
     list.len() - 1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The blood runs under the scheme its settings name; under DFSPH without
+    /// the transport velocity (docs/heart.md §8).
+    #[test]
+    fn the_blood_runs_under_the_scheme_it_is_given() {
+        let wcsph = fluid_parameters(&SphParameters::default());
+        assert_eq!(wcsph.scheme, FluidScheme::Wcsph);
+        assert!(wcsph.transport_pressure > 0.0);
+        let dfsph = fluid_parameters(&SphParameters {
+            scheme: FluidScheme::Dfsph,
+            ..SphParameters::default()
+        });
+        assert_eq!(dfsph.scheme, FluidScheme::Dfsph);
+        assert_eq!(dfsph.transport_pressure, 0.0);
+        assert_eq!(dfsph.time_step, wcsph.time_step);
+    }
 }

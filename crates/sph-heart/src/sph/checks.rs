@@ -6,6 +6,7 @@
 use std::fmt::Write as _;
 
 use glam::DVec2;
+use sph_solver::FluidScheme;
 use sph_solver::boundary::geometry::polygon_contains_f64;
 
 use super::{HeartSimulation, SphParameters};
@@ -248,9 +249,20 @@ pub fn sph_run(
     start_offset: f64,
     duration: f64,
 ) -> Result<HeartSimulation, HeartError> {
+    sph_run_with(FluidScheme::Wcsph, particle_spacing, start_offset, duration)
+}
+
+/// [`sph_run`] with the blood under `scheme`.
+pub fn sph_run_with(
+    scheme: FluidScheme,
+    particle_spacing: f64,
+    start_offset: f64,
+    duration: f64,
+) -> Result<HeartSimulation, HeartError> {
     let sph = SphParameters {
         particle_spacing,
         start_offset,
+        scheme,
         ..SphParameters::default()
     };
     let mut sim = HeartSimulation::new(HeartParameters::default(), sph)?;
@@ -276,6 +288,7 @@ pub fn checks_of(
     let leaks = sim.worst_leak();
     let tracking = sim.worst_area_tracking();
     let density = sim.max_density_error();
+    let target = density_target(sim.sph_parameters().scheme);
     vec![
         Check {
             name: format!("SPH particles outside chamber + stubs ({label})"),
@@ -304,8 +317,8 @@ pub fn checks_of(
         Check {
             name: format!("SPH max density error ({label})"),
             value: density,
-            reference: "< 0.03".into(),
-            passed: density < 0.03,
+            reference: format!("< {target}"),
+            passed: density < target,
         },
         Check {
             name: format!("SPH steps whose largest density error is ≥ 0.03 ({label})"),
@@ -324,6 +337,17 @@ pub fn checks_of(
             passed: true,
         },
     ]
+}
+
+/// The largest density error one SPH beat may reach under `scheme`
+/// (docs/heart.md §7): 3 % for the weakly compressible blood, 1 % for the
+/// divergence-free one, whose pressure solve keeps the density at the
+/// tolerance it is given.
+pub fn density_target(scheme: FluidScheme) -> f64 {
+    match scheme {
+        FluidScheme::Wcsph => 0.03,
+        FluidScheme::Dfsph => 0.01,
+    }
 }
 
 /// The reference of a [`Check`](crate::validation::Check) that is reported,

@@ -102,7 +102,7 @@ use crate::error::HeartError;
 use crate::geometry::WallShape;
 use crate::model::{BeatMetrics, HeartModel, HeartParameters};
 
-pub use checks::{REPORT, SphSample, checks_of, sph_checks, sph_run};
+pub use checks::{REPORT, SphSample, checks_of, density_target, sph_checks, sph_run, sph_run_with};
 pub use fill::{RELAXATION_PORT_STEPS, RELAXATION_STEPS};
 pub use parameters::SphParameters;
 pub use ports::SceneHandles;

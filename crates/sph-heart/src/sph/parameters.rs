@@ -3,6 +3,7 @@
 //! their checks and the largest time step they allow.
 
 use glam::DVec2;
+use sph_solver::FluidScheme;
 
 use crate::error::{HeartError, invalid, positive};
 
@@ -44,6 +45,11 @@ pub struct SphParameters {
     /// the validated spacings (at 2 the jet's shear layer in the aortic root
     /// clumped to 4.5 %, `docs/validation.md`).
     pub support_ratio: Option<f64>,
+    /// The blood's pressure scheme. Default WCSPH, the one whose checks
+    /// hold (docs/heart.md §7); DFSPH runs for comparison only: it misses
+    /// the heart's density target (docs/heart.md §8), and the runner does
+    /// not offer it.
+    pub scheme: FluidScheme,
 }
 
 impl Default for SphParameters {
@@ -61,6 +67,7 @@ impl Default for SphParameters {
             outer_lip_radius: 1e-3,
             inner_lip_radius: 2e-3,
             support_ratio: None,
+            scheme: FluidScheme::Wcsph,
         }
     }
 }
