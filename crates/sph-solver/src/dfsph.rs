@@ -44,6 +44,12 @@
 //! bound. Jacobi sweeps diverge on that problem, so it is solved by
 //! conjugate gradients ([`Dfsph::conjugate_gradient`]).
 //!
+//! A liquid declared confined ([`DfsphSolve::Confined`]: it fills its
+//! container, walls and held particles on every side, as the heart's blood)
+//! takes the two-sided problem in every step, its sources' mean kept, with
+//! the held particles' κ extrapolated from the free liquid, by BiCGSTAB
+//! ([`Dfsph::bicgstab`]).
+//!
 //! The transport velocity (`transport_pressure` > 0) shifts the particles
 //! as far per second as under WCSPH, in sub-steps of WCSPH's acoustic step
 //! ([`Dfsph::transport_shift`]); the velocity itself is the solves'.
@@ -57,7 +63,7 @@ use sph_spatial::SLOT_PADDING;
 use crate::dfsph_passes::{self, ChunkPairs, DfsphPasses, TransportInputs};
 use crate::error::SolverError;
 use crate::pairs::PairConstants;
-use crate::params::{DfsphParameters, FluidParameters, TimeStep, TimeStepLimit};
+use crate::params::{DfsphParameters, DfsphSolve, FluidParameters, TimeStep, TimeStepLimit};
 use crate::passes::WallDensity;
 use crate::passes::{
     FluidCoefficients, FluidDensityPass, FluidForcePass, FluidInputs, WallForcePass, WallInputs,
@@ -172,6 +178,10 @@ struct Scratch {
     wall_neighbours: WallNeighbours,
     /// Whether the liquid has no free surface this step ([`SEALED_RATIO`]).
     sealed: bool,
+    /// Whether the two-sided solve drives the sources' deviations from
+    /// their mean to zero (a liquid with no wall) rather than the sources
+    /// themselves (a confined liquid, whose walls reach the uniform part).
+    remove_mean: bool,
     density: Vec<f32>,
     inv_density: Vec<f32>,
     /// Zero pressure terms (the force pass) and pressures (the wall extrapolation).
@@ -196,6 +206,8 @@ struct Scratch {
     free: Vec<bool>,
     /// The velocity at the start of the step.
     start: Vec<Vec2>,
+    /// The held particles' extrapolated `k` (a confined liquid's solves).
+    held_k: Vec<f32>,
     /// The transport-velocity shift acceleration (zero drift beside it),
     /// when `transport_pressure` is on; empty otherwise.
     drift: Vec<Vec2>,
@@ -604,11 +616,14 @@ impl Dfsph {
         // break at dx = 0.01 m then shot its top corner up at 10 m/s).
         let warm_factor = 0.5;
         let (tolerance, scale) = solve_scales(settings, solve, dt);
-        // A liquid enclosed without walls (periodic, tension allowed) solves
-        // the two-sided problem by conjugate gradients; every other the
-        // one-sided one (the liquid only pushes) by Jacobi sweeps.
-        let enclosed =
-            !world.parameters.clamp_negative_pressure && world.boundaries.walls().is_empty();
+        // A confined liquid solves the two-sided problem by BiCGSTAB, one
+        // enclosed without walls (periodic, tension allowed) by conjugate
+        // gradients; every other the one-sided one (the liquid only pushes)
+        // by Jacobi sweeps.
+        let confined = settings.solve == DfsphSolve::Confined;
+        let no_walls = world.boundaries.walls().is_empty();
+        let enclosed = confined || (!world.parameters.clamp_negative_pressure && no_walls);
+        self.scratch.remove_mean = no_walls;
         let sources = if enclosed {
             Self::sources::<false>
         } else {
@@ -647,6 +662,9 @@ impl Dfsph {
             error = sources(self, world, solve, dt, free_count);
         }
 
+        if confined {
+            return self.bicgstab(world, solve, dt, error, free_count);
+        }
         if enclosed {
             return self.conjugate_gradient(world, solve, dt, error, free_count);
         }
@@ -794,6 +812,192 @@ impl Dfsph {
         })
     }
 
+    /// The solve of a confined liquid ([`DfsphSolve::Confined`]): the
+    /// two-sided problem `B κ = b` with the held particles' κ extrapolated
+    /// from the free liquid around them, so that a uniform κ pushes no free
+    /// particle off a plug (as a uniform pressure does not under WCSPH; with
+    /// held κ = 0 the free blood arranged itself against the plugs and
+    /// buffers and the heart's rows released from them reached 0.78–1.23 of
+    /// ρ0, docs/heart.md §8). That makes `B` non-symmetric, which conjugate
+    /// gradients do not solve; so BiCGSTAB, right-preconditioned by the
+    /// diagonal `1/α`. Each iteration costs two products, four gathers; the
+    /// dot products are summed in fixed chunks (deterministic).
+    fn bicgstab(
+        &mut self,
+        world: &mut World,
+        solve: Solve,
+        dt: f32,
+        mut error: f32,
+        free_count: usize,
+    ) -> Result<Outcome, SolverError> {
+        let settings = self.settings;
+        let (tolerance, scale) = solve_scales(settings, solve, dt);
+        let n = world.particles.len();
+        let inv_s2 = 1.0 / (scale * scale);
+        let sc = &mut self.scratch;
+        sc.product.resize(n, 0.0);
+        sc.dvx.resize(n + SLOT_PADDING, 0.0);
+        sc.dvy.resize(n + SLOT_PADDING, 0.0);
+        // r = b, r̂ = r; p = v = 0.
+        let mut r = sc.source[..n].to_vec();
+        let shadow = r.clone();
+        let (mut rho_last, mut alpha, mut omega) = (1.0f64, 1.0f64, 1.0f64);
+        let (mut v, mut p) = (vec![0.0f32; n], vec![0.0f32; n]);
+        let (mut p_hat, mut s_hat) = (vec![0.0f32; n], vec![0.0f32; n]);
+        let (mut dv_p, mut s) = ((vec![0.0f32; n], vec![0.0f32; n]), vec![0.0f32; n]);
+        let mut iterations = 0u32;
+        loop {
+            if !error.is_finite() {
+                return Err(diverged(world, solve, iterations, error));
+            }
+            if iterations >= settings.min_iterations && error <= tolerance {
+                break;
+            }
+            if iterations >= settings.max_iterations {
+                let (error, tolerance) =
+                    (reported(solve, error, dt), reported(solve, tolerance, dt));
+                self.note_cap(world, solve, error, tolerance);
+                break;
+            }
+            let rho = dot(&shadow, &r);
+            if !rho.is_finite() {
+                return Err(diverged(world, solve, iterations, error));
+            }
+            if rho == 0.0 {
+                // The residual is zero to rounding, or orthogonal to the
+                // shadow: nothing more this method can do in this solve.
+                break;
+            }
+            let beta = ((rho / rho_last) * (alpha / omega)) as f32;
+            let w_last = omega as f32;
+            p.par_iter_mut()
+                .zip(r.par_iter().zip(v.par_iter()))
+                .for_each(|(p, (r, v))| *p = r + beta * (*p - w_last * v));
+            precondition(&p, &self.scratch.alpha, inv_s2, &mut p_hat);
+            self.product_of(world, solve, dt, free_count, &p_hat, scale);
+            let sc = &mut self.scratch;
+            v.copy_from_slice(&sc.product[..n]);
+            dv_p.0.copy_from_slice(&sc.dvx[..n]);
+            dv_p.1.copy_from_slice(&sc.dvy[..n]);
+            let shadow_v = dot(&shadow, &v);
+            if !shadow_v.is_finite() {
+                return Err(diverged(world, solve, iterations, error));
+            }
+            if shadow_v == 0.0 {
+                break;
+            }
+            alpha = rho / shadow_v;
+            let a = alpha as f32;
+            s.par_iter_mut()
+                .zip(r.par_iter().zip(v.par_iter()))
+                .for_each(|(s, (r, v))| *s = r - a * v);
+            precondition(&s, &self.scratch.alpha, inv_s2, &mut s_hat);
+            self.product_of(world, solve, dt, free_count, &s_hat, scale);
+            let sc = &mut self.scratch;
+            let t = &sc.product[..n];
+            let tt = dot(t, t);
+            omega = if tt > 0.0 { dot(t, &s) / tt } else { 0.0 };
+            let w = omega as f32;
+            let kappas = match solve {
+                Solve::Divergence => &mut world.particles.divergence_kappas,
+                Solve::Density => &mut world.particles.kappas,
+            };
+            kappas
+                .par_iter_mut()
+                .zip(p_hat.par_iter().zip(s_hat.par_iter()))
+                .for_each(|(kappa, (p, s))| *kappa += a * p + w * s);
+            sc.vx[..n]
+                .par_iter_mut()
+                .zip(dv_p.0.par_iter().zip(sc.dvx[..n].par_iter()))
+                .for_each(|(vx, (p, s))| *vx += a * p + w * s);
+            sc.vy[..n]
+                .par_iter_mut()
+                .zip(dv_p.1.par_iter().zip(sc.dvy[..n].par_iter()))
+                .for_each(|(vy, (p, s))| *vy += a * p + w * s);
+            r.par_iter_mut()
+                .zip(s.par_iter().zip(t.par_iter()))
+                .for_each(|(r, (s, t))| *r = s - w * t);
+            rho_last = rho;
+            iterations += 1;
+            error = mean_magnitude(&r, free_count);
+            if omega == 0.0 {
+                break;
+            }
+        }
+        Ok(Outcome {
+            iterations,
+            error: reported(solve, error, dt),
+        })
+    }
+
+    /// `B x` of a confined liquid into `product`, and its velocity change
+    /// `Δv_i = −s (V Σ_j (x_i + x_j) ∇W_ij + c x_i Σ_b V_b ∇W_ib)` into
+    /// `dvx`, `dvy` (`c` the wall model's own factor), with the held
+    /// particles' `x_j` extrapolated from the free ones'
+    /// ([`Dfsph::extrapolate_held`]). The walls carry no κ of their own
+    /// here: with the dummy layers' κ extrapolated as well, a closed box
+    /// of liquid set expanding blew up within 5 s (1.5 s at dt = 10 ms, 0.36 s
+    /// at 1 ms), while with them as here it stays bounded
+    /// (`a_confined_liquid_stays_bounded_in_a_closed_box`).
+    fn product_of(
+        &mut self,
+        world: &World,
+        solve: Solve,
+        dt: f32,
+        free_count: usize,
+        x: &[f32],
+        scale: f32,
+    ) {
+        let n = world.particles.len();
+        self.scratch.k[..n].copy_from_slice(x);
+        self.extrapolate_held(n);
+        let sc = &mut self.scratch;
+        let wall = WallTerm {
+            own: self.walls.own_factor(),
+            kappa: &[],
+            gradient: self.passes.wall_gradient,
+            constants: self.pair_constants,
+        };
+        velocity_change::<false>(
+            world,
+            &sc.pairs,
+            (&sc.k, &sc.wall_gradient, &sc.free),
+            &wall,
+            scale,
+            (&mut sc.dvx[..n], &mut sc.dvy[..n], &mut sc.sums),
+        );
+        self.operator(world, solve, dt, free_count);
+    }
+
+    /// Gives every held particle of the scratch `k` the average of its free
+    /// neighbours' `k`, weighted by `|∇W|` (zero with none in reach), so
+    /// that held blood meets the free liquid as a dummy wall does.
+    fn extrapolate_held(&mut self, n: usize) {
+        let sc = &mut self.scratch;
+        if sc.free[..n].iter().all(|f| *f) {
+            return;
+        }
+        let (free, k, pairs) = (&sc.free, &sc.k, &sc.pairs);
+        sc.held_k.clear();
+        sc.held_k.par_extend((0..n).into_par_iter().map(|h| {
+            if free[h] {
+                return k[h];
+            }
+            let (slots, gx, gy) = pairs[h / CHUNK].of(h % CHUNK);
+            let (mut weight, mut sum) = (0.0f32, 0.0f32);
+            for ((j, x), y) in slots.iter().zip(gx).zip(gy) {
+                let j = *j as usize;
+                if free[j] {
+                    let w = x.hypot(*y);
+                    weight += w;
+                    sum = w.mul_add(k[j], sum);
+                }
+            }
+            if weight > 0.0 { sum / weight } else { 0.0 }
+        }));
+        sc.k[..n].copy_from_slice(&sc.held_k);
+    }
+
     /// `Δv_i = −s (V Σ_j (p_i + p_j) ∇W_ij + 2 p_i Σ_b V_b ∇W_ib)` of the
     /// direction `p` (the scratch `k`) into `dvx`, `dvy`; zero for a held
     /// particle.
@@ -817,8 +1021,9 @@ impl Dfsph {
     }
 
     /// `B p`: minus the change of the sources by the velocity change in
-    /// `dvx`, `dvy` (the walls' own velocities do not change), its mean over
-    /// the free particles removed, into `product`.
+    /// `dvx`, `dvy` (the walls' own velocities do not change), into
+    /// `product`, its mean over the free particles removed where the
+    /// sources' is (no wall).
     fn operator(&mut self, world: &World, solve: Solve, dt: f32, free_count: usize) {
         let sc = &mut self.scratch;
         let pairs = &sc.pairs;
@@ -849,7 +1054,11 @@ impl Dfsph {
                 sum
             })
             .collect();
-        let mean = (sums.iter().sum::<f64>() / free_count.max(1) as f64) as f32;
+        let mean = if sc.remove_mean {
+            (sums.iter().sum::<f64>() / free_count.max(1) as f64) as f32
+        } else {
+            0.0
+        };
         sc.product
             .par_iter_mut()
             .zip(sc.free.par_iter())
@@ -912,9 +1121,13 @@ impl Dfsph {
         if clamp_now {
             return mean;
         }
-        // Sealed (clamped) or enclosed (two-sided): a uniform compression is
-        // out of reach of any pressure, so the solve drives the deviations
-        // from the mean source to zero.
+        // Sealed (clamped) or enclosed without walls (two-sided): a uniform
+        // compression is out of reach of any pressure, so the solve drives
+        // the deviations from the mean source to zero. A confined liquid
+        // among walls solves for the sources themselves: the layer at its
+        // walls reaches the uniform part, and removing it let the heart's
+        // chamber compress by 5 % while both valves were shut (docs/heart.md).
+        let mean = if CLAMP || sc.remove_mean { mean } else { 0.0 };
         deviations::<CLAMP>(&mut sc.source, free, mean, free_count)
     }
 
@@ -922,10 +1135,15 @@ impl Dfsph {
     /// every free particle, with the scratch `k` (`k_b` per [`WallStiffness`]).
     fn apply(&mut self, world: &World, scale: f32) {
         let n = world.particles.len();
+        if self.settings.solve == DfsphSolve::Confined {
+            self.extrapolate_held(n);
+        }
         let sc = &mut self.scratch;
-        // Dummy layers: each wall particle's k_b, the Shepard average of `k`.
-        let extrapolated =
-            self.walls == WallStiffness::Extrapolated && !world.boundaries.positions().is_empty();
+        // Dummy layers: each wall particle's k_b, the Shepard average of `k`
+        // (a confined liquid's walls carry none, [`Dfsph::product_of`]).
+        let extrapolated = self.walls == WallStiffness::Extrapolated
+            && !world.boundaries.positions().is_empty()
+            && self.settings.solve == DfsphSolve::Open;
         if extrapolated {
             sc.wall_neighbours.average(&sc.k, &mut sc.wall_kappa);
         }

@@ -57,7 +57,7 @@ impl ChunkPairs {
 
     /// The entries of the chunk's slot `s`: neighbour slots, `∂W/∂x`, `∂W/∂y`.
     #[inline(always)]
-    fn of(&self, s: usize) -> (&[u32], &[f32], &[f32]) {
+    pub(crate) fn of(&self, s: usize) -> (&[u32], &[f32], &[f32]) {
         let start = if s == 0 { 0 } else { self.ends[s - 1] as usize };
         let range = start..self.ends[s] as usize;
         (

@@ -70,8 +70,9 @@ pub use loads::WallLoad;
 pub use names::{variant_name, variant_names};
 pub use openings::{Counters, Inflow, Outflow};
 pub use params::{
-    DensityKernel, DfsphParameters, EquationOfState, EquationOfStateKind, FluidParameters,
-    FluidScheme, Integrator, Preset, PressureForce, PressureKernel, TimeStep, TimeStepLimit,
+    DensityKernel, DfsphParameters, DfsphSolve, EquationOfState, EquationOfStateKind,
+    FluidParameters, FluidScheme, Integrator, Preset, PressureForce, PressureKernel, TimeStep,
+    TimeStepLimit,
 };
 pub use scene::{Domain, Scene};
 pub use solver::{InflowSnapshot, PhaseTimes, Solver, SolverSnapshot, WallSnapshot};

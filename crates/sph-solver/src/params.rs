@@ -145,6 +145,28 @@ pub enum FluidScheme {
     Dfsph,
 }
 
+/// How the DFSPH solves treat the liquid (docs/physics.md § Pressure
+/// solvers): fixed for a run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum DfsphSolve {
+    /// The liquid may have a free surface: among walls it only pushes (the
+    /// sources are clamped at zero) and is solved by Jacobi sweeps; a liquid
+    /// that may pull and fills a periodic domain with no wall solves the
+    /// two-sided problem by conjugate gradients. The default.
+    #[default]
+    Open,
+    /// The liquid fills its container, walls and held blood on every side
+    /// (the heart's chamber): it may pull, so both solves take the
+    /// two-sided problem in every step, by preconditioned BiCGSTAB, with the
+    /// held particles carrying the average of the free liquid's κ around
+    /// them (as their pressure is extrapolated under WCSPH) and the walls
+    /// none. A free surface does not belong in it: a surface's truncated
+    /// neighbourhoods ask for unbounded tension. Not a scene-file setting;
+    /// the heart's blood uses it under DFSPH (docs/physics.md § Pressure
+    /// solvers).
+    Confined,
+}
+
 /// The stopping rules of the two DFSPH solves ([`FluidScheme::Dfsph`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DfsphParameters {
@@ -163,6 +185,8 @@ pub struct DfsphParameters {
     /// Iterations each solve does at most; a solve that stops there is
     /// counted and said once in the solver's warnings.
     pub max_iterations: u32,
+    /// Open (the default) or confined liquid ([`DfsphSolve`]).
+    pub solve: DfsphSolve,
 }
 
 impl Default for DfsphParameters {
@@ -172,6 +196,7 @@ impl Default for DfsphParameters {
             divergence_tolerance: 1e-4,
             min_iterations: 2,
             max_iterations: 100,
+            solve: DfsphSolve::Open,
         }
     }
 }

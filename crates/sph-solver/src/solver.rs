@@ -232,6 +232,7 @@ impl Solver {
             divergence_kappas: vec![0.0; n],
         };
         if p.scheme == crate::params::FluidScheme::Dfsph
+            && p.dfsph.solve == crate::params::DfsphSolve::Open
             && !p.clamp_negative_pressure
             && !scene.walls.is_empty()
         {

@@ -6,8 +6,8 @@
 
 use sph_solver::scene::{self, Container, DamBreak};
 use sph_solver::{
-    DensityKernel, FluidScheme, Hold, Integrator, Scene, Solver, SolverError, TimeStepLimit, Vec2,
-    WallModel,
+    DensityKernel, DfsphSolve, FluidScheme, Hold, Integrator, Scene, Solver, SolverError,
+    TimeStepLimit, Vec2, WallModel,
 };
 
 fn dfsph(mut scene: Scene) -> Scene {
@@ -667,4 +667,94 @@ fn a_sealed_channel_follows_the_poiseuille_start_up() {
         error < 0.05,
         "RMS(u − u_exact)/u_max = {error} at t = {t} s (≤ 0.05)"
     );
+}
+
+/// A closed box filled with liquid at rest, no gravity, every particle given
+/// a uniform expansion `v = rate (x − centre)` (0.1 m/s at the walls), run
+/// `steps` steps under DFSPH with `solve` at spacing `dx`: no motion of a
+/// filled container can take the expansion, so the solves must take it back.
+fn expanded_box(solve: DfsphSolve, steps: usize, dx: f32) -> Solver {
+    use sph_solver::boundary::{FluidSide, Wall};
+    let (min, max) = (Vec2::ZERO, Vec2::new(0.4, 0.4));
+    let mut fluid = sph_solver::FluidParameters::water(dx);
+    fluid.gravity = Vec2::ZERO;
+    fluid.sound_speed = 10.0;
+    fluid.scheme = FluidScheme::Dfsph;
+    fluid.clamp_negative_pressure = false;
+    fluid.dfsph.solve = solve;
+    let domain = sph_solver::Domain {
+        min: min - Vec2::splat(4.0 * dx),
+        max: max + Vec2::splat(4.0 * dx),
+        periodic: sph_solver::Periodic::default(),
+    };
+    let mut scene = Scene::empty("expanded_box", fluid, domain);
+    let centre = 0.5 * (min + max);
+    scene.fill(min, max, |_| true, |x| 0.5 * (x - centre));
+    scene
+        .walls
+        .push(Wall::rectangle(min, max, FluidSide::Inside));
+    scene.expected_speed = 0.1;
+    let mut solver = Solver::new(scene).unwrap();
+    for _ in 0..steps {
+        solver.step().unwrap_or_else(|e| panic!("{e}"));
+    }
+    solver
+}
+
+/// The largest `|ρ/ρ0 − 1|` and the largest speed.
+fn density_error_and_speed(solver: &Solver) -> (f32, f32) {
+    let p = solver.particles();
+    let error = p
+        .densities()
+        .iter()
+        .fold(0.0f32, |m, d| m.max((d / 1000.0 - 1.0).abs()));
+    let speed = p.velocities().iter().fold(0.0f32, |m, v| m.max(v.length()));
+    (error, speed)
+}
+
+/// A confined liquid ([`DfsphSolve::Confined`]: it fills its container and
+/// may pull) takes back an expansion its walls forbid and keeps its density;
+/// the open solve, which only pushes among walls, lets the box's middle
+/// thin out (measured after 5 steps: confined 0.10 %, open 0.86 %).
+#[test]
+fn a_confined_liquid_takes_back_an_expansion_its_walls_forbid() {
+    let (confined, _) = density_error_and_speed(&expanded_box(DfsphSolve::Confined, 5, 0.02));
+    let (open, _) = density_error_and_speed(&expanded_box(DfsphSolve::Open, 5, 0.02));
+    assert!(
+        confined < 2e-3,
+        "confined: largest density error {confined}"
+    );
+    assert!(open > 5e-3, "open: largest density error {open}");
+}
+
+/// The confined solve keeps a closed box bounded over 5 s (500 steps of
+/// 10 ms): its largest speed stays under half the initial 0.1 m/s
+/// (measured 0.015 m/s, density within 0.01 %; the open solve settles to
+/// 0.0013 m/s: the confined liquid keeps a slow stirring, docs/physics.md).
+#[test]
+fn a_confined_liquid_stays_bounded_in_a_closed_box() {
+    let solver = expanded_box(DfsphSolve::Confined, 500, 0.02);
+    let (error, speed) = density_error_and_speed(&solver);
+    assert!(
+        (solver.time() - 5.0).abs() < 1e-3,
+        "t = {} s",
+        solver.time()
+    );
+    assert!(speed < 0.05, "largest speed {speed} m/s after 5 s");
+    assert!(error < 5e-3, "largest density error {error} after 5 s");
+}
+
+/// The confined solve (BiCGSTAB, the held extrapolation) gives the same bits
+/// for 1 and 2 threads. The box is 50 × 50 particles, more than one chunk,
+/// so the chunked dot products and passes split across both threads.
+#[test]
+fn the_confined_solve_is_bit_identical_for_1_and_2_threads() {
+    let run_with = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| state_bits(&expanded_box(DfsphSolve::Confined, 20, 0.008)))
+    };
+    assert!(run_with(1) == run_with(2), "1 and 2 threads differ");
 }

@@ -4,7 +4,7 @@
 
 use glam::{DVec2, Vec2};
 use sph_solver::boundary::{FluidSide, Wall, WallMotion};
-use sph_solver::{Domain, FluidParameters, FluidScheme, Periodic, Scene, TimeStep};
+use sph_solver::{DfsphSolve, Domain, FluidParameters, FluidScheme, Periodic, Scene, TimeStep};
 
 use super::SphParameters;
 use super::ports::{PortLayout, SceneHandles};
@@ -94,10 +94,12 @@ fn fluid_parameters(sph: &SphParameters) -> FluidParameters {
     fluid.transport_pressure = fluid.rest_density * fluid.sound_speed * fluid.sound_speed;
     fluid.time_step = TimeStep::adaptive(dt as f32);
     fluid.scheme = sph.scheme;
+    // Under DFSPH the blood fills its chamber, walls and held blood on every
+    // side, and may pull: the confined solve (docs/heart.md §8). The
+    // transport velocity carried a particle out of the atrial buffer's edge
+    // by 0.05 dx a step there until the run blew up: left out.
+    fluid.dfsph.solve = DfsphSolve::Confined;
     if sph.scheme == FluidScheme::Dfsph {
-        // Under DFSPH the transport velocity carried a particle out of the
-        // atrial buffer's edge by 0.05 dx a step until the run blew up
-        // (docs/heart.md §8): left out there.
         fluid.transport_pressure = 0.0;
     }
     fluid
@@ -199,6 +201,7 @@ mod tests {
             ..SphParameters::default()
         });
         assert_eq!(dfsph.scheme, FluidScheme::Dfsph);
+        assert_eq!(dfsph.dfsph.solve, DfsphSolve::Confined);
         assert_eq!(dfsph.transport_pressure, 0.0);
         assert_eq!(dfsph.time_step, wcsph.time_step);
     }
