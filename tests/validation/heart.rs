@@ -107,14 +107,8 @@ pub(super) fn run_sweep(settings: &Settings) -> Result<Vec<Row>, sph_solver::Sol
             let sim = match sph_heart::sph::sph_run_with(*scheme, dx, 0.0, BEAT) {
                 Ok(sim) => sim,
                 Err(e) => {
-                    let mut row = Row::failure(label, &format!("dx {:.2} mm: {e}", dx * 1e3));
-                    if !judged {
-                        row.metric =
-                            format!("{} (outside the validated spacings: reported)", row.metric);
-                        row.tolerance = Tolerance::Report;
-                        row.pass = true;
-                    }
-                    rows.push(row);
+                    let row = Row::failure(label, &format!("dx {:.2} mm: {e}", dx * 1e3));
+                    rows.push(if judged { row } else { reported_outside(row) });
                     let _ = writeln!(
                         table,
                         "{name},{:.2},,,,,,,,,,,,,{judged} (failed: {e})",
@@ -146,14 +140,8 @@ pub(super) fn run_sweep(settings: &Settings) -> Result<Vec<Row>, sph_solver::Sol
                 judged
             );
             for check in &checks {
-                let mut row = row(label, check);
-                if !judged {
-                    row.metric =
-                        format!("{} (outside the validated spacings: reported)", row.metric);
-                    row.tolerance = Tolerance::Report;
-                    row.pass = true;
-                }
-                rows.push(row);
+                let row = row(label, check);
+                rows.push(if judged { row } else { reported_outside(row) });
             }
             checks_csv.extend(checks);
         }
@@ -165,6 +153,14 @@ pub(super) fn run_sweep(settings: &Settings) -> Result<Vec<Row>, sph_solver::Sol
     eprintln!("heart_sweep (one SPH beat per spacing, default h/dx and c0):\n{table}");
     write_checks(settings, case, &checks_csv);
     Ok(rows)
+}
+
+/// A row of a spacing outside the validated range: reported, not judged.
+fn reported_outside(mut row: Row) -> Row {
+    row.metric = format!("{} (outside the validated spacings: reported)", row.metric);
+    row.tolerance = Tolerance::Report;
+    row.pass = true;
+    row
 }
 
 /// Writes `checks` as `<case>/checks.csv` and returns them as rows.

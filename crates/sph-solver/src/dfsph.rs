@@ -951,21 +951,7 @@ impl Dfsph {
         let n = world.particles.len();
         self.scratch.k[..n].copy_from_slice(x);
         self.extrapolate_held(n);
-        let sc = &mut self.scratch;
-        let wall = WallTerm {
-            own: self.walls.own_factor(),
-            kappa: &[],
-            gradient: self.passes.wall_gradient,
-            constants: self.pair_constants,
-        };
-        velocity_change::<false>(
-            world,
-            &sc.pairs,
-            (&sc.k, &sc.wall_gradient, &sc.free),
-            &wall,
-            scale,
-            (&mut sc.dvx[..n], &mut sc.dvy[..n], &mut sc.sums),
-        );
+        self.direction(world, scale);
         self.operator(world, solve, dt, free_count);
     }
 
