@@ -206,8 +206,12 @@ struct Scratch {
     free: Vec<bool>,
     /// The velocity at the start of the step.
     start: Vec<Vec2>,
-    /// The held particles' extrapolated `k` (a confined liquid's solves).
+    /// The held particles' slots (listed once a step) and their
+    /// extrapolated `k` (a confined liquid's solves).
+    held: Vec<u32>,
     held_k: Vec<f32>,
+    /// BiCGSTAB's vectors (a confined liquid's solves).
+    krylov: Krylov,
     /// The transport-velocity shift acceleration (zero drift beside it),
     /// when `transport_pressure` is on; empty otherwise.
     drift: Vec<Vec2>,
@@ -223,6 +227,45 @@ struct Scratch {
     product: Vec<f32>,
     dvx: Vec<f32>,
     dvy: Vec<f32>,
+}
+
+/// BiCGSTAB's vectors, kept between solves for their storage: the residual
+/// `r`, the shadow `r̂`, `v = B p̂`, the direction `p`, the preconditioned
+/// `p̂` and `ŝ`, the intermediate residual `s`, and `p̂`'s velocity change.
+#[derive(Debug, Default)]
+struct Krylov {
+    r: Vec<f32>,
+    shadow: Vec<f32>,
+    v: Vec<f32>,
+    p: Vec<f32>,
+    p_hat: Vec<f32>,
+    s_hat: Vec<f32>,
+    s: Vec<f32>,
+    dvx_p: Vec<f32>,
+    dvy_p: Vec<f32>,
+}
+
+impl Krylov {
+    /// `r = r̂ = b`, every other vector `n` zeros.
+    fn start(&mut self, b: &[f32]) {
+        let n = b.len();
+        for x in [&mut self.r, &mut self.shadow] {
+            x.clear();
+            x.extend_from_slice(b);
+        }
+        for x in [
+            &mut self.v,
+            &mut self.p,
+            &mut self.p_hat,
+            &mut self.s_hat,
+            &mut self.s,
+            &mut self.dvx_p,
+            &mut self.dvy_p,
+        ] {
+            x.clear();
+            x.resize(n, 0.0);
+        }
+    }
 }
 
 /// The fluid neighbours of every wall particle, the recorded fluid-to-wall
@@ -523,6 +566,9 @@ impl Dfsph {
                     }
                 });
         }
+        sc.held.clear();
+        sc.held
+            .extend((0..n as u32).filter(|&i| !sc.free[i as usize]));
         let particles = &world.particles;
         sc.vx[..n]
             .par_iter_mut()
@@ -838,65 +884,63 @@ impl Dfsph {
         sc.product.resize(n, 0.0);
         sc.dvx.resize(n + SLOT_PADDING, 0.0);
         sc.dvy.resize(n + SLOT_PADDING, 0.0);
-        // r = b, r̂ = r; p = v = 0.
-        let mut r = sc.source[..n].to_vec();
-        let shadow = r.clone();
+        // r = r̂ = b; p = v = 0. The vectors live in the scratch between
+        // solves (taken out while the products use the rest of it).
+        let mut kr = std::mem::take(&mut sc.krylov);
+        kr.start(&sc.source[..n]);
         let (mut rho_last, mut alpha, mut omega) = (1.0f64, 1.0f64, 1.0f64);
-        let (mut v, mut p) = (vec![0.0f32; n], vec![0.0f32; n]);
-        let (mut p_hat, mut s_hat) = (vec![0.0f32; n], vec![0.0f32; n]);
-        let (mut dv_p, mut s) = ((vec![0.0f32; n], vec![0.0f32; n]), vec![0.0f32; n]);
         let mut iterations = 0u32;
-        loop {
+        let result = loop {
             if !error.is_finite() {
-                return Err(diverged(world, solve, iterations, error));
+                break Err(diverged(world, solve, iterations, error));
             }
             if iterations >= settings.min_iterations && error <= tolerance {
-                break;
+                break Ok(());
             }
             if iterations >= settings.max_iterations {
                 let (error, tolerance) =
                     (reported(solve, error, dt), reported(solve, tolerance, dt));
                 self.note_cap(world, solve, error, tolerance);
-                break;
+                break Ok(());
             }
-            let rho = dot(&shadow, &r);
+            let rho = dot(&kr.shadow, &kr.r);
             if !rho.is_finite() {
-                return Err(diverged(world, solve, iterations, error));
+                break Err(diverged(world, solve, iterations, error));
             }
             if rho == 0.0 {
                 // The residual is zero to rounding, or orthogonal to the
                 // shadow: nothing more this method can do in this solve.
-                break;
+                break Ok(());
             }
             let beta = ((rho / rho_last) * (alpha / omega)) as f32;
             let w_last = omega as f32;
-            p.par_iter_mut()
-                .zip(r.par_iter().zip(v.par_iter()))
+            kr.p.par_iter_mut()
+                .zip(kr.r.par_iter().zip(kr.v.par_iter()))
                 .for_each(|(p, (r, v))| *p = r + beta * (*p - w_last * v));
-            precondition(&p, &self.scratch.alpha, inv_s2, &mut p_hat);
-            self.product_of(world, solve, dt, free_count, &p_hat, scale);
-            let sc = &mut self.scratch;
-            v.copy_from_slice(&sc.product[..n]);
-            dv_p.0.copy_from_slice(&sc.dvx[..n]);
-            dv_p.1.copy_from_slice(&sc.dvy[..n]);
-            let shadow_v = dot(&shadow, &v);
+            precondition(&kr.p, &self.scratch.alpha, inv_s2, &mut kr.p_hat);
+            self.product_of(world, solve, dt, free_count, &kr.p_hat, scale);
+            let sc = &self.scratch;
+            kr.v.copy_from_slice(&sc.product[..n]);
+            kr.dvx_p.copy_from_slice(&sc.dvx[..n]);
+            kr.dvy_p.copy_from_slice(&sc.dvy[..n]);
+            let shadow_v = dot(&kr.shadow, &kr.v);
             if !shadow_v.is_finite() {
-                return Err(diverged(world, solve, iterations, error));
+                break Err(diverged(world, solve, iterations, error));
             }
             if shadow_v == 0.0 {
-                break;
+                break Ok(());
             }
             alpha = rho / shadow_v;
             let a = alpha as f32;
-            s.par_iter_mut()
-                .zip(r.par_iter().zip(v.par_iter()))
+            kr.s.par_iter_mut()
+                .zip(kr.r.par_iter().zip(kr.v.par_iter()))
                 .for_each(|(s, (r, v))| *s = r - a * v);
-            precondition(&s, &self.scratch.alpha, inv_s2, &mut s_hat);
-            self.product_of(world, solve, dt, free_count, &s_hat, scale);
+            precondition(&kr.s, &self.scratch.alpha, inv_s2, &mut kr.s_hat);
+            self.product_of(world, solve, dt, free_count, &kr.s_hat, scale);
             let sc = &mut self.scratch;
             let t = &sc.product[..n];
             let tt = dot(t, t);
-            omega = if tt > 0.0 { dot(t, &s) / tt } else { 0.0 };
+            omega = if tt > 0.0 { dot(t, &kr.s) / tt } else { 0.0 };
             let w = omega as f32;
             let kappas = match solve {
                 Solve::Divergence => &mut world.particles.divergence_kappas,
@@ -904,26 +948,28 @@ impl Dfsph {
             };
             kappas
                 .par_iter_mut()
-                .zip(p_hat.par_iter().zip(s_hat.par_iter()))
+                .zip(kr.p_hat.par_iter().zip(kr.s_hat.par_iter()))
                 .for_each(|(kappa, (p, s))| *kappa += a * p + w * s);
             sc.vx[..n]
                 .par_iter_mut()
-                .zip(dv_p.0.par_iter().zip(sc.dvx[..n].par_iter()))
+                .zip(kr.dvx_p.par_iter().zip(sc.dvx[..n].par_iter()))
                 .for_each(|(vx, (p, s))| *vx += a * p + w * s);
             sc.vy[..n]
                 .par_iter_mut()
-                .zip(dv_p.1.par_iter().zip(sc.dvy[..n].par_iter()))
+                .zip(kr.dvy_p.par_iter().zip(sc.dvy[..n].par_iter()))
                 .for_each(|(vy, (p, s))| *vy += a * p + w * s);
-            r.par_iter_mut()
-                .zip(s.par_iter().zip(t.par_iter()))
+            kr.r.par_iter_mut()
+                .zip(kr.s.par_iter().zip(t.par_iter()))
                 .for_each(|(r, (s, t))| *r = s - w * t);
             rho_last = rho;
             iterations += 1;
-            error = mean_magnitude(&r, free_count);
+            error = mean_magnitude(&kr.r, free_count);
             if omega == 0.0 {
-                break;
+                break Ok(());
             }
-        }
+        };
+        self.scratch.krylov = kr;
+        result?;
         Ok(Outcome {
             iterations,
             error: reported(solve, error, dt),
@@ -936,9 +982,9 @@ impl Dfsph {
     /// particles' `x_j` extrapolated from the free ones'
     /// ([`Dfsph::extrapolate_held`]). The walls carry no κ of their own
     /// here: with the dummy layers' κ extrapolated as well, a closed box
-    /// of liquid set expanding blew up within 5 s (1.5 s at dt = 10 ms, 0.36 s
-    /// at 1 ms), while with them as here it stays bounded
-    /// (`a_confined_liquid_stays_bounded_in_a_closed_box`).
+    /// of liquid set expanding kept gaining speed (0.42 m/s mean by 1.5 s at
+    /// 10 ms steps) and diverged at 0.36 s at 1 ms steps, while with them as
+    /// here it stays bounded (`a_confined_liquid_stays_bounded_in_a_closed_box`).
     fn product_of(
         &mut self,
         world: &World,
@@ -950,7 +996,7 @@ impl Dfsph {
     ) {
         let n = world.particles.len();
         self.scratch.k[..n].copy_from_slice(x);
-        self.extrapolate_held(n);
+        self.extrapolate_held();
         self.direction(world, scale);
         self.operator(world, solve, dt, free_count);
     }
@@ -958,17 +1004,15 @@ impl Dfsph {
     /// Gives every held particle of the scratch `k` the average of its free
     /// neighbours' `k`, weighted by `|∇W|` (zero with none in reach), so
     /// that held blood meets the free liquid as a dummy wall does.
-    fn extrapolate_held(&mut self, n: usize) {
+    fn extrapolate_held(&mut self) {
         let sc = &mut self.scratch;
-        if sc.free[..n].iter().all(|f| *f) {
+        if sc.held.is_empty() {
             return;
         }
         let (free, k, pairs) = (&sc.free, &sc.k, &sc.pairs);
         sc.held_k.clear();
-        sc.held_k.par_extend((0..n).into_par_iter().map(|h| {
-            if free[h] {
-                return k[h];
-            }
+        sc.held_k.par_extend(sc.held.par_iter().map(|&h| {
+            let h = h as usize;
             let (slots, gx, gy) = pairs[h / CHUNK].of(h % CHUNK);
             let (mut weight, mut sum) = (0.0f32, 0.0f32);
             for ((j, x), y) in slots.iter().zip(gx).zip(gy) {
@@ -981,11 +1025,14 @@ impl Dfsph {
             }
             if weight > 0.0 { sum / weight } else { 0.0 }
         }));
-        sc.k[..n].copy_from_slice(&sc.held_k);
+        for (&h, &value) in sc.held.iter().zip(&sc.held_k) {
+            sc.k[h as usize] = value;
+        }
     }
 
-    /// `Δv_i = −s (V Σ_j (p_i + p_j) ∇W_ij + 2 p_i Σ_b V_b ∇W_ib)` of the
-    /// direction `p` (the scratch `k`) into `dvx`, `dvy`; zero for a held
+    /// `Δv_i = −s (V Σ_j (p_i + p_j) ∇W_ij + c p_i Σ_b V_b ∇W_ib)` of the
+    /// direction `p` (the scratch `k`) into `dvx`, `dvy` (`c` the wall
+    /// model's own factor, [`WallStiffness::own_factor`]); zero for a held
     /// particle.
     fn direction(&mut self, world: &World, scale: f32) {
         let n = world.particles.len();
@@ -1122,7 +1169,7 @@ impl Dfsph {
     fn apply(&mut self, world: &World, scale: f32) {
         let n = world.particles.len();
         if self.settings.solve == DfsphSolve::Confined {
-            self.extrapolate_held(n);
+            self.extrapolate_held();
         }
         let sc = &mut self.scratch;
         // Dummy layers: each wall particle's k_b, the Shepard average of `k`
