@@ -186,6 +186,10 @@ struct Scratch {
     inv_density: Vec<f32>,
     /// Zero pressure terms (the force pass) and pressures (the wall extrapolation).
     zeros: Vec<f32>,
+    /// Confined: the held particles' own-compression pressures (zero for
+    /// the free ones) and their pressure terms, for the force pass.
+    push_pressure: Vec<f32>,
+    push_term: Vec<f32>,
     alpha: Vec<f32>,
     /// `Σ_b V_b ∇W_ib`.
     wall_gradient: Vec<Vec2>,
@@ -1122,6 +1126,8 @@ impl Dfsph {
             (&sc.wall_gradient, &sc.wall_flux, &sc.ratio, &sc.free);
         // A sealed liquid's sources are clamped after their mean is removed.
         let clamp_now = CLAMP && !sc.sealed;
+        let relaxation = self.settings.density_relaxation;
+
         let sums: Vec<f64> = sc
             .source
             .par_chunks_mut(CHUNK)
@@ -1141,7 +1147,9 @@ impl Dfsph {
                     let rate = volume * *b + vi.dot(wall_gradient[i]) - wall_flux[i];
                     let b_i = match solve {
                         Solve::Divergence => rate,
-                        Solve::Density => ratio[i] + dt * rate - 1.0,
+                        // Bender's full correction keeps its own rounding.
+                        Solve::Density if relaxation == 1.0 => ratio[i] + dt * rate - 1.0,
+                        Solve::Density => relaxation * (ratio[i] - 1.0) + dt * rate,
                     };
                     *b = if clamp_now { b_i.max(0.0) } else { b_i };
                     sum += f64::from(*b);
@@ -1384,6 +1392,13 @@ impl Dfsph {
         // (`transport_shift`), the force passes leave it out.
         sc.drift.clear();
         sc.shift.clear();
+        // A confined liquid's held particles push back by their own
+        // compression, at the WCSPH stiffness c0² (their κ in the solves is
+        // the free liquid's around them, which knows nothing of it).
+        let pushing = self.settings.solve == DfsphSolve::Confined && !sc.held.is_empty();
+        if pushing {
+            held_push(sc, &p);
+        }
         // Zero pressures: the extrapolation passes the ghost velocities on,
         // the force passes the viscosity.
         let inputs = FluidInputs {
@@ -1398,6 +1413,15 @@ impl Dfsph {
             smoothing: 0.5 * p.support_radius(),
         };
         world.boundaries.extrapolate(&inputs, &p, world.body_force);
+        let inputs = FluidInputs {
+            pressure: if pushing {
+                &sc.push_pressure
+            } else {
+                &sc.zeros
+            },
+            pressure_term: if pushing { &sc.push_term } else { &sc.zeros },
+            ..inputs
+        };
         let coefficients = FluidCoefficients {
             body: p.gravity + world.body_force,
             mass: world.mass,
@@ -1667,4 +1691,22 @@ fn velocity_change<const ADD: bool>(
                 }
             }
         });
+}
+
+/// Fills the scratch's push pressures: `c0² max(ρ_h − ρ0, 0)` for every
+/// held particle `h`, zero for the free ones (their pressure term too).
+fn held_push(sc: &mut Scratch, p: &FluidParameters) {
+    let len = sc.zeros.len();
+    for v in [&mut sc.push_pressure, &mut sc.push_term] {
+        v.clear();
+        v.resize(len, 0.0);
+    }
+    let stiffness = p.sound_speed * p.sound_speed;
+    for &slot in &sc.held {
+        let i = slot as usize;
+        let pressure = stiffness * (sc.density[i] - p.rest_density).max(0.0);
+        sc.push_pressure[i] = pressure;
+        sc.push_term[i] =
+            crate::passes::pressure_term(p.pressure_force, pressure, sc.inv_density[i]);
+    }
 }

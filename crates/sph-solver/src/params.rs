@@ -160,7 +160,10 @@ pub enum DfsphSolve {
     /// two-sided problem in every step, by preconditioned BiCGSTAB, with the
     /// held particles carrying the average of the free liquid's κ around
     /// them (as their pressure is extrapolated under WCSPH) and the walls
-    /// none. A free surface does not belong in it: a surface's truncated
+    /// none; a held particle also pushes its free neighbours away by its own
+    /// compression, at the WCSPH stiffness `c0² (ρ − ρ0)` (nothing else
+    /// keeps held blood, which the solves do not move, from being squeezed
+    /// by the free blood around it). A free surface does not belong in it: a surface's truncated
     /// neighbourhoods ask for unbounded tension. Not a scene-file setting;
     /// the heart's blood uses it under DFSPH (docs/physics.md § Pressure
     /// solvers).
@@ -187,6 +190,14 @@ pub struct DfsphParameters {
     pub max_iterations: u32,
     /// Open (the default) or confined liquid ([`DfsphSolve`]).
     pub solve: DfsphSolve,
+    /// The fraction β of its density error a particle is asked to lose in
+    /// one step: the density solve's target is `ρ*/ρ0 − 1 = (1 − β)(ρ/ρ0 − 1)`
+    /// (a Baumgarte-stabilised density constraint). 1, the default, removes
+    /// the whole error in the step (Bender & Koschier); below 1 an error that
+    /// a boundary hands the liquid decays over about 1/β steps instead of
+    /// being pushed out in one, at the price of a steady error of about the
+    /// solve's residual over β (docs/physics.md § A confined liquid). In (0, 1].
+    pub density_relaxation: f32,
 }
 
 impl Default for DfsphParameters {
@@ -197,6 +208,7 @@ impl Default for DfsphParameters {
             min_iterations: 2,
             max_iterations: 100,
             solve: DfsphSolve::Open,
+            density_relaxation: 1.0,
         }
     }
 }
@@ -565,6 +577,13 @@ impl FluidParameters {
                     "a number > 0 and < 0.1 (10 %)",
                 ));
             }
+        }
+        if !(d.density_relaxation > 0.0 && d.density_relaxation <= 1.0) {
+            return Err(invalid_field(
+                Field::fluid("dfsph.density_relaxation"),
+                d.density_relaxation,
+                "a fraction in (0, 1]",
+            ));
         }
         if d.max_iterations == 0 || d.max_iterations > 100_000 {
             return Err(invalid_field(

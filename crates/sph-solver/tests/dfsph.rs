@@ -335,10 +335,18 @@ type Edit = fn(&mut Scene);
 /// Bad settings name their field.
 #[test]
 fn invalid_dfsph_parameters_are_rejected_naming_the_field() {
-    let cases: [(Edit, &str); 6] = [
+    let cases: [(Edit, &str); 8] = [
         (
             |s| s.fluid.dfsph.density_tolerance = 0.0,
             "dfsph.density_tolerance",
+        ),
+        (
+            |s| s.fluid.dfsph.density_relaxation = 0.0,
+            "dfsph.density_relaxation",
+        ),
+        (
+            |s| s.fluid.dfsph.density_relaxation = 1.5,
+            "dfsph.density_relaxation",
         ),
         (
             |s| s.fluid.dfsph.density_tolerance = 0.1,
@@ -699,6 +707,77 @@ fn expanded_box(solve: DfsphSolve, steps: usize, dx: f32) -> Solver {
         solver.step().unwrap_or_else(|e| panic!("{e}"));
     }
     solver
+}
+
+/// The largest `ρ/ρ0 − 1` of a closed box of liquid at rest, no gravity,
+/// whose middle particle was pushed 0.3 dx towards its right-hand
+/// neighbour, after `steps` steps of the confined solve with density
+/// relaxation `relaxation` (the densities a step reports are those it
+/// started from).
+fn squeezed_box_error(relaxation: f32, steps: usize) -> f32 {
+    use sph_solver::boundary::{FluidSide, Wall};
+    let dx = 0.02;
+    let (min, max) = (Vec2::ZERO, Vec2::new(0.4, 0.4));
+    let mut fluid = sph_solver::FluidParameters::water(dx);
+    fluid.gravity = Vec2::ZERO;
+    fluid.sound_speed = 10.0;
+    fluid.scheme = FluidScheme::Dfsph;
+    fluid.clamp_negative_pressure = false;
+    fluid.dfsph.solve = DfsphSolve::Confined;
+    fluid.dfsph.density_relaxation = relaxation;
+    fluid.time_step = sph_solver::TimeStep::adaptive(1e-3);
+    let domain = sph_solver::Domain {
+        min: min - Vec2::splat(4.0 * dx),
+        max: max + Vec2::splat(4.0 * dx),
+        periodic: sph_solver::Periodic::default(),
+    };
+    let mut scene = Scene::empty("squeezed_box", fluid, domain);
+    scene.fill(min, max, |_| true, |_| Vec2::ZERO);
+    let centre = 0.5 * (min + max);
+    let middle = (0..scene.positions.len())
+        .min_by(|&a, &b| {
+            let (da, db) = (
+                scene.positions[a].distance(centre),
+                scene.positions[b].distance(centre),
+            );
+            da.total_cmp(&db)
+        })
+        .unwrap();
+    scene.positions[middle].x += 0.3 * dx;
+    scene
+        .walls
+        .push(Wall::rectangle(min, max, FluidSide::Inside));
+    let mut solver = Solver::new(scene).unwrap();
+    for _ in 0..steps {
+        solver.step().unwrap_or_else(|e| panic!("{e}"));
+    }
+    let p = solver.particles();
+    p.densities()
+        .iter()
+        .fold(0.0f32, |m, d| m.max(d / 1000.0 - 1.0))
+}
+
+/// The density solve asks a particle to lose the fraction β
+/// (`density_relaxation`) of its density error in a step: β = 1 removes most
+/// of a local 13 % compression in one step (measured: 17 % of it left, the
+/// solve stopping on its mean error), β = 0.25 leaves about three quarters
+/// (measured 78 %) after one step and 0.75¹⁰ ≈ 6 % after ten (measured 6.5 %).
+#[test]
+fn a_relaxed_density_solve_removes_an_error_over_steps() {
+    let initial = squeezed_box_error(1.0, 1);
+    assert!(initial > 0.05, "the squeeze compresses: {initial}");
+    let full = squeezed_box_error(1.0, 2) / initial;
+    let relaxed = squeezed_box_error(0.25, 2) / initial;
+    let later = squeezed_box_error(0.25, 11) / initial;
+    assert!(full < 0.3, "β = 1: {full} of the error left after a step");
+    assert!(
+        (0.6..0.9).contains(&relaxed),
+        "β = 0.25: {relaxed} of the error left after a step"
+    );
+    assert!(
+        later < 0.15,
+        "β = 0.25: {later} of the error left after ten steps"
+    );
 }
 
 /// The largest `|ρ/ρ0 − 1|` and the largest speed.
