@@ -677,11 +677,10 @@ fn a_sealed_channel_follows_the_poiseuille_start_up() {
     );
 }
 
-/// A closed box filled with liquid at rest, no gravity, every particle given
-/// a uniform expansion `v = rate (x − centre)` (0.1 m/s at the walls), run
-/// `steps` steps under DFSPH with `solve` at spacing `dx`: no motion of a
-/// filled container can take the expansion, so the solves must take it back.
-fn expanded_box(solve: DfsphSolve, steps: usize, dx: f32) -> Solver {
+/// A closed 0.4 m box filled with water at spacing `dx` under DFSPH with
+/// `solve`, no gravity, c0 = 10 m/s, pull allowed, each particle at
+/// `velocity(x − centre)`.
+fn closed_box(name: &str, solve: DfsphSolve, dx: f32, velocity: fn(Vec2) -> Vec2) -> Scene {
     use sph_solver::boundary::{FluidSide, Wall};
     let (min, max) = (Vec2::ZERO, Vec2::new(0.4, 0.4));
     let mut fluid = sph_solver::FluidParameters::water(dx);
@@ -695,13 +694,17 @@ fn expanded_box(solve: DfsphSolve, steps: usize, dx: f32) -> Solver {
         max: max + Vec2::splat(4.0 * dx),
         periodic: sph_solver::Periodic::default(),
     };
-    let mut scene = Scene::empty("expanded_box", fluid, domain);
+    let mut scene = Scene::empty(name, fluid, domain);
     let centre = 0.5 * (min + max);
-    scene.fill(min, max, |_| true, |x| 0.5 * (x - centre));
+    scene.fill(min, max, |_| true, |x| velocity(x - centre));
     scene
         .walls
         .push(Wall::rectangle(min, max, FluidSide::Inside));
-    scene.expected_speed = 0.1;
+    scene
+}
+
+/// Runs `steps` steps of `scene`.
+fn run_steps(scene: Scene, steps: usize) -> Solver {
     let mut solver = Solver::new(scene).unwrap();
     for _ in 0..steps {
         solver.step().unwrap_or_else(|e| panic!("{e}"));
@@ -709,31 +712,26 @@ fn expanded_box(solve: DfsphSolve, steps: usize, dx: f32) -> Solver {
     solver
 }
 
-/// The largest `ρ/ρ0 − 1` of a closed box of liquid at rest, no gravity,
-/// whose middle particle was pushed 0.3 dx towards its right-hand
-/// neighbour, after `steps` steps of the confined solve with density
-/// relaxation `relaxation` (the densities a step reports are those it
-/// started from).
+/// The closed box of [`closed_box`] with every particle given a uniform
+/// expansion `v = rate (x − centre)` (0.1 m/s at the walls), run `steps`
+/// steps: no motion of a filled container can take the expansion, so the
+/// solves must take it back.
+fn expanded_box(solve: DfsphSolve, steps: usize, dx: f32) -> Solver {
+    let mut scene = closed_box("expanded_box", solve, dx, |r| 0.5 * r);
+    scene.expected_speed = 0.1;
+    run_steps(scene, steps)
+}
+
+/// The largest `ρ/ρ0 − 1` of the closed box of [`closed_box`] at rest, its
+/// middle particle pushed 0.3 dx towards its right-hand neighbour, after
+/// `steps` steps of the confined solve with density relaxation
+/// `relaxation` (the densities a step reports are those it started from).
 fn squeezed_box_error(relaxation: f32, steps: usize) -> f32 {
-    use sph_solver::boundary::{FluidSide, Wall};
     let dx = 0.02;
-    let (min, max) = (Vec2::ZERO, Vec2::new(0.4, 0.4));
-    let mut fluid = sph_solver::FluidParameters::water(dx);
-    fluid.gravity = Vec2::ZERO;
-    fluid.sound_speed = 10.0;
-    fluid.scheme = FluidScheme::Dfsph;
-    fluid.clamp_negative_pressure = false;
-    fluid.dfsph.solve = DfsphSolve::Confined;
-    fluid.dfsph.density_relaxation = relaxation;
-    fluid.time_step = sph_solver::TimeStep::adaptive(1e-3);
-    let domain = sph_solver::Domain {
-        min: min - Vec2::splat(4.0 * dx),
-        max: max + Vec2::splat(4.0 * dx),
-        periodic: sph_solver::Periodic::default(),
-    };
-    let mut scene = Scene::empty("squeezed_box", fluid, domain);
-    scene.fill(min, max, |_| true, |_| Vec2::ZERO);
-    let centre = 0.5 * (min + max);
+    let mut scene = closed_box("squeezed_box", DfsphSolve::Confined, dx, |_| Vec2::ZERO);
+    scene.fluid.dfsph.density_relaxation = relaxation;
+    scene.fluid.time_step = sph_solver::TimeStep::adaptive(1e-3);
+    let centre = Vec2::splat(0.2);
     let middle = (0..scene.positions.len())
         .min_by(|&a, &b| {
             let (da, db) = (
@@ -744,13 +742,7 @@ fn squeezed_box_error(relaxation: f32, steps: usize) -> f32 {
         })
         .unwrap();
     scene.positions[middle].x += 0.3 * dx;
-    scene
-        .walls
-        .push(Wall::rectangle(min, max, FluidSide::Inside));
-    let mut solver = Solver::new(scene).unwrap();
-    for _ in 0..steps {
-        solver.step().unwrap_or_else(|e| panic!("{e}"));
-    }
+    let solver = run_steps(scene, steps);
     let p = solver.particles();
     p.densities()
         .iter()
