@@ -1127,7 +1127,6 @@ impl Dfsph {
         // A sealed liquid's sources are clamped after their mean is removed.
         let clamp_now = CLAMP && !sc.sealed;
         let relaxation = self.settings.density_relaxation;
-
         let sums: Vec<f64> = sc
             .source
             .par_chunks_mut(CHUNK)
@@ -1393,8 +1392,8 @@ impl Dfsph {
         sc.drift.clear();
         sc.shift.clear();
         // A confined liquid's held particles push back by their own
-        // compression, at the WCSPH stiffness c0² (their κ in the solves is
-        // the free liquid's around them, which knows nothing of it).
+        // compression, at the pressure WCSPH would give it (their κ in the
+        // solves is the free liquid's around them, which knows nothing of it).
         let pushing = self.settings.solve == DfsphSolve::Confined && !sc.held.is_empty();
         if pushing {
             held_push(sc, &p);
@@ -1693,18 +1692,18 @@ fn velocity_change<const ADD: bool>(
         });
 }
 
-/// Fills the scratch's push pressures: `c0² max(ρ_h − ρ0, 0)` for every
-/// held particle `h`, zero for the free ones (their pressure term too).
+/// Fills the scratch's push pressures: the fluid's equation of state at
+/// every held particle `h`'s density, compression only (`max(p(ρ_h), 0)`),
+/// zero for the free ones (their pressure term too).
 fn held_push(sc: &mut Scratch, p: &FluidParameters) {
     let len = sc.zeros.len();
     for v in [&mut sc.push_pressure, &mut sc.push_term] {
         v.clear();
         v.resize(len, 0.0);
     }
-    let stiffness = p.sound_speed * p.sound_speed;
     for &slot in &sc.held {
         let i = slot as usize;
-        let pressure = stiffness * (sc.density[i] - p.rest_density).max(0.0);
+        let pressure = p.pressure(sc.density[i]).max(0.0);
         sc.push_pressure[i] = pressure;
         sc.push_term[i] =
             crate::passes::pressure_term(p.pressure_force, pressure, sc.inv_density[i]);

@@ -161,7 +161,8 @@ pub enum DfsphSolve {
     /// held particles carrying the average of the free liquid's κ around
     /// them (as their pressure is extrapolated under WCSPH) and the walls
     /// none; a held particle also pushes its free neighbours away by its own
-    /// compression, at the WCSPH stiffness `c0² (ρ − ρ0)` (nothing else
+    /// compression, at the pressure the fluid's equation of state gives it
+    /// (`max(p(ρ), 0)`, as WCSPH would; nothing else
     /// keeps held blood, which the solves do not move, from being squeezed
     /// by the free blood around it). A free surface does not belong in it: a surface's truncated
     /// neighbourhoods ask for unbounded tension. Not a scene-file setting;
