@@ -143,7 +143,8 @@ fn heart_parameters(scene: &HeartScene) -> anyhow::Result<HeartParameters> {
 }
 
 /// The heart's [`SphParameters`] from the scene file (its `fluid.dx`,
-/// `fluid.support_ratio` and `fluid.sound_speed`, checked under their names).
+/// `fluid.support_ratio`, `fluid.sound_speed` and `fluid.scheme`, checked
+/// under their names).
 fn sph_parameters(scene: &HeartScene, file: &SceneFile) -> anyhow::Result<SphParameters> {
     reject_unused_fluid_fields(&file.fluid)?;
     let defaults = SphParameters::default();
@@ -164,6 +165,7 @@ fn sph_parameters(scene: &HeartScene, file: &SceneFile) -> anyhow::Result<SphPar
         expected_speed: defaults.expected_speed * sound_speed / defaults.sound_speed,
         warmup_beats: scene.warmup_beats,
         kinematic_viscosity: scene.blood.viscosity,
+        scheme: fluid.scheme.unwrap_or(defaults.scheme),
         ..defaults
     })
 }
@@ -335,22 +337,19 @@ impl Heart {
     }
 }
 
-/// The heart takes its blood properties from docs/heart.md; only `fluid.dx`, `fluid.support_ratio` and `fluid.sound_speed` are read.
+/// The heart takes its blood properties from docs/heart.md; only `fluid.dx`,
+/// `fluid.support_ratio`, `fluid.sound_speed` and `fluid.scheme` are read.
 fn reject_unused_fluid_fields(fluid: &FluidSection) -> anyhow::Result<()> {
-    if fluid.scheme == Some(sph_solver::FluidScheme::Dfsph) {
-        return Err(input_error(
-            "fluid.scheme = \"dfsph\": the heart runs WCSPH only; under DFSPH its blood misses the heart's 1 % density target (docs/heart.md §8; `cargo xtask validate --case heart_sweep --scheme both` runs both side by side); remove `fluid.scheme`",
-        ));
-    }
     let unused = FluidSection {
         dx: None,
         support_ratio: None,
         sound_speed: None,
+        scheme: None,
         ..fluid.clone()
     };
     if unused != FluidSection::default() {
         return Err(input_error(
-            "the heart scene reads only `fluid.dx`, `fluid.support_ratio` and `fluid.sound_speed` from [fluid] (blood: ρ0 = 1060 kg/m³, its viscosity is `heart.blood.viscosity`, default ν = 2e-5 m²/s; defaults dx = 1e-3 m, h/dx = 3 (at most 3 mm, at least 2 dx), c0 = 15 m/s, see docs/validation.md); remove the other [fluid] fields",
+            "the heart scene reads only `fluid.dx`, `fluid.support_ratio`, `fluid.sound_speed` and `fluid.scheme` (`wcsph`, the default, or `dfsph`) from [fluid] (blood: ρ0 = 1060 kg/m³, its viscosity is `heart.blood.viscosity`, default ν = 2e-5 m²/s; defaults dx = 1e-3 m, h/dx = 3 (at most 3 mm, at least 2 dx), c0 = 15 m/s, see docs/validation.md); remove the other [fluid] fields",
         ));
     }
     Ok(())

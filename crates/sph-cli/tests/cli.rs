@@ -378,6 +378,40 @@ fn the_heart_interrupted_mid_beat_resumes_from_its_checkpoint_bit_identical() {
     }
 }
 
+/// A heart scene may name its blood's scheme: `fluid.scheme = "dfsph"` runs
+/// the blood under DFSPH (the confined solve, docs/heart.md §7), and the
+/// effective scene and the resolved parameters say so.
+#[test]
+fn the_heart_runs_its_blood_under_the_scheme_its_scene_names() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let dir = tmp.path().join("heart_dfsph");
+    let output = run(&[
+        "run",
+        "heart",
+        "--set",
+        "fluid.scheme=dfsph",
+        "--set",
+        "fluid.dx=0.0015",
+        "--set",
+        "heart.warmup_beats=1",
+        "--end-time",
+        "0.01",
+        "--fps",
+        "0",
+        "--renderer",
+        "cpu",
+        "--quiet",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    for file in ["scene.toml", "resolved.toml"] {
+        let text = fs::read_to_string(dir.join(file)).unwrap();
+        assert!(text.contains("scheme = \"dfsph\""), "{file}: {text}");
+    }
+    assert!(dir.join("timeseries.csv").is_file());
+}
+
 /// Every scene under `scenes/examples/` passes `sph check` (parse, ranges,
 /// the 0-D model check, and a build with warm-up, fill and relaxation),
 /// coarse; the heart examples also run 50 ms of SPH blood, and their
@@ -819,16 +853,7 @@ fn bad_input_gets_exit_code_2_and_a_message_naming_the_problem() {
                 "--set".into(),
                 "fluid.rest_density=1000".into(),
             ],
-            "reads only `fluid.dx`, `fluid.support_ratio` and `fluid.sound_speed`",
-        ),
-        (
-            vec![
-                "check".into(),
-                "heart".into(),
-                "--set".into(),
-                "fluid.scheme=dfsph".into(),
-            ],
-            "the heart runs WCSPH only; under DFSPH its blood misses the heart's 1 % density target",
+            "reads only `fluid.dx`, `fluid.support_ratio`, `fluid.sound_speed` and `fluid.scheme`",
         ),
         (
             vec![

@@ -48,7 +48,13 @@
 //! container, walls and held particles on every side, as the heart's blood)
 //! takes the two-sided problem in every step, its sources' mean kept, with
 //! the held particles' κ extrapolated from the free liquid, by BiCGSTAB
-//! ([`Dfsph::bicgstab`]).
+//! ([`Dfsph::bicgstab`]). Its held particles push their free neighbours by
+//! their own compression ([`held_push`]), and in the density solve the held
+//! particles that turn free later (an inflow's buffer, a plug that asks for
+//! it) are rows of their own where they meet the free liquid
+//! ([`Dfsph::mark_held_rows`]):
+//! their velocity stays prescribed, their κ moves the free neighbours until
+//! the row meets ρ0, so a row is released at the density it should have.
 //!
 //! The transport velocity (`transport_pressure` > 0) shifts the particles
 //! as far per second as under WCSPH, in sub-steps of WCSPH's acoustic step
@@ -93,6 +99,26 @@ const MIRROR: f32 = 2.0;
 /// density creep up (its mean compression 6e-8 → 4e-5 over 1 s) and its
 /// pressure slow the flow by 19 % (docs/validation.md).
 const SEALED_RATIO: f32 = 0.9;
+
+/// A held particle that turns free later is a row of the confined density
+/// solve when its free neighbours carry at least this share of its
+/// `Σ_j |∇W_hj|` ([`Dfsph::mark_held_rows`]): only they can move to correct
+/// its density, and a row with few of them asks them to move far in one step
+/// (at 0.5 the heart's inflow rows shot out at up to 9.6 m/s at 0.8 mm,
+/// docs/heart.md §8).
+const HELD_ROW_SHARE: f32 = 0.3;
+
+/// The density relaxation of a held row (β of its own density error a
+/// step): a row spends hundreds of steps next to the free liquid before it
+/// is released, and its few free neighbours answer a larger correction by a
+/// kick (at 0.2 the heart's inflow rows left at 4–5 % at 0.8 mm,
+/// docs/heart.md §8).
+const HELD_ROW_RELAXATION: f32 = 0.05;
+
+/// The most iterations a density solve spends on its peak tolerance
+/// (`DfsphParameters::density_peak_tolerance`); after them the mean
+/// tolerance alone stops it.
+const PEAK_ITERATIONS: u32 = 20;
 
 /// Which stiffness a wall particle carries in the solves' velocity change.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -214,6 +240,16 @@ struct Scratch {
     /// extrapolated `k` (a confined liquid's solves).
     held: Vec<u32>,
     held_k: Vec<f32>,
+    /// Confined: the held particles that are rows of the density solve
+    /// (inflow buffers' and some plugs' next to the free liquid,
+    /// [`Dfsph::mark_held_rows`]).
+    held_row: Vec<bool>,
+    /// The rows of the current solve: the free particles, and in a confined
+    /// density solve the held rows.
+    rows: Vec<bool>,
+    /// The held particles whose `k` the current solve extrapolates (those
+    /// that are not its rows).
+    extrapolated: Vec<u32>,
     /// BiCGSTAB's vectors (a confined liquid's solves).
     krylov: Krylov,
     /// The transport-velocity shift acceleration (zero drift beside it),
@@ -650,6 +686,74 @@ impl Dfsph {
                     };
                 }
             });
+        self.mark_held_rows(world);
+    }
+
+    /// A confined liquid's held particles that turn free later: flags as
+    /// rows of the density solve those of an open inflow's buffer or of a
+    /// hold with [`Hold::density_rows`](crate::Hold::density_rows) whose free
+    /// neighbours carry at least [`HELD_ROW_SHARE`] of their
+    /// `Σ_j |∇W_hj|`, and gives them the factor `α_h = 1/(V² Σ_free |∇W_hj|²)`:
+    /// their own velocity is prescribed, so their κ moves only the free
+    /// neighbours, and the solve arranges the free liquid so that such a row
+    /// meets ρ0 before it is released. Every other held particle is a
+    /// boundary (an outlet buffer's as rows kicked the heart's aortic root
+    /// at 4.5 m/s, docs/heart.md §8).
+    fn mark_held_rows(&mut self, world: &World) {
+        let n = world.particles.len();
+        let sc = &mut self.scratch;
+        sc.held_row.clear();
+        sc.held_row.resize(n, false);
+        if self.settings.solve != DfsphSolve::Confined || sc.held.is_empty() {
+            return;
+        }
+        let volume = world.mass / world.parameters.rest_density;
+        let (holds, positions) = (&world.holds, &world.particles.positions);
+        for &h in &sc.held {
+            let h = h as usize;
+            // The hold that moves it, as `Held::velocity` finds it (none: an
+            // inflow's buffer).
+            let hold = holds.iter().find(|hold| hold.contains(positions[h]));
+            if hold.is_some_and(|hold| !hold.density_rows) {
+                continue;
+            }
+            let (slots, gx, gy) = sc.pairs[h / CHUNK].of(h % CHUNK);
+            let (mut all, mut free, mut squares) = (0.0f32, 0.0f32, 0.0f32);
+            for ((j, x), y) in slots.iter().zip(gx).zip(gy) {
+                let g = x.hypot(*y);
+                all += g;
+                if sc.free[*j as usize] {
+                    free += g;
+                    squares = g.mul_add(g, squares);
+                }
+            }
+            if squares > 0.0 && free >= HELD_ROW_SHARE * all {
+                sc.held_row[h] = true;
+                sc.alpha[h] = 1.0 / (volume * volume * squares);
+            }
+        }
+    }
+
+    /// The rows of `solve` (the free particles; a confined density solve's
+    /// held rows too) and the held particles whose `k` it extrapolates;
+    /// returns the number of rows.
+    fn select_rows(&mut self, solve: Solve) -> usize {
+        let sc = &mut self.scratch;
+        sc.rows.clear();
+        match solve {
+            Solve::Divergence => sc.rows.extend_from_slice(&sc.free),
+            Solve::Density => sc.rows.extend(
+                sc.free
+                    .iter()
+                    .zip(&sc.held_row)
+                    .map(|(free, row)| *free || *row),
+            ),
+        }
+        let (rows, held) = (&sc.rows, &sc.held);
+        sc.extrapolated.clear();
+        sc.extrapolated
+            .extend(held.iter().filter(|&&h| !rows[h as usize]));
+        sc.rows.iter().filter(|row| **row).count()
     }
 
     /// One solve (see the module docs): warm start, then Jacobi iterations
@@ -679,8 +783,8 @@ impl Dfsph {
         } else {
             Self::sources::<true>
         };
-        let free_count = self.scratch.free.iter().filter(|f| **f).count();
-        let mut error = sources(self, world, solve, dt, free_count);
+        let row_count = self.select_rows(solve);
+        let mut error = sources(self, world, solve, dt, row_count);
 
         // Warm start: last step's κ (one-sided: where the source is positive).
         let sc = &mut self.scratch;
@@ -709,14 +813,14 @@ impl Dfsph {
             .reduce(|| false, |a, b| a || b);
         if any {
             self.apply(world, scale);
-            error = sources(self, world, solve, dt, free_count);
+            error = sources(self, world, solve, dt, row_count);
         }
 
         if confined {
-            return self.bicgstab(world, solve, dt, error, free_count);
+            return self.bicgstab(world, solve, dt, error, row_count);
         }
         if enclosed {
-            return self.conjugate_gradient(world, solve, dt, error, free_count);
+            return self.conjugate_gradient(world, solve, dt, error, row_count);
         }
         let mut iterations = 0u32;
         let mut growing = 0u32;
@@ -725,7 +829,11 @@ impl Dfsph {
             if !error.is_finite() {
                 return Err(diverged(world, solve, iterations, error));
             }
-            if iterations >= settings.min_iterations && error <= tolerance {
+            if iterations >= settings.min_iterations
+                && error <= tolerance
+                && (iterations >= PEAK_ITERATIONS
+                    || within_peak(settings, solve, &self.scratch.source))
+            {
                 break;
             }
             if iterations >= settings.max_iterations {
@@ -752,7 +860,7 @@ impl Dfsph {
                 });
             self.apply(world, scale);
             iterations += 1;
-            let next = sources(self, world, solve, dt, free_count);
+            let next = sources(self, world, solve, dt, row_count);
             growing = if next > error { growing + 1 } else { 0 };
             error = next;
             if growing >= GROWING_ITERATIONS && error > DIVERGED_GROWTH * first {
@@ -781,7 +889,7 @@ impl Dfsph {
         solve: Solve,
         dt: f32,
         mut error: f32,
-        free_count: usize,
+        row_count: usize,
     ) -> Result<Outcome, SolverError> {
         let settings = self.settings;
         let (tolerance, scale) = solve_scales(settings, solve, dt);
@@ -803,7 +911,11 @@ impl Dfsph {
             if !error.is_finite() || !rz.is_finite() {
                 return Err(diverged(world, solve, iterations, error));
             }
-            if iterations >= settings.min_iterations && error <= tolerance {
+            if iterations >= settings.min_iterations
+                && error <= tolerance
+                && (iterations >= PEAK_ITERATIONS
+                    || within_peak(settings, solve, &self.scratch.residual))
+            {
                 break;
             }
             if iterations >= settings.max_iterations {
@@ -818,7 +930,7 @@ impl Dfsph {
             }
             // Δv = −s G p and B p = −(change of the sources by Δv), zero mean.
             self.direction(world, scale);
-            self.operator(world, solve, dt, free_count);
+            self.operator(world, solve, dt, row_count);
             let sc = &mut self.scratch;
             let p_bp = dot(&sc.k[..n], &sc.product);
             if p_bp.is_nan() || p_bp <= 0.0 {
@@ -854,7 +966,7 @@ impl Dfsph {
                 .zip(sc.preconditioned.par_iter())
                 .for_each(|(p, z)| *p = z + beta * *p);
             iterations += 1;
-            error = mean_magnitude(&sc.residual, free_count);
+            error = mean_magnitude(&sc.residual, row_count);
         }
         Ok(Outcome {
             iterations,
@@ -878,7 +990,7 @@ impl Dfsph {
         solve: Solve,
         dt: f32,
         mut error: f32,
-        free_count: usize,
+        row_count: usize,
     ) -> Result<Outcome, SolverError> {
         let settings = self.settings;
         let (tolerance, scale) = solve_scales(settings, solve, dt);
@@ -898,7 +1010,10 @@ impl Dfsph {
             if !error.is_finite() {
                 break Err(diverged(world, solve, iterations, error));
             }
-            if iterations >= settings.min_iterations && error <= tolerance {
+            if iterations >= settings.min_iterations
+                && error <= tolerance
+                && (iterations >= PEAK_ITERATIONS || within_peak(settings, solve, &kr.r))
+            {
                 break Ok(());
             }
             if iterations >= settings.max_iterations {
@@ -922,7 +1037,7 @@ impl Dfsph {
                 .zip(kr.r.par_iter().zip(kr.v.par_iter()))
                 .for_each(|(p, (r, v))| *p = r + beta * (*p - w_last * v));
             precondition(&kr.p, &self.scratch.alpha, inv_s2, &mut kr.p_hat);
-            self.product_of(world, solve, dt, free_count, &kr.p_hat, scale);
+            self.product_of(world, solve, dt, row_count, &kr.p_hat, scale);
             let sc = &self.scratch;
             kr.v.copy_from_slice(&sc.product[..n]);
             kr.dvx_p.copy_from_slice(&sc.dvx[..n]);
@@ -940,7 +1055,7 @@ impl Dfsph {
                 .zip(kr.r.par_iter().zip(kr.v.par_iter()))
                 .for_each(|(s, (r, v))| *s = r - a * v);
             precondition(&kr.s, &self.scratch.alpha, inv_s2, &mut kr.s_hat);
-            self.product_of(world, solve, dt, free_count, &kr.s_hat, scale);
+            self.product_of(world, solve, dt, row_count, &kr.s_hat, scale);
             let sc = &mut self.scratch;
             let t = &sc.product[..n];
             let tt = dot(t, t);
@@ -967,7 +1082,7 @@ impl Dfsph {
                 .for_each(|(r, (s, t))| *r = s - w * t);
             rho_last = rho;
             iterations += 1;
-            error = mean_magnitude(&kr.r, free_count);
+            error = mean_magnitude(&kr.r, row_count);
             if omega == 0.0 {
                 break Ok(());
             }
@@ -994,7 +1109,7 @@ impl Dfsph {
         world: &World,
         solve: Solve,
         dt: f32,
-        free_count: usize,
+        row_count: usize,
         x: &[f32],
         scale: f32,
     ) {
@@ -1002,7 +1117,7 @@ impl Dfsph {
         self.scratch.k[..n].copy_from_slice(x);
         self.extrapolate_held();
         self.direction(world, scale);
-        self.operator(world, solve, dt, free_count);
+        self.operator(world, solve, dt, row_count);
     }
 
     /// Gives every held particle of the scratch `k` the average of its free
@@ -1010,12 +1125,12 @@ impl Dfsph {
     /// that held blood meets the free liquid as a dummy wall does.
     fn extrapolate_held(&mut self) {
         let sc = &mut self.scratch;
-        if sc.held.is_empty() {
+        if sc.extrapolated.is_empty() {
             return;
         }
         let (free, k, pairs) = (&sc.free, &sc.k, &sc.pairs);
         sc.held_k.clear();
-        sc.held_k.par_extend(sc.held.par_iter().map(|&h| {
+        sc.held_k.par_extend(sc.extrapolated.par_iter().map(|&h| {
             let h = h as usize;
             let (slots, gx, gy) = pairs[h / CHUNK].of(h % CHUNK);
             let (mut weight, mut sum) = (0.0f32, 0.0f32);
@@ -1029,7 +1144,7 @@ impl Dfsph {
             }
             if weight > 0.0 { sum / weight } else { 0.0 }
         }));
-        for (&h, &value) in sc.held.iter().zip(&sc.held_k) {
+        for (&h, &value) in sc.extrapolated.iter().zip(&sc.held_k) {
             sc.k[h as usize] = value;
         }
     }
@@ -1061,7 +1176,7 @@ impl Dfsph {
     /// `dvx`, `dvy` (the walls' own velocities do not change), into
     /// `product`, its mean over the free particles removed where the
     /// sources' is (no wall).
-    fn operator(&mut self, world: &World, solve: Solve, dt: f32, free_count: usize) {
+    fn operator(&mut self, world: &World, solve: Solve, dt: f32, row_count: usize) {
         let sc = &mut self.scratch;
         let pairs = &sc.pairs;
         let volume = world.mass / world.parameters.rest_density;
@@ -1069,7 +1184,7 @@ impl Dfsph {
             Solve::Divergence => 1.0,
             Solve::Density => dt,
         };
-        let (dvx, dvy, wall_gradient, free) = (&sc.dvx, &sc.dvy, &sc.wall_gradient, &sc.free);
+        let (dvx, dvy, wall_gradient, rows) = (&sc.dvx, &sc.dvy, &sc.wall_gradient, &sc.rows);
         let sums: Vec<f64> = sc
             .product
             .par_chunks_mut(CHUNK)
@@ -1080,7 +1195,7 @@ impl Dfsph {
                 let mut sum = 0.0f64;
                 for (k, b) in out.iter_mut().enumerate() {
                     let i = first + k;
-                    *b = if free[i] {
+                    *b = if rows[i] {
                         let dv = Vec2::new(dvx[i], dvy[i]);
                         -factor * (volume * *b + dv.dot(wall_gradient[i]))
                     } else {
@@ -1092,22 +1207,24 @@ impl Dfsph {
             })
             .collect();
         let mean = if sc.remove_mean {
-            (sums.iter().sum::<f64>() / free_count.max(1) as f64) as f32
+            (sums.iter().sum::<f64>() / row_count.max(1) as f64) as f32
         } else {
             0.0
         };
         sc.product
             .par_iter_mut()
-            .zip(sc.free.par_iter())
-            .for_each(|(b, free)| {
-                if *free {
+            .zip(sc.rows.par_iter())
+            .for_each(|(b, row)| {
+                if *row {
                     *b -= mean;
                 }
             });
     }
 
     /// The sources `b_i` of `solve` from the scratch velocities, and their
-    /// mean over the free particles (summed in fixed chunks: deterministic).
+    /// mean over the solve's rows (the free particles, and a confined density
+    /// solve's held rows at [`HELD_ROW_RELAXATION`]; summed in fixed
+    /// chunks: deterministic).
     /// With `CLAMP` they are clamped at zero (for a sealed liquid after their
     /// mean is removed, [`SEALED_RATIO`]); without, the enclosed liquid's
     /// deviations from the mean.
@@ -1116,14 +1233,19 @@ impl Dfsph {
         world: &World,
         solve: Solve,
         dt: f32,
-        free_count: usize,
+        row_count: usize,
     ) -> f32 {
         let sc = &mut self.scratch;
         let pairs = &sc.pairs;
         let volume = world.mass / world.parameters.rest_density;
         let (vx, vy) = (&sc.vx, &sc.vy);
-        let (wall_gradient, wall_flux, ratio, free) =
-            (&sc.wall_gradient, &sc.wall_flux, &sc.ratio, &sc.free);
+        let (wall_gradient, wall_flux, ratio, rows, held_row) = (
+            &sc.wall_gradient,
+            &sc.wall_flux,
+            &sc.ratio,
+            &sc.rows,
+            &sc.held_row,
+        );
         // A sealed liquid's sources are clamped after their mean is removed.
         let clamp_now = CLAMP && !sc.sealed;
         let relaxation = self.settings.density_relaxation;
@@ -1137,18 +1259,23 @@ impl Dfsph {
                 let mut sum = 0.0f64;
                 for (k, b) in out.iter_mut().enumerate() {
                     let i = first + k;
-                    if !free[i] {
+                    if !rows[i] {
                         *b = 0.0;
                         continue;
                     }
                     // Dρ̂/Dt = V Σ_j (v_i − v_j)·∇W_ij + Σ_b V_b (v_i − v_b)·∇W_ib.
                     let vi = Vec2::new(vx[i], vy[i]);
                     let rate = volume * *b + vi.dot(wall_gradient[i]) - wall_flux[i];
+                    let beta = if held_row[i] {
+                        HELD_ROW_RELAXATION
+                    } else {
+                        relaxation
+                    };
                     let b_i = match solve {
                         Solve::Divergence => rate,
                         // Bender's full correction keeps its own rounding.
-                        Solve::Density if relaxation == 1.0 => ratio[i] + dt * rate - 1.0,
-                        Solve::Density => relaxation * (ratio[i] - 1.0) + dt * rate,
+                        Solve::Density if beta == 1.0 => ratio[i] + dt * rate - 1.0,
+                        Solve::Density => beta * (ratio[i] - 1.0) + dt * rate,
                     };
                     *b = if clamp_now { b_i.max(0.0) } else { b_i };
                     sum += f64::from(*b);
@@ -1157,7 +1284,7 @@ impl Dfsph {
             })
             .collect();
         let total: f64 = sums.iter().sum();
-        let mean = (total / free_count.max(1) as f64) as f32;
+        let mean = (total / row_count.max(1) as f64) as f32;
         if clamp_now {
             return mean;
         }
@@ -1168,7 +1295,7 @@ impl Dfsph {
         // walls reaches the uniform part, and removing it let the heart's
         // chamber compress by 5 % while both valves were shut (docs/heart.md).
         let mean = if CLAMP || sc.remove_mean { mean } else { 0.0 };
-        deviations::<CLAMP>(&mut sc.source, free, mean, free_count)
+        deviations::<CLAMP>(&mut sc.source, rows, mean, row_count)
     }
 
     /// `v_i −= s (V Σ_j (k_i + k_j) ∇W_ij + Σ_b V_b (k_i + k_b) ∇W_ib)` for
@@ -1600,15 +1727,25 @@ fn mean_magnitude(residual: &[f32], count: usize) -> f32 {
     (sums.iter().sum::<f64>() / count.max(1) as f64) as f32
 }
 
-/// Subtracts `mean` from every free particle's source and returns the
+/// Whether the density solve's residuals (`residual`, one per particle, zero
+/// off its rows) are all within `density_peak_tolerance`, where one is set
+/// (always true for the divergence solve, or with none set).
+fn within_peak(settings: DfsphParameters, solve: Solve, residual: &[f32]) -> bool {
+    let Some(peak) = settings.density_peak_tolerance else {
+        return true;
+    };
+    solve == Solve::Divergence || residual.par_iter().all(|r| r.abs() <= peak)
+}
+
+/// Subtracts `mean` from every row's source (`rows`) and returns the
 /// solve's error: with `CLAMP` (a sealed liquid) the deviations are clamped at
 /// zero and the error is their mean; without (an enclosed liquid that may
 /// pull) the error is their mean magnitude. Summed in fixed chunks.
 fn deviations<const CLAMP: bool>(
     source: &mut [f32],
-    free: &[bool],
+    rows: &[bool],
     mean: f32,
-    free_count: usize,
+    row_count: usize,
 ) -> f32 {
     let sums: Vec<f64> = source
         .par_chunks_mut(CHUNK)
@@ -1617,7 +1754,7 @@ fn deviations<const CLAMP: bool>(
             let first = chunk * CHUNK;
             let mut sum = 0.0f64;
             for (k, b) in out.iter_mut().enumerate() {
-                if free[first + k] {
+                if rows[first + k] {
                     *b -= mean;
                     if CLAMP {
                         *b = b.max(0.0);
@@ -1628,7 +1765,7 @@ fn deviations<const CLAMP: bool>(
             sum
         })
         .collect();
-    (sums.iter().sum::<f64>() / free_count.max(1) as f64) as f32
+    (sums.iter().sum::<f64>() / row_count.max(1) as f64) as f32
 }
 
 /// How the walls enter a velocity change: the factor of the particle's own

@@ -13,6 +13,12 @@
 //! particles out: one that would end a step inside stays where it started
 //! it. An [`Inflow`](crate::Inflow)'s buffer strip is held the same way at the
 //! inflow velocity (and is fed by its rows).
+//!
+//! Under DFSPH's confined solve a held particle is a boundary to the free
+//! liquid, except where it will turn free later and its density then
+//! matters: an inflow buffer's particles, and a hold's with
+//! [`Hold::density_rows`], are rows of the density solve next to the free
+//! liquid (docs/physics.md, "Held rows").
 
 use glam::Vec2;
 
@@ -34,6 +40,13 @@ pub struct Hold {
     /// velocity into the box removed (a shut valve's plug). A hold fed by the
     /// flow (an outlet buffer) is permeable.
     pub impermeable: bool,
+    /// Under DFSPH's confined solve ([`DfsphSolve::Confined`](crate::DfsphSolve)),
+    /// whether its particles next to the free liquid are rows of the density
+    /// solve, as an inflow buffer's always are: the free liquid is moved until
+    /// they meet ρ0, so they turn free again at the density they should have
+    /// (a plug whose release matters). Off (the default), they are a
+    /// boundary the liquid meets.
+    pub density_rows: bool,
 }
 
 impl Hold {
@@ -45,6 +58,7 @@ impl Hold {
             velocity: Vec2::ZERO,
             active: true,
             impermeable: true,
+            density_rows: false,
         }
     }
 

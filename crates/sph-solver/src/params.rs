@@ -199,6 +199,12 @@ pub struct DfsphParameters {
     /// being pushed out in one, at the price of a steady error of about the
     /// solve's residual over β (docs/physics.md § A confined liquid). In (0, 1].
     pub density_relaxation: f32,
+    /// If set, the density solve also goes on until every particle's
+    /// predicted compression or expansion `|ρ*/ρ0 − 1|` (its residual) is
+    /// within this fraction, not only the mean: the mean of a large liquid
+    /// can meet `density_tolerance` while a few particles (at a moving wall's
+    /// corner) are far off. `None`, the default: the mean alone. In (0, 0.099].
+    pub density_peak_tolerance: Option<f32>,
 }
 
 impl Default for DfsphParameters {
@@ -210,6 +216,7 @@ impl Default for DfsphParameters {
             max_iterations: 100,
             solve: DfsphSolve::Open,
             density_relaxation: 1.0,
+            density_peak_tolerance: None,
         }
     }
 }
@@ -584,6 +591,15 @@ impl FluidParameters {
                 Field::fluid("dfsph.density_relaxation"),
                 d.density_relaxation,
                 "a fraction in (0, 1]",
+            ));
+        }
+        if let Some(peak) = d.density_peak_tolerance
+            && !(peak > 0.0 && peak <= 0.099)
+        {
+            return Err(invalid_field(
+                Field::fluid("dfsph.density_peak_tolerance"),
+                peak,
+                "a fraction in (0, 0.099]",
             ));
         }
         if d.max_iterations == 0 || d.max_iterations > 100_000 {

@@ -829,3 +829,63 @@ fn the_confined_solve_is_bit_identical_for_1_and_2_threads() {
     };
     assert!(run_with(1) == run_with(2), "1 and 2 threads differ");
 }
+
+/// The largest `|ρ/ρ0 − 1|` of the bottom held row of an inflow buffer
+/// after `steps` steps of the confined solve: the closed box of
+/// [`closed_box`] at rest, an open inflow across its top at zero velocity
+/// (its buffer, h = 2 dx deep, holds the top two rows) and the free
+/// particles in the 2 h below the buffer moved by up to 0.15 dx each way
+/// (a fixed pseudo-random pattern), so that the row next to the buffer is
+/// out of order as the blood below a heart's inflow is.
+fn jittered_buffer_error(steps: usize) -> f32 {
+    use sph_solver::Inflow;
+    let dx = 0.02;
+    let mut scene = closed_box("jittered_buffer", DfsphSolve::Confined, dx, |_| Vec2::ZERO);
+    scene.fluid.time_step = sph_solver::TimeStep::adaptive(1e-3);
+    let h = scene.fluid.support_radius();
+    let line = 0.4 - 0.25 * dx;
+    let mut seed = 12345u32;
+    let mut jitter = || {
+        seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+        0.15 * dx * ((seed >> 8) as f32 / (1u32 << 24) as f32 * 2.0 - 1.0)
+    };
+    for x in scene.positions.iter_mut() {
+        if (line - 3.0 * h..line - h).contains(&x.y) {
+            *x += Vec2::new(jitter(), jitter());
+        }
+    }
+    // Laid right to left: with no velocity its buffer is on its left, below.
+    scene.inflows.push(Inflow::new(
+        Vec2::new(0.4, line),
+        Vec2::new(0.0, line),
+        Vec2::new(0.0, -1e-3),
+    ));
+    let mut solver = Solver::new(scene).unwrap();
+    solver.inflows_mut()[0].velocity = Vec2::ZERO;
+    for _ in 0..steps {
+        solver.step().unwrap_or_else(|e| panic!("{e}"));
+    }
+    let p = solver.particles();
+    p.positions()
+        .iter()
+        .zip(p.densities())
+        .filter(|(x, _)| (x.y - (line - 1.25 * dx)).abs() < 0.1 * dx)
+        .fold(0.0f32, |m, (_, d)| m.max((d / 1000.0 - 1.0).abs()))
+}
+
+/// An inflow buffer's row next to the free liquid is a row of the confined
+/// density solve: the free particles below move until it meets ρ0, so a row
+/// leaves the buffer at the density it should have. Measured (the row asks
+/// for 5 % of its error a step): the jittered row's error falls from 4.4 %
+/// to 1.35 % in 60 steps; held as a plain boundary, with no buffer rows, it
+/// grew to 5.2 % as the free liquid below settled.
+#[test]
+fn an_inflow_buffer_row_is_brought_to_the_rest_density() {
+    let initial = jittered_buffer_error(1);
+    let later = jittered_buffer_error(61);
+    assert!(initial > 0.01, "the jitter disturbs the row: {initial}");
+    assert!(
+        later < 0.5 * initial,
+        "the row's error after 60 steps: {later} (from {initial})"
+    );
+}

@@ -11,12 +11,11 @@ use super::ports::{PortLayout, SceneHandles};
 use crate::error::{HeartError, invalid};
 use crate::geometry::GeometryParameters;
 
-/// Under DFSPH, the fraction of its density error the blood is asked to
-/// lose in a step (`DfsphParameters::density_relaxation`): held blood hands
-/// the free blood errors of 10–25 % where it turns free, and removing them
-/// in one step shot the rows out at 4–19 m/s, into new errors
-/// (docs/heart.md §8).
-pub(super) const DFSPH_DENSITY_RELAXATION: f32 = 0.2;
+/// Under DFSPH, the largest predicted density error the blood's density
+/// solve leaves in any particle (`DfsphParameters::density_peak_tolerance`):
+/// the mean tolerance alone let a few particles at the apex and at the
+/// aortic opening reach 1.0–1.4 % (docs/heart.md §8).
+pub(super) const DFSPH_PEAK_TOLERANCE: f32 = 0.003;
 
 /// Checks that the SPH settings fit geometry `g`: stubs tall enough for the
 /// buffers, lips that fit the septum and the plane, and dummy layers that
@@ -102,12 +101,14 @@ fn fluid_parameters(sph: &SphParameters) -> FluidParameters {
     fluid.time_step = TimeStep::adaptive(dt as f32);
     fluid.scheme = sph.scheme;
     // Under DFSPH the blood fills its chamber, walls and held blood on every
-    // side, and may pull: the confined solve, its density errors taken back
-    // over about 1/β steps (docs/heart.md §8). The
-    // transport velocity carried a particle out of the atrial buffer's edge
-    // by 0.05 dx a step there until the run blew up: left out.
+    // side, and may pull: the confined solve, whose density solve also makes
+    // the inflow buffer's rows meet ρ0 before they are released, and takes
+    // the free blood's errors back in full each step (Bender's β = 1;
+    // docs/heart.md §8). The transport velocity carried a particle out of
+    // the atrial buffer's edge by 0.05 dx a step there until the run blew
+    // up: left out.
     fluid.dfsph.solve = DfsphSolve::Confined;
-    fluid.dfsph.density_relaxation = DFSPH_DENSITY_RELAXATION;
+    fluid.dfsph.density_peak_tolerance = Some(DFSPH_PEAK_TOLERANCE);
     if sph.scheme == FluidScheme::Dfsph {
         fluid.transport_pressure = 0.0;
     }
@@ -211,7 +212,11 @@ mod tests {
         });
         assert_eq!(dfsph.scheme, FluidScheme::Dfsph);
         assert_eq!(dfsph.dfsph.solve, DfsphSolve::Confined);
-        assert_eq!(dfsph.dfsph.density_relaxation, DFSPH_DENSITY_RELAXATION);
+        assert_eq!(dfsph.dfsph.density_relaxation, 1.0);
+        assert_eq!(
+            dfsph.dfsph.density_peak_tolerance,
+            Some(DFSPH_PEAK_TOLERANCE)
+        );
         assert_eq!(dfsph.transport_pressure, 0.0);
         assert_eq!(dfsph.time_step, wcsph.time_step);
     }

@@ -6,7 +6,7 @@ use glam::{DVec2, Vec2};
 use sph_solver::boundary::geometry::{
     closest_on_segment_f64, polygon_contains_f64, segment_distance_f64,
 };
-use sph_solver::{Hold, Scene, Solver};
+use sph_solver::{FluidScheme, Hold, Scene, Solver};
 
 use super::SphParameters;
 use super::ports::{PortLayout, SceneHandles};
@@ -121,8 +121,13 @@ pub(super) fn fill(
 /// ports' interfaces, [`RELAXATION_PORT_STEPS`] more with the valves as they
 /// are at the start; an open mitral port keeps the top of its stub held,
 /// where the inflow's buffer takes over at the start, so the buffer starts
-/// as the fill's rows, not as blood relaxed against the cap. Finally every
-/// velocity is zeroed and the solver's time and step count restart at 0.
+/// as the fill's rows, not as blood relaxed against the cap. Under DFSPH
+/// that top is the inflow's own buffer, open at zero velocity: the density
+/// solve makes the buffer's rows next to the free blood meet ρ0, and they
+/// must start so (held by a plug instead, they started 2 % off and the first
+/// steps kicked the blood below at 0.5–1 m/s, docs/heart.md §8). Finally
+/// every velocity is zeroed and the solver's time and step count restart at
+/// 0.
 pub(super) fn relax(
     solver: &mut Solver,
     handles: &SceneHandles,
@@ -138,7 +143,15 @@ pub(super) fn relax(
         solver.scale_velocities(RELAXATION_DAMPING)?;
     }
     let plug = solver.holds()[mitral];
-    if !plugs[0] {
+    let inflow = handles.mitral_inflow;
+    let buffer_rows = !plugs[0] && solver.parameters().scheme == FluidScheme::Dfsph;
+    let shut_inflow = solver.inflows_mut()[inflow];
+    if buffer_rows {
+        solver.holds_mut()[mitral].active = false;
+        let buffer = &mut solver.inflows_mut()[inflow];
+        buffer.open = true;
+        buffer.velocity = Vec2::ZERO;
+    } else if !plugs[0] {
         let buffer_bottom = ports.inflow_y - f64::from(solver.parameters().support_radius()) - dx;
         solver.holds_mut()[mitral].min.y = buffer_bottom as f32;
     }
@@ -147,6 +160,7 @@ pub(super) fn relax(
         solver.step()?;
         solver.scale_velocities(RELAXATION_DAMPING)?;
     }
+    solver.inflows_mut()[inflow] = shut_inflow;
     solver.holds_mut()[mitral] = Hold {
         active: plugs[0],
         ..plug

@@ -98,7 +98,16 @@ impl PortLayout {
             )
         };
         let mitral_plug = plug(m0 - outer, m1 + inner, ha);
-        let aortic_plug = plug(a0 - inner, a1 + outer, hao);
+        // Under DFSPH the aortic plug's rows next to the chamber are brought
+        // to ρ0 by the density solve, as the inflow buffer's are, so the root
+        // starts the ejection at the density it should have (its release
+        // reached 1.0–1.3 % otherwise); the mitral plug's stay a boundary (as
+        // rows they moved the peak at 1.5 mm to 1.4–1.9 % and the area
+        // tracking to 2.0 %, docs/heart.md §8).
+        let aortic_plug = Hold {
+            density_rows: true,
+            ..plug(a0 - inner, a1 + outer, hao)
+        };
         // Inflow dx/2 below the atrial cap, where a lattice's first row sits
         // next to a wall; its buffer strip moves kinematically, so no particle
         // gets above the emitting line.
