@@ -242,6 +242,12 @@ fn is_peak(slot: &Option<Capture>, flow: f64) -> bool {
 }
 
 impl Heart {
+    /// The largest density error the blood's scheme is judged against
+    /// (docs/heart.md §7: 3 % under WCSPH, 1 % under DFSPH).
+    fn density_target(&self) -> f64 {
+        sph_heart::sph::density_target(self.heart.sph_parameters().scheme)
+    }
+
     /// The whole snapshot of `capture`: its pending vorticity computed, as
     /// [`Solver::vorticity`](sph_solver::Solver::vorticity) computed it at
     /// the instant of the capture.
@@ -464,6 +470,15 @@ impl Scenario for Heart {
 
     fn finish(&self, dir: &Path) -> anyhow::Result<()> {
         let s = &self.heart;
+        let target = self.density_target();
+        if s.max_density_error() >= target {
+            eprintln!(
+                "warning: the blood's largest density error, {:.2} %, is not under the {:.0} % target of its scheme ({}; docs/heart.md §7)",
+                100.0 * s.max_density_error(),
+                100.0 * target,
+                s.solver().scheme_name()
+            );
+        }
         output::atomic_write(&dir.join("timeseries.csv"), s.timeseries_csv().as_bytes())?;
         output::atomic_write(&dir.join("beats.csv"), s.beats_csv().as_bytes())?;
         output::atomic_write(
@@ -634,6 +649,8 @@ impl Scenario for Heart {
                 "worst_leak": s.worst_leak(),
                 "worst_area_tracking": s.worst_area_tracking(),
                 "max_density_error": s.max_density_error(),
+                "density_target": self.density_target(),
+                "density_target_met": s.max_density_error() < self.density_target(),
                 "density_error_p99": s.density_error_quantile(0.99),
                 "steps_with_density_error_at_least_3_percent": s
                     .step_density_errors()
