@@ -72,8 +72,8 @@ pub(super) fn run_sph(settings: &Settings) -> Result<Vec<Row>, sph_solver::Solve
 /// each, and 2 mm (outside the validated range) reported; writes
 /// `heart_sweep/sweep.csv` and prints the table. With `--scheme dfsph` or
 /// `both` the blood also runs under DFSPH (rows `heart_sweep [dfsph]`, its
-/// density target 1 %), side by side with WCSPH in the table: the runner
-/// does not offer it, and the rows say how far it is (docs/heart.md §8).
+/// density target 1 %), side by side with WCSPH in the table (a heart
+/// scene runs it with `fluid.scheme = "dfsph"`, docs/heart.md §7).
 pub(super) fn run_sweep(settings: &Settings) -> Result<Vec<Row>, sph_solver::SolverError> {
     use sph_solver::FluidScheme;
     let case = "heart_sweep";

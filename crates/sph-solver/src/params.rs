@@ -203,7 +203,9 @@ pub struct DfsphParameters {
     /// predicted compression or expansion `|ρ*/ρ0 − 1|` (its residual) is
     /// within this fraction, not only the mean: the mean of a large liquid
     /// can meet `density_tolerance` while a few particles (at a moving wall's
-    /// corner) are far off. `None`, the default: the mean alone. In (0, 0.099].
+    /// corner) are far off; a solve pursues it for at most 20 iterations, then
+    /// the mean alone stops it. `None`, the default: the mean alone. In
+    /// (0, 0.099].
     pub density_peak_tolerance: Option<f32>,
 }
 
