@@ -242,10 +242,12 @@ fn is_peak(slot: &Option<Capture>, flow: f64) -> bool {
 }
 
 impl Heart {
-    /// The largest density error the blood's scheme is judged against
-    /// (docs/heart.md §7: 3 % under WCSPH, 1 % under DFSPH).
-    fn density_target(&self) -> f64 {
-        sph_heart::sph::density_target(self.heart.sph_parameters().scheme)
+    /// The SPH checks of docs/heart.md §7 on the run so far, as the
+    /// validation judges them (the density target is its scheme's).
+    fn sph_checks(&self) -> Vec<sph_heart::validation::Check> {
+        let s = &self.heart;
+        let elapsed = s.model().time() - s.start_time();
+        sph_heart::sph::checks_of(s, s.sph_parameters().start_offset, elapsed)
     }
 
     /// The whole snapshot of `capture`: its pending vorticity computed, as
@@ -470,12 +472,12 @@ impl Scenario for Heart {
 
     fn finish(&self, dir: &Path) -> anyhow::Result<()> {
         let s = &self.heart;
-        let target = self.density_target();
-        if s.max_density_error() >= target {
+        for check in self.sph_checks().iter().filter(|c| !c.passed) {
             eprintln!(
-                "warning: the blood's largest density error, {:.2} %, is not under the {:.0} % target of its scheme ({}; docs/heart.md §7)",
-                100.0 * s.max_density_error(),
-                100.0 * target,
+                "warning: the heart's check failed: {} = {} (allowed {}; {}, docs/heart.md §7)",
+                check.name,
+                check.value,
+                check.reference,
                 s.solver().scheme_name()
             );
         }
@@ -649,8 +651,12 @@ impl Scenario for Heart {
                 "worst_leak": s.worst_leak(),
                 "worst_area_tracking": s.worst_area_tracking(),
                 "max_density_error": s.max_density_error(),
-                "density_target": self.density_target(),
-                "density_target_met": s.max_density_error() < self.density_target(),
+                "failed": self
+                    .sph_checks()
+                    .iter()
+                    .filter(|c| !c.passed)
+                    .map(|c| c.name.clone())
+                    .collect::<Vec<_>>(),
                 "density_error_p99": s.density_error_quantile(0.99),
                 "steps_with_density_error_at_least_3_percent": s
                     .step_density_errors()

@@ -379,8 +379,9 @@ fn the_heart_interrupted_mid_beat_resumes_from_its_checkpoint_bit_identical() {
 }
 
 /// A heart scene may name its blood's scheme: `fluid.scheme = "dfsph"` runs
-/// the blood under DFSPH (the confined solve, docs/heart.md §7), and the
-/// effective scene and the resolved parameters say so.
+/// the blood under DFSPH (the confined solve, docs/heart.md §7), the
+/// effective scene and the resolved parameters say so, and the summary
+/// lists the SPH checks that failed (none here).
 #[test]
 fn the_heart_runs_its_blood_under_the_scheme_its_scene_names() {
     let tmp = tempfile::tempdir().expect("temp dir");
@@ -410,6 +411,13 @@ fn the_heart_runs_its_blood_under_the_scheme_its_scene_names() {
         assert!(text.contains("scheme = \"dfsph\""), "{file}: {text}");
     }
     assert!(dir.join("timeseries.csv").is_file());
+    // The run judges itself by the SPH checks; 10 ms at 1.5 mm passes them.
+    let summary = summary(&dir);
+    assert_eq!(
+        summary["heart_checks"]["failed"],
+        serde_json::json!([]),
+        "{summary}"
+    );
 }
 
 /// Every scene under `scenes/examples/` passes `sph check` (parse, ranges,

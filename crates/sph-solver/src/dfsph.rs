@@ -831,8 +831,7 @@ impl Dfsph {
             }
             if iterations >= settings.min_iterations
                 && error <= tolerance
-                && (iterations >= PEAK_ITERATIONS
-                    || within_peak(settings, solve, &self.scratch.source))
+                && within_peak(settings, solve, iterations, &self.scratch.source)
             {
                 break;
             }
@@ -913,8 +912,7 @@ impl Dfsph {
             }
             if iterations >= settings.min_iterations
                 && error <= tolerance
-                && (iterations >= PEAK_ITERATIONS
-                    || within_peak(settings, solve, &self.scratch.residual))
+                && within_peak(settings, solve, iterations, &self.scratch.residual)
             {
                 break;
             }
@@ -1012,7 +1010,7 @@ impl Dfsph {
             }
             if iterations >= settings.min_iterations
                 && error <= tolerance
-                && (iterations >= PEAK_ITERATIONS || within_peak(settings, solve, &kr.r))
+                && within_peak(settings, solve, iterations, &kr.r)
             {
                 break Ok(());
             }
@@ -1174,8 +1172,8 @@ impl Dfsph {
 
     /// `B p`: minus the change of the sources by the velocity change in
     /// `dvx`, `dvy` (the walls' own velocities do not change), into
-    /// `product`, its mean over the free particles removed where the
-    /// sources' is (no wall).
+    /// `product`, its mean over the solve's rows removed where the sources'
+    /// is (no wall).
     fn operator(&mut self, world: &World, solve: Solve, dt: f32, row_count: usize) {
         let sc = &mut self.scratch;
         let pairs = &sc.pairs;
@@ -1728,13 +1726,16 @@ fn mean_magnitude(residual: &[f32], count: usize) -> f32 {
 }
 
 /// Whether the density solve's residuals (`residual`, one per particle, zero
-/// off its rows) are all within `density_peak_tolerance`, where one is set
-/// (always true for the divergence solve, or with none set).
-fn within_peak(settings: DfsphParameters, solve: Solve, residual: &[f32]) -> bool {
+/// off its rows) are all within `density_peak_tolerance`, where one is set:
+/// always true for the divergence solve, with none set, or after
+/// [`PEAK_ITERATIONS`] iterations.
+fn within_peak(settings: DfsphParameters, solve: Solve, iterations: u32, residual: &[f32]) -> bool {
     let Some(peak) = settings.density_peak_tolerance else {
         return true;
     };
-    solve == Solve::Divergence || residual.par_iter().all(|r| r.abs() <= peak)
+    solve == Solve::Divergence
+        || iterations >= PEAK_ITERATIONS
+        || residual.par_iter().all(|r| r.abs() <= peak)
 }
 
 /// Subtracts `mean` from every row's source (`rows`) and returns the

@@ -204,8 +204,8 @@ pub struct DfsphParameters {
     /// within this fraction, not only the mean: the mean of a large liquid
     /// can meet `density_tolerance` while a few particles (at a moving wall's
     /// corner) are far off; a solve pursues it for at most 20 iterations, then
-    /// the mean alone stops it. `None`, the default: the mean alone. In
-    /// (0, 0.099].
+    /// the mean alone stops it. `None`, the default: the mean alone. Above 0
+    /// and below 0.1, as the other tolerances.
     pub density_peak_tolerance: Option<f32>,
 }
 
@@ -576,10 +576,16 @@ impl FluidParameters {
     fn validate_dfsph(&self) -> Result<(), SolverError> {
         use crate::names::variant_name;
         let d = &self.dfsph;
+        let peak = d
+            .density_peak_tolerance
+            .map(|peak| ("dfsph.density_peak_tolerance", peak));
         for (name, value) in [
             ("dfsph.density_tolerance", d.density_tolerance),
             ("dfsph.divergence_tolerance", d.divergence_tolerance),
-        ] {
+        ]
+        .into_iter()
+        .chain(peak)
+        {
             if !(value.is_finite() && value > 0.0 && value < 0.1) {
                 return Err(invalid_field(
                     Field::fluid(name),
@@ -593,15 +599,6 @@ impl FluidParameters {
                 Field::fluid("dfsph.density_relaxation"),
                 d.density_relaxation,
                 "a fraction in (0, 1]",
-            ));
-        }
-        if let Some(peak) = d.density_peak_tolerance
-            && !(peak > 0.0 && peak <= 0.099)
-        {
-            return Err(invalid_field(
-                Field::fluid("dfsph.density_peak_tolerance"),
-                peak,
-                "a fraction in (0, 0.099]",
             ));
         }
         if d.max_iterations == 0 || d.max_iterations > 100_000 {

@@ -335,10 +335,18 @@ type Edit = fn(&mut Scene);
 /// Bad settings name their field.
 #[test]
 fn invalid_dfsph_parameters_are_rejected_naming_the_field() {
-    let cases: [(Edit, &str); 8] = [
+    let cases: [(Edit, &str); 10] = [
         (
             |s| s.fluid.dfsph.density_tolerance = 0.0,
             "dfsph.density_tolerance",
+        ),
+        (
+            |s| s.fluid.dfsph.density_peak_tolerance = Some(0.0),
+            "dfsph.density_peak_tolerance",
+        ),
+        (
+            |s| s.fluid.dfsph.density_peak_tolerance = Some(0.2),
+            "dfsph.density_peak_tolerance",
         ),
         (
             |s| s.fluid.dfsph.density_relaxation = 0.0,
