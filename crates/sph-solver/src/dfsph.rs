@@ -490,8 +490,11 @@ impl Scheme for Dfsph {
         world.phase_times.boundaries += start.elapsed();
 
         let start = Instant::now();
-        // The velocity is final: no kick, no advection correction.
-        let contacts = world.integrate(dt, 0.0, &self.scratch.drift, &self.scratch.shift)?;
+        // The velocity is final: no kick, no advection correction; a
+        // particle kept out of a hold slides along it, as the density solve
+        // expected it to move.
+        let contacts =
+            world.integrate::<true>(dt, 0.0, &self.scratch.drift, &self.scratch.shift)?;
         self.store_accelerations(world, dt);
         world.phase_times.integrate += start.elapsed();
 

@@ -36,9 +36,10 @@ pub struct Hold {
     /// Whether the hold acts now (a valve's is active while it is shut).
     pub active: bool,
     /// Whether free particles are kept out of the box while it is active: one
-    /// that would end a step inside is left where it started the step, its
-    /// velocity into the box removed (a shut valve's plug). A hold fed by the
-    /// flow (an outlet buffer) is permeable.
+    /// that would end a step inside is left where it started the step (under
+    /// DFSPH only across the faces it crossed: it slides along them), its
+    /// velocity into the box removed. A shut valve's plug is impermeable; a
+    /// hold fed by the flow (an outlet buffer) is permeable.
     pub impermeable: bool,
     /// Under DFSPH's confined solve ([`DfsphSolve::Confined`](crate::DfsphSolve)),
     /// whether its particles next to the free liquid are rows of the density
@@ -72,14 +73,31 @@ impl Hold {
     }
 
     /// For a free particle that moved from `previous` (outside) to `x`
-    /// inside this active, impermeable hold: it stays at `previous`, and the
-    /// part of `v` pointing into the faces it crossed is removed. Returns
-    /// whether it was stopped.
+    /// inside this active, impermeable hold: the part of `v` into the faces
+    /// it crossed is removed, and the particle goes back to `previous`
+    /// (`SLIDE = false`, WCSPH) or, with `SLIDE`, only its coordinate across
+    /// each crossed face does, so that it moves on along them (DFSPH). A
+    /// DFSPH step's density solve counts on every particle moving by its
+    /// velocity: put back whole, a particle pressed against the heart's
+    /// aortic plug kept its velocity along the face (1.9 m/s) without
+    /// moving, and its neighbour stayed at 1.2–1.7 % for 130 steps while
+    /// the solve took that motion as relief (docs/heart.md §8). WCSPH's
+    /// pressure answers over many steps and its heart was measured with the
+    /// stop (with the slide its peak at dx = 1.2 mm moved from 2.76 % to
+    /// 3.04 %). One that started inside (a hold switched on over it) goes
+    /// back to `previous` either way. Returns whether it was stopped.
     #[inline]
-    pub(crate) fn keep_out(&self, x: &mut Vec2, v: &mut Vec2, previous: Vec2) -> bool {
+    pub(crate) fn keep_out<const SLIDE: bool>(
+        &self,
+        x: &mut Vec2,
+        v: &mut Vec2,
+        previous: Vec2,
+    ) -> bool {
         if !(self.impermeable && self.contains(*x)) {
             return false;
         }
+        let across_x = previous.x < self.min.x || previous.x > self.max.x;
+        let across_y = previous.y < self.min.y || previous.y > self.max.y;
         if previous.x < self.min.x {
             v.x = v.x.min(0.0);
         } else if previous.x > self.max.x {
@@ -90,7 +108,16 @@ impl Hold {
         } else if previous.y > self.max.y {
             v.y = v.y.max(0.0);
         }
-        *x = previous;
+        if !SLIDE || !(across_x || across_y) {
+            *x = previous;
+            return true;
+        }
+        if across_x {
+            x.x = previous.x;
+        }
+        if across_y {
+            x.y = previous.y;
+        }
         true
     }
 
@@ -136,17 +163,34 @@ mod tests {
     #[test]
     fn an_impermeable_hold_stops_a_particle_at_its_face() {
         let hold = Hold::still(Vec2::ZERO, Vec2::ONE);
+        let previous = Vec2::new(0.4, -0.1);
         let (mut x, mut v) = (Vec2::new(0.5, 0.1), Vec2::new(0.3, 2.0));
-        assert!(hold.keep_out(&mut x, &mut v, Vec2::new(0.5, -0.1)));
-        assert_eq!(x, Vec2::new(0.5, -0.1));
+        assert!(hold.keep_out::<false>(&mut x, &mut v, previous));
+        assert_eq!(x, previous, "stopped where it started");
         assert_eq!(
             v,
             Vec2::new(0.3, 0.0),
             "only the velocity into the face goes"
         );
+        let (mut x, mut v) = (Vec2::new(0.5, 0.1), Vec2::new(0.3, 2.0));
+        assert!(hold.keep_out::<true>(&mut x, &mut v, previous));
+        assert_eq!(
+            x,
+            Vec2::new(0.5, -0.1),
+            "it slides along the face it crossed"
+        );
+        assert_eq!(v, Vec2::new(0.3, 0.0));
+        // Into a corner, across two faces: both coordinates go back.
+        let (mut x, mut v) = (Vec2::new(0.05, 0.05), Vec2::new(1.0, 1.0));
+        assert!(hold.keep_out::<true>(&mut x, &mut v, Vec2::new(-0.05, -0.05)));
+        assert_eq!((x, v), (Vec2::new(-0.05, -0.05), Vec2::ZERO));
+        // Inside at the start (the hold switched on over it): put back.
+        let (mut x, mut v) = (Vec2::new(0.6, 0.6), Vec2::new(1.0, 0.0));
+        assert!(hold.keep_out::<true>(&mut x, &mut v, Vec2::new(0.5, 0.6)));
+        assert_eq!((x, v), (Vec2::new(0.5, 0.6), Vec2::new(1.0, 0.0)));
         let open = Hold::moving(Vec2::ZERO, Vec2::ONE, Vec2::Y);
         let mut y = Vec2::new(0.5, 0.1);
-        assert!(!open.keep_out(&mut y, &mut v, Vec2::new(0.5, -0.1)));
+        assert!(!open.keep_out::<true>(&mut y, &mut v, Vec2::new(0.5, -0.1)));
         assert_eq!(y, Vec2::new(0.5, 0.1));
     }
 

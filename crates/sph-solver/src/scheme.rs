@@ -158,7 +158,7 @@ impl Scheme for Wcsph {
         } else {
             dt
         };
-        let contacts = world.integrate(dt, kick, &self.drift, &self.shift)?;
+        let contacts = world.integrate::<false>(dt, kick, &self.drift, &self.shift)?;
         world.phase_times.integrate += start.elapsed();
 
         let start = Instant::now();

@@ -57,11 +57,11 @@ pub(crate) struct Held<'a> {
 
 impl Held<'_> {
     /// Stops a free particle that moved from `previous` into an impermeable
-    /// hold (see [`Hold::impermeable`]).
+    /// hold (see [`Hold::impermeable`]; `SLIDE` as [`Hold::keep_out`]).
     #[inline]
-    pub(crate) fn keep_out(&self, x: &mut Vec2, v: &mut Vec2, previous: Vec2) {
+    pub(crate) fn keep_out<const SLIDE: bool>(&self, x: &mut Vec2, v: &mut Vec2, previous: Vec2) {
         for hold in self.holds {
-            if hold.keep_out(x, v, previous) {
+            if hold.keep_out::<SLIDE>(x, v, previous) {
                 return;
             }
         }
@@ -536,10 +536,11 @@ impl World {
     }
 
     /// Kick (`v += kick a`), drift (with the advection corrections `drift`
-    /// and `shift` when XSPH or the transport velocity is on), collide;
-    /// checks finiteness and the displacement bound. Returns the number of
-    /// wall contacts.
-    pub(crate) fn integrate(
+    /// and `shift` when XSPH or the transport velocity is on), collide, keep
+    /// out of impermeable holds (sliding along them with `SLIDE`,
+    /// [`Hold::keep_out`]); checks finiteness and the displacement bound.
+    /// Returns the number of wall contacts.
+    pub(crate) fn integrate<const SLIDE: bool>(
         &mut self,
         dt: f32,
         kick: f32,
@@ -601,7 +602,7 @@ impl World {
                             near_wall[i] && boundaries.collide(x, v, previous, dt * a.length());
                         contact[k] = touched;
                         contacts += usize::from(touched);
-                        held.keep_out(x, v, previous);
+                        held.keep_out::<SLIDE>(x, v, previous);
                     }
                     // Squared, so the common case takes no square root.
                     let moved2 = x.distance_squared(previous);

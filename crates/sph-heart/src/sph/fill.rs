@@ -117,7 +117,13 @@ pub(super) fn fill(
 /// First the cells the curved wall cut (their centres were moved out to the
 /// clearance): [`RELAXATION_STEPS`] steps with the wall still, the inflow shut,
 /// both stubs held (their lattice fits their straight walls and the
-/// inflow's rows exactly) and every velocity damped after each. Then the
+/// inflow's rows exactly) and every velocity damped after each. Under DFSPH
+/// the aortic root relaxes with the chamber instead: a shut aortic valve
+/// freezes its blood until the ejection, when it turns free at the density
+/// it was held at, and the root's lattice does not fit the septum's wall
+/// layers (its column there sat at 1.4 % at dx = 1.4 mm, the beat's peak).
+/// Under WCSPH, whose held blood is a boundary of the pressure, a root
+/// relaxed so started the beat 4 % off at 1.4 mm (docs/heart.md §8). Then the
 /// ports' interfaces, [`RELAXATION_PORT_STEPS`] more with the valves as they
 /// are at the start; an open mitral port keeps the top of its stub held,
 /// where the inflow's buffer takes over at the start, so the buffer starts
@@ -136,15 +142,16 @@ pub(super) fn relax(
 ) -> Result<(), HeartError> {
     let (mitral, aortic) = (handles.mitral_plug, handles.aortic_plug);
     let plugs = [solver.holds()[mitral].active, solver.holds()[aortic].active];
+    let dfsph = solver.parameters().scheme == FluidScheme::Dfsph;
     solver.holds_mut()[mitral].active = true;
-    solver.holds_mut()[aortic].active = true;
+    solver.holds_mut()[aortic].active = !dfsph;
     for _ in 0..RELAXATION_STEPS {
         solver.step()?;
         solver.scale_velocities(RELAXATION_DAMPING)?;
     }
     let plug = solver.holds()[mitral];
     let inflow = handles.mitral_inflow;
-    let buffer_rows = !plugs[0] && solver.parameters().scheme == FluidScheme::Dfsph;
+    let buffer_rows = !plugs[0] && dfsph;
     let shut_inflow = solver.inflows_mut()[inflow];
     if buffer_rows {
         solver.holds_mut()[mitral].active = false;
