@@ -1328,7 +1328,7 @@ fn check(file: &SceneFile) -> anyhow::Result<()> {
                 let allowed = crate::fields::range(lo, hi);
                 if !allowed.admits(crate::fields::Ty::F32, dx.into()) {
                     return Err(input_error(format!(
-                        "`fluid.dx` = {dx} m is out of range for the heart: allowed {} m, the spacings at which its blood meets the checks of docs/heart.md §7 (largest density error under 3 % over a beat; at 2 mm it reached 8 %)",
+                        "`fluid.dx` = {dx} m is out of range for the heart: allowed {} m, the spacings at which its blood meets the checks of docs/heart.md §7 (largest density error under 3 % over a beat, under 1 % with `fluid.scheme = \"dfsph\"`; at 2 mm they reached 8 % and 5 %)",
                         allowed.describe("fluid.dx")
                     )));
                 }
