@@ -69,7 +69,7 @@ fn main() -> ExitCode {
             },
             "-h" | "--help" => {
                 println!(
-                    "usage: validate [--quick] [--out DIR] [--case NAME] [--skip NAME[,NAME…]] [--backend cpu|gpu|both] [--scheme wcsph|dfsph|both] [--gpu-ci]\n  --scheme both runs hydrostatic, dam_break, poiseuille, couette and taylor_green under DFSPH too (rows NAME [dfsph], on the CPU, same metrics and tolerances)\n  --skip NAME[gpu] leaves out only the GPU run of NAME\n  --gpu-ci sizes the GPU runs for CI's software adapter (hydrostatic [gpu]: settled on the CPU, probed on the GPU, symmetric force only)"
+                    "usage: validate [--quick] [--out DIR] [--case NAME] [--skip NAME[,NAME…]] [--backend cpu|gpu|both] [--scheme wcsph|dfsph|both] [--gpu-ci]\n  --scheme both runs hydrostatic, dam_break, poiseuille, couette and taylor_green under DFSPH too (rows NAME [dfsph], on the CPU, same metrics and tolerances), and the heart's blood in heart_sph and heart_sweep (its density target 1 % under DFSPH)\n  --skip NAME[gpu] leaves out only the GPU run of NAME\n  --gpu-ci sizes the GPU runs for CI's software adapter (hydrostatic [gpu]: settled on the CPU, probed on the GPU, symmetric force only)"
                 );
                 return ExitCode::SUCCESS;
             }

@@ -57,14 +57,23 @@ pub(super) fn run(settings: &Settings) -> Result<Vec<Row>, sph_solver::SolverErr
 }
 
 /// The SPH blood checks: leaks, bookkeeping, shut-port crossings, area
-/// tracking, density error (and two reported rows).
+/// tracking, density error (and two reported rows); with `--scheme dfsph`
+/// or `both` also with the blood under DFSPH (rows `heart_sph [dfsph]`,
+/// folder `heart_sph_dfsph`, its density target 1 %).
 pub(super) fn run_sph(settings: &Settings) -> Result<Vec<Row>, sph_solver::SolverError> {
+    use sph_solver::FluidScheme;
     let (dx, offset, duration) = if settings.quick { SPH_QUICK } else { SPH_FULL };
-    Ok(report(
-        settings,
-        "heart_sph",
-        &sph_checks(dx, offset, duration),
-    ))
+    let mut rows = Vec::new();
+    if settings.schemes.wcsph() {
+        let checks = sph_checks(FluidScheme::Wcsph, dx, offset, duration);
+        rows.extend(report(settings, "heart_sph", &checks));
+    }
+    if settings.schemes.dfsph() {
+        let checks = sph_checks(FluidScheme::Dfsph, dx, offset, duration);
+        write_checks(settings, "heart_sph_dfsph", &checks);
+        rows.extend(checks.iter().map(|c| row("heart_sph [dfsph]", c)));
+    }
+    Ok(rows)
 }
 
 /// The spacing sweep: one whole SPH beat at each spacing of [`SWEEP`] with

@@ -18,7 +18,7 @@ usage: cargo xtask <command>
 commands:
   ci          run every check CI runs: fmt --check, clippy -D warnings, tests,
               docs (warnings denied), integrals, validate --quick (without
-              heart_sweep), benches compile
+              heart_sweep; heart_sph under both schemes), benches compile
   integrals   print the kernel moment table (f64 and f32, 2D and 3D), then run
               the kernel property tests with PROPTEST_CASES=4096 (at least)
   validate    run the validation suite (hydrostatic, dam break, Poiseuille,
@@ -152,6 +152,34 @@ fn ci() -> Result<(), String> {
         .arg(root().join("target").join("validation-quick"))
         .env("SPH_RENDER_REQUIRE_GPU", "1");
     step("validate --quick", validation)?;
+
+    // The heart's quick beat again with its blood under DFSPH (rows
+    // `heart_sph [dfsph]`, its 1 % density target), about a minute: the
+    // other cases' DFSPH rows (`--scheme both`) are left to `validate`.
+    let mut heart_dfsph = cargo();
+    heart_dfsph
+        .args([
+            "run",
+            "--quiet",
+            "--profile",
+            "test",
+            "-p",
+            "sph-tests",
+            "--bin",
+            "validate",
+            "--",
+            "--quick",
+            "--case",
+            "heart_sph",
+            "--scheme",
+            "dfsph",
+            "--out",
+        ])
+        .arg(root().join("target").join("validation-quick-dfsph"));
+    step(
+        "validate --quick --case heart_sph --scheme dfsph",
+        heart_dfsph,
+    )?;
 
     let mut bench = cargo();
     // Built with the test profile: CI only checks that the benches compile,

@@ -219,19 +219,21 @@ impl HeartSimulation {
     }
 }
 
-/// The SPH checks of docs/heart.md §7 on a run of the default heart:
-/// `duration` seconds starting `start_offset` seconds after an SA upstroke,
-/// at spacing `particle_spacing` (m) with the default h/dx and c0. Leaks,
-/// exact bookkeeping, shut-port crossings, area tracking (2 %) and density
-/// error (3 %), each as a [`Check`](crate::validation::Check), plus two
-/// reported rows ([`REPORT`]): the steps whose density error reaches 3 % and
-/// its 99th percentile. A run that fails is one failed check.
+/// The SPH checks of docs/heart.md §7 on a run of the default heart with
+/// its blood under `scheme`: `duration` seconds starting `start_offset`
+/// seconds after an SA upstroke, at spacing `particle_spacing` (m) with the
+/// default h/dx and c0. Leaks, exact bookkeeping, shut-port crossings, area
+/// tracking (2 %) and density error (the scheme's [`density_target`]: 3 %
+/// WCSPH, 1 % DFSPH), each as a [`Check`](crate::validation::Check), plus
+/// two reported rows ([`REPORT`]): the steps whose density error reaches 3 %
+/// and its 99th percentile. A run that fails is one failed check.
 pub fn sph_checks(
+    scheme: FluidScheme,
     particle_spacing: f64,
     start_offset: f64,
     duration: f64,
 ) -> Vec<crate::validation::Check> {
-    match sph_run(particle_spacing, start_offset, duration) {
+    match sph_run_with(scheme, particle_spacing, start_offset, duration) {
         Ok(sim) => checks_of(&sim, start_offset, duration),
         Err(e) => vec![crate::validation::Check {
             name: format!("SPH run ({e})"),
