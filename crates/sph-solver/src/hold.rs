@@ -11,7 +11,7 @@
 //!
 //! An impermeable hold (the default of [`Hold::still`]) also keeps free
 //! particles out: one that would end a step inside stays where it started
-//! it. An [`Inflow`](crate::Inflow)'s buffer strip is held the same way at the
+//! it (under DFSPH it slides along the face it crossed instead). An [`Inflow`](crate::Inflow)'s buffer strip is held the same way at the
 //! inflow velocity (and is fed by its rows).
 //!
 //! Under DFSPH's confined solve a held particle is a boundary to the free
@@ -73,19 +73,24 @@ impl Hold {
     }
 
     /// For a free particle that moved from `previous` (outside) to `x`
-    /// inside this active, impermeable hold: the part of `v` into the faces
-    /// it crossed is removed, and the particle goes back to `previous`
-    /// (`SLIDE = false`, WCSPH) or, with `SLIDE`, only its coordinate across
-    /// each crossed face does, so that it moves on along them (DFSPH). A
-    /// DFSPH step's density solve counts on every particle moving by its
-    /// velocity: put back whole, a particle pressed against the heart's
-    /// aortic plug kept its velocity along the face (1.9 m/s) without
-    /// moving, and its neighbour stayed at 1.2–1.7 % for 130 steps while
-    /// the solve took that motion as relief (docs/heart.md §8). WCSPH's
-    /// pressure answers over many steps and its heart was measured with the
-    /// stop (with the slide its peak at dx = 1.2 mm moved from 2.76 % to
-    /// 3.04 %). One that started inside (a hold switched on over it) goes
-    /// back to `previous` either way. Returns whether it was stopped.
+    /// inside this active, impermeable hold. Without `SLIDE` (WCSPH) it goes
+    /// back to `previous` and the part of `v` into every face whose outside
+    /// `previous` lies on is removed. With `SLIDE` (DFSPH) only the face it
+    /// crossed counts (of two, the one whose slab it entered last): its
+    /// coordinate across that face goes back to `previous`'s and the part of
+    /// `v` into it is removed, so it moves on along the face. A DFSPH step's
+    /// density solve counts on every particle moving by its velocity: put
+    /// back whole, a particle pressed against the heart's aortic plug kept
+    /// its velocity along the face (1.9 m/s) without moving, and the solve,
+    /// counting on that motion, left its neighbour at 1.0–1.35 % for 66
+    /// steps (docs/heart.md §8). WCSPH's pressure answers over many steps,
+    /// and its heart was measured with the stop (with the slide its peak at
+    /// dx = 1.2 mm moved from 2.76 % to 3.04 %, a scratch build). The slid
+    /// point is the caller's to check against walls and other holds (the
+    /// integration step does). A `previous` inside the box
+    /// (which `integrate` never passes: a particle that starts a step inside
+    /// an active hold is held) goes back to `previous`. Returns whether the
+    /// particle was stopped.
     #[inline]
     pub(crate) fn keep_out<const SLIDE: bool>(
         &self,
@@ -96,26 +101,55 @@ impl Hold {
         if !(self.impermeable && self.contains(*x)) {
             return false;
         }
-        let across_x = previous.x < self.min.x || previous.x > self.max.x;
-        let across_y = previous.y < self.min.y || previous.y > self.max.y;
-        if previous.x < self.min.x {
-            v.x = v.x.min(0.0);
-        } else if previous.x > self.max.x {
-            v.x = v.x.max(0.0);
-        }
-        if previous.y < self.min.y {
-            v.y = v.y.min(0.0);
-        } else if previous.y > self.max.y {
-            v.y = v.y.max(0.0);
-        }
-        if !SLIDE || !(across_x || across_y) {
+        if !SLIDE {
+            if previous.x < self.min.x {
+                v.x = v.x.min(0.0);
+            } else if previous.x > self.max.x {
+                v.x = v.x.max(0.0);
+            }
+            if previous.y < self.min.y {
+                v.y = v.y.min(0.0);
+            } else if previous.y > self.max.y {
+                v.y = v.y.max(0.0);
+            }
             *x = previous;
             return true;
         }
-        if across_x {
+        // The fraction of the step at which the path enters each axis' slab
+        // (none where `previous` lies within it).
+        let entry = |p: f32, q: f32, lo: f32, hi: f32| {
+            let face = if p < lo {
+                lo
+            } else if p > hi {
+                hi
+            } else {
+                return None;
+            };
+            Some((face - p) / (q - p))
+        };
+        let across_x = entry(previous.x, x.x, self.min.x, self.max.x);
+        let across_y = entry(previous.y, x.y, self.min.y, self.max.y);
+        let crossed_x = match (across_x, across_y) {
+            (None, None) => {
+                *x = previous;
+                return true;
+            }
+            (Some(tx), Some(ty)) => tx >= ty,
+            (tx, _) => tx.is_some(),
+        };
+        if crossed_x {
+            v.x = if previous.x < self.min.x {
+                v.x.min(0.0)
+            } else {
+                v.x.max(0.0)
+            };
             x.x = previous.x;
-        }
-        if across_y {
+        } else {
+            v.y = if previous.y < self.min.y {
+                v.y.min(0.0)
+            } else {
+                v.y.max(0.0)
+            };
             x.y = previous.y;
         }
         true
@@ -180,11 +214,24 @@ mod tests {
             "it slides along the face it crossed"
         );
         assert_eq!(v, Vec2::new(0.3, 0.0));
-        // Into a corner, across two faces: both coordinates go back.
-        let (mut x, mut v) = (Vec2::new(0.05, 0.05), Vec2::new(1.0, 1.0));
-        assert!(hold.keep_out::<true>(&mut x, &mut v, Vec2::new(-0.05, -0.05)));
-        assert_eq!((x, v), (Vec2::new(-0.05, -0.05), Vec2::ZERO));
-        // Inside at the start (the hold switched on over it): put back.
+        // In from beyond a corner (outside both slabs): the face crossed is
+        // the one whose slab the path entered last, here the bottom (the
+        // left at 0.29 of the step, the bottom at 0.67); the stop removes
+        // both velocities.
+        let corner = Vec2::new(-0.02, -0.1);
+        let (mut x, mut v) = (Vec2::new(0.05, 0.05), Vec2::new(1.0, 2.0));
+        assert!(hold.keep_out::<true>(&mut x, &mut v, corner));
+        assert_eq!((x, v), (Vec2::new(0.05, -0.1), Vec2::new(1.0, 0.0)));
+        assert!(!hold.contains(x));
+        let (mut x, mut v) = (Vec2::new(0.05, 0.05), Vec2::new(1.0, 2.0));
+        assert!(hold.keep_out::<false>(&mut x, &mut v, corner));
+        assert_eq!((x, v), (corner, Vec2::ZERO));
+        // Through the right face, from the right.
+        let (mut x, mut v) = (Vec2::new(0.95, 0.5), Vec2::new(-1.0, 0.5));
+        assert!(hold.keep_out::<true>(&mut x, &mut v, Vec2::new(1.05, 0.45)));
+        assert_eq!((x, v), (Vec2::new(1.05, 0.5), Vec2::new(0.0, 0.5)));
+        // A `previous` inside (defensive: a particle that starts a step
+        // inside an active hold is held, not kept out): put back.
         let (mut x, mut v) = (Vec2::new(0.6, 0.6), Vec2::new(1.0, 0.0));
         assert!(hold.keep_out::<true>(&mut x, &mut v, Vec2::new(0.5, 0.6)));
         assert_eq!((x, v), (Vec2::new(0.5, 0.6), Vec2::new(1.0, 0.0)));

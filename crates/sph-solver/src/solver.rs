@@ -57,14 +57,26 @@ pub(crate) struct Held<'a> {
 
 impl Held<'_> {
     /// Stops a free particle that moved from `previous` into an impermeable
-    /// hold (see [`Hold::impermeable`]; `SLIDE` as [`Hold::keep_out`]).
+    /// hold (see [`Hold::impermeable`]; `SLIDE` as [`Hold::keep_out`]);
+    /// returns whether it did.
     #[inline]
-    pub(crate) fn keep_out<const SLIDE: bool>(&self, x: &mut Vec2, v: &mut Vec2, previous: Vec2) {
-        for hold in self.holds {
-            if hold.keep_out::<SLIDE>(x, v, previous) {
-                return;
-            }
-        }
+    pub(crate) fn keep_out<const SLIDE: bool>(
+        &self,
+        x: &mut Vec2,
+        v: &mut Vec2,
+        previous: Vec2,
+    ) -> bool {
+        self.holds
+            .iter()
+            .any(|hold| hold.keep_out::<SLIDE>(x, v, previous))
+    }
+
+    /// Whether `x` lies inside an active, impermeable hold.
+    #[inline]
+    pub(crate) fn blocks(&self, x: Vec2) -> bool {
+        self.holds
+            .iter()
+            .any(|hold| hold.impermeable && hold.contains(x))
     }
 
     /// The prescribed velocity of a particle at `x`, if it is held: the first
@@ -598,11 +610,21 @@ impl World {
                         // A particle with no wall particle within h at the
                         // start of the step cannot reach a wall in it (it
                         // moves less than h/2).
-                        let touched =
-                            near_wall[i] && boundaries.collide(x, v, previous, dt * a.length());
+                        let resting = dt * a.length();
+                        let mut touched =
+                            near_wall[i] && boundaries.collide(x, v, previous, resting);
+                        if held.keep_out::<SLIDE>(x, v, previous) && SLIDE {
+                            // The slid point was not the collided one: it is
+                            // collided too, and one that ends in a hold all
+                            // the same (another, or pushed back by a wall)
+                            // stops where it started.
+                            touched |= near_wall[i] && boundaries.collide(x, v, previous, resting);
+                            if held.blocks(*x) {
+                                *x = previous;
+                            }
+                        }
                         contact[k] = touched;
                         contacts += usize::from(touched);
-                        held.keep_out::<SLIDE>(x, v, previous);
                     }
                     // Squared, so the common case takes no square root.
                     let moved2 = x.distance_squared(previous);

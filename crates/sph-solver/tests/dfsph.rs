@@ -897,3 +897,54 @@ fn an_inflow_buffer_row_is_brought_to_the_rest_density() {
         "the row's error after 60 steps: {later} (from {initial})"
     );
 }
+
+/// A lone particle heading up and to the right into an empty, impermeable
+/// hold, pressed into it by gravity pointing up (as the heart's blood is
+/// pressed into a shut valve's plug), under `scheme`, for 0.1 s: where it
+/// ends, and when.
+fn kept_out_of_a_hold(scheme: FluidScheme) -> (Vec2, f64) {
+    let dx = 0.02;
+    let mut fluid = sph_solver::FluidParameters::water(dx);
+    fluid.gravity = Vec2::new(0.0, 9.81);
+    fluid.scheme = scheme;
+    let domain = sph_solver::Domain {
+        min: Vec2::splat(-0.5),
+        max: Vec2::splat(0.5),
+        periodic: sph_solver::Periodic::default(),
+    };
+    let mut scene = Scene::empty("kept_out", fluid, domain);
+    scene.positions.push(Vec2::new(-0.3, -0.1 * dx));
+    scene.velocities.push(Vec2::new(1.0, 0.5));
+    scene.expected_speed = 1.2;
+    let hold = sph_solver::Hold::still(Vec2::new(-0.4, 0.0), Vec2::new(0.4, 0.3));
+    scene.holds.push(hold);
+    let mut solver = Solver::new(scene).unwrap();
+    while solver.time() < 0.1 {
+        solver.step().unwrap_or_else(|e| panic!("{e}"));
+        let x = solver.particles().positions()[0];
+        assert!(!hold.contains(x), "{scheme:?}: inside the hold at {x}");
+    }
+    (solver.particles().positions()[0], solver.time())
+}
+
+/// A particle kept out of an impermeable hold slides along the face under
+/// DFSPH, whose density solve counts on every particle moving by its
+/// velocity, and is stopped where it was under WCSPH (docs/physics.md,
+/// holds; in the heart a particle put back whole beside the aortic plug
+/// kept 1.9 m/s along the face without moving, docs/heart.md §8).
+#[test]
+fn a_particle_kept_out_of_a_hold_slides_along_it_under_dfsph() {
+    // 1 m/s along the face from x = −0.3 m; it reaches the face (0.2 mm
+    // up at 0.5 m/s) in the first step or two.
+    let (slid, t) = kept_out_of_a_hold(FluidScheme::Dfsph);
+    let along = -0.3 + t as f32;
+    assert!(
+        (slid.x - along).abs() < 0.005 && slid.y < 0.0,
+        "DFSPH: slid to {slid} by {t} s (free: x = {along})"
+    );
+    let (stopped, _) = kept_out_of_a_hold(FluidScheme::Wcsph);
+    assert!(
+        stopped.x < -0.29 && stopped.y < 0.0,
+        "WCSPH: stopped at {stopped}"
+    );
+}

@@ -121,7 +121,8 @@ pub(super) fn fill(
 /// the aortic root relaxes with the chamber instead: a shut aortic valve
 /// freezes its blood until the ejection, when it turns free at the density
 /// it was held at, and the root's lattice does not fit the septum's wall
-/// layers (its column there sat at 1.4 % at dx = 1.4 mm, the beat's peak).
+/// layers (its column there stood at 1.014 ρ0 at dx = 1.4 mm from the fill
+/// on, and its release set that beat's 1.49 % peak).
 /// Under WCSPH, whose held blood is a boundary of the pressure, a root
 /// relaxed so started the beat 4 % off at 1.4 mm (docs/heart.md §8). Then the
 /// ports' interfaces, [`RELAXATION_PORT_STEPS`] more with the valves as they
