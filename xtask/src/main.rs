@@ -74,6 +74,31 @@ fn cargo() -> Command {
     command
 }
 
+/// `validate --quick` with `args`, built with the test profile (the test
+/// build's artifacts), its outputs in `target/<out>`; a GPU adapter is
+/// required where a case asks for one.
+fn quick_validation(args: &[&str], out: &str) -> Command {
+    let mut command = cargo();
+    command
+        .args([
+            "run",
+            "--quiet",
+            "--profile",
+            "test",
+            "-p",
+            "sph-tests",
+            "--bin",
+            "validate",
+            "--",
+            "--quick",
+        ])
+        .args(args)
+        .arg("--out")
+        .arg(root().join("target").join(out))
+        .env("SPH_RENDER_REQUIRE_GPU", "1");
+    command
+}
+
 /// Runs one named step, printing its duration; an error names the step.
 fn step(name: &str, mut command: Command) -> Result<(), String> {
     println!("\n==> {name}");
@@ -129,53 +154,25 @@ fn ci() -> Result<(), String> {
     // cases also run on sph-gpu (rows `NAME [gpu]`), sized for the software
     // adapter (`--gpu-ci`: the hydrostatic tank settled on the CPU; no
     // Taylor–Green), about 2 minutes on lavapipe; no adapter is a failure.
-    let mut validation = cargo();
-    validation
-        .args([
-            "run",
-            "--quiet",
-            "--profile",
-            "test",
-            "-p",
-            "sph-tests",
-            "--bin",
-            "validate",
-            "--",
-            "--quick",
+    let validation = quick_validation(
+        &[
             "--backend",
             "both",
             "--gpu-ci",
             "--skip",
             "heart_sweep,taylor_green[gpu]",
-            "--out",
-        ])
-        .arg(root().join("target").join("validation-quick"))
-        .env("SPH_RENDER_REQUIRE_GPU", "1");
+        ],
+        "validation-quick",
+    );
     step("validate --quick", validation)?;
 
     // The heart's quick beat again with its blood under DFSPH (rows
     // `heart_sph [dfsph]`, its 1 % density target), about a minute: the
     // other cases' DFSPH rows (`--scheme both`) are left to `validate`.
-    let mut heart_dfsph = cargo();
-    heart_dfsph
-        .args([
-            "run",
-            "--quiet",
-            "--profile",
-            "test",
-            "-p",
-            "sph-tests",
-            "--bin",
-            "validate",
-            "--",
-            "--quick",
-            "--case",
-            "heart_sph",
-            "--scheme",
-            "dfsph",
-            "--out",
-        ])
-        .arg(root().join("target").join("validation-quick-dfsph"));
+    let heart_dfsph = quick_validation(
+        &["--case", "heart_sph", "--scheme", "dfsph"],
+        "validation-quick-dfsph",
+    );
     step(
         "validate --quick --case heart_sph --scheme dfsph",
         heart_dfsph,
