@@ -102,16 +102,8 @@ impl Hold {
             return false;
         }
         if !SLIDE {
-            if previous.x < self.min.x {
-                v.x = v.x.min(0.0);
-            } else if previous.x > self.max.x {
-                v.x = v.x.max(0.0);
-            }
-            if previous.y < self.min.y {
-                v.y = v.y.min(0.0);
-            } else if previous.y > self.max.y {
-                v.y = v.y.max(0.0);
-            }
+            v.x = outward(v.x, previous.x, self.min.x, self.max.x);
+            v.y = outward(v.y, previous.y, self.min.y, self.max.y);
             *x = previous;
             return true;
         }
@@ -138,18 +130,10 @@ impl Hold {
             (tx, _) => tx.is_some(),
         };
         if crossed_x {
-            v.x = if previous.x < self.min.x {
-                v.x.min(0.0)
-            } else {
-                v.x.max(0.0)
-            };
+            v.x = outward(v.x, previous.x, self.min.x, self.max.x);
             x.x = previous.x;
         } else {
-            v.y = if previous.y < self.min.y {
-                v.y.min(0.0)
-            } else {
-                v.y.max(0.0)
-            };
+            v.y = outward(v.y, previous.y, self.min.y, self.max.y);
             x.y = previous.y;
         }
         true
@@ -176,6 +160,19 @@ impl Hold {
             ));
         }
         Ok(())
+    }
+}
+
+/// The velocity component `v` with its part into the slab `lo..=hi` removed,
+/// for a particle that came from `p` (unchanged where `p` lies within it).
+#[inline]
+fn outward(v: f32, p: f32, lo: f32, hi: f32) -> f32 {
+    if p < lo {
+        v.min(0.0)
+    } else if p > hi {
+        v.max(0.0)
+    } else {
+        v
     }
 }
 
